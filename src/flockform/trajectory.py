@@ -1,0 +1,97 @@
+"""The recorded result of a simulation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .params import BatchParams
+
+__all__ = ["Trajectory", "Recorder"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Recorded frames of a batch run (every ``stride``-th step, and the last).
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+    q, p : ndarray, shape (T, B, N, D)
+    alive : ndarray of bool, shape (T, B, N)
+    leader_q, leader_p : ndarray, shape (T, D)
+    d_L, spacing : ndarray, shape (T, B)
+        Desired radius and desired adjacent distance d(t) (eq. 8).
+    n_agents : ndarray of int, shape (T, B)
+        N of eq. 8 in force at each frame.
+    params : BatchParams
+    dt : float
+    stride : int
+    events : list of dict
+        Supervisor events (failures, detections, scaling, …), each with
+        ``time_s``, ``batch`` and ``kind``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    p: np.ndarray
+    alive: np.ndarray
+    leader_q: np.ndarray
+    leader_p: np.ndarray
+    d_L: np.ndarray
+    spacing: np.ndarray
+    n_agents: np.ndarray
+    params: BatchParams
+    dt: float
+    stride: int
+    events: list[dict] = field(default_factory=list)
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.q.shape[1])
+
+    def member(self, b: int) -> "Trajectory":
+        """The trajectory of batch member ``b`` alone (a batch of one)."""
+        if not 0 <= b < self.batch_size:
+            raise ValueError(f"b must be in [0, {self.batch_size - 1}]; got {b}")
+        sl = slice(b, b + 1)
+        params = BatchParams(**{k: v[sl] for k, v in vars(self.params).items()})
+        return Trajectory(
+            t=self.t,
+            q=self.q[:, sl],
+            p=self.p[:, sl],
+            alive=self.alive[:, sl],
+            leader_q=self.leader_q,
+            leader_p=self.leader_p,
+            d_L=self.d_L[:, sl],
+            spacing=self.spacing[:, sl],
+            n_agents=self.n_agents[:, sl],
+            params=params,
+            dt=self.dt,
+            stride=self.stride,
+            events=[{**e, "batch": 0} for e in self.events if e.get("batch") == b],
+        )
+
+
+class Recorder:
+    """Collects frames during a run and builds the :class:`Trajectory`."""
+
+    def __init__(self) -> None:
+        self._frames: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents")}
+
+    def record(self, t, state, q_r, p_r, formation) -> None:
+        f = self._frames
+        f["t"].append(np.float64(t))
+        f["q"].append(state.q.copy())
+        f["p"].append(state.p.copy())
+        f["alive"].append(state.alive.copy())
+        f["leader_q"].append(q_r.copy())
+        f["leader_p"].append(p_r.copy())
+        f["d_L"].append(formation.d_L.copy())
+        f["spacing"].append(formation.spacing.copy())
+        f["n_agents"].append(formation.n_agents.copy())
+
+    def build(self, params: BatchParams, dt: float, stride: int, events: list[dict]) -> Trajectory:
+        arrays = {k: np.stack(v) for k, v in self._frames.items()}
+        return Trajectory(**arrays, params=params, dt=dt, stride=stride, events=events)
