@@ -18,12 +18,16 @@ from .failures import FailureSchedule
 from .formation import Formation
 from .geometry import interaction_range, polygon_spacing
 from .leader import Stationary, StationaryThenConstant, Waypoints
+from .runner import ScenarioResult, reformation_report, run_scenario
 from .params import BatchParams, ControllerParams, Gains, ShapeParams
 from .state import State
 from .trajectory import Trajectory
 
 __all__ = [
     "__version__",
+    "ScenarioResult",
+    "reformation_report",
+    "run_scenario",
     "AlphaTerm",
     "BatchParams",
     "ControllerParams",

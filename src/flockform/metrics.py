@@ -253,26 +253,38 @@ class FormationSummary:
         return dict(vars(self))
 
 
-def summarize(traj: Trajectory, b: int = 0, rule: AdjacencyRule = "shortest") -> FormationSummary:
-    """Headline metrics of batch member ``b``.
+def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[FormationSummary]:
+    """Headline metrics of every batch member, computed once for the batch.
 
     ``formed`` is the :func:`formed_mask` at the final frame; the relative
     maximum errors are ``max_i |‖q_i − q_r‖ − d_L| / d_L`` and
     ``max_i |d_i − d| / d`` (angular adjacency) at the final frame.
+
+    Returns
+    -------
+    list of FormationSummary, length B
     """
-    q_r = traj.leader_q[-1]
-    q, alive = traj.q[-1, b], traj.alive[-1, b]
+    q_r = np.broadcast_to(traj.leader_q[-1], (traj.batch_size, traj.q.shape[-1]))
+    q, alive = traj.q[-1], traj.alive[-1]
     dl = leader_distances(q, q_r, alive)
     adj = adjacent_distances(q, alive, "angular", q_r)
-    d_L, d = traj.d_L[-1, b], traj.spacing[-1, b]
-    ttf = time_to_form(traj)[b]
-    return FormationSummary(
-        formed=bool(formed_mask(traj)[-1, b]),
-        time_to_form_s=None if np.isnan(ttf) else float(ttf),
-        final_alive=int(alive.sum()),
-        final_leader_distance_max_error=float(np.nanmax(np.abs(dl - d_L)) / d_L),
-        final_spacing_max_error=float(np.nanmax(np.abs(adj - d)) / d),
-        fitness_eq15=float(fitness_eq15(traj, rule=rule)[b]),
-        fitness_rule=f"final-time, adjacency={rule}",
-        min_inter_agent_distance=float(min_inter_agent_distance(traj)[b]),
-    )
+    d_L, d = traj.d_L[-1], traj.spacing[-1]
+    lead_err = np.nanmax(np.abs(dl - d_L[:, None]), axis=1) / d_L
+    spac_err = np.nanmax(np.abs(adj - d[:, None]), axis=1) / d
+    formed_final = formed_mask(traj)[-1]
+    ttf = time_to_form(traj)
+    fit = fitness_eq15(traj, rule=rule)
+    min_dist = min_inter_agent_distance(traj)
+    return [
+        FormationSummary(
+            formed=bool(formed_final[b]),
+            time_to_form_s=None if np.isnan(ttf[b]) else float(ttf[b]),
+            final_alive=int(alive[b].sum()),
+            final_leader_distance_max_error=float(lead_err[b]),
+            final_spacing_max_error=float(spac_err[b]),
+            fitness_eq15=float(fit[b]),
+            fitness_rule=f"final-time, adjacency={rule}",
+            min_inter_agent_distance=float(min_dist[b]),
+        )
+        for b in range(traj.batch_size)
+    ]

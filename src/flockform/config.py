@@ -1,0 +1,205 @@
+"""Scenario configuration: TOML data validated into typed, frozen models.
+
+A scenario file has these tables (every key optional unless noted)::
+
+    name = "polygon-failures"
+    description = "..."
+    seed = 0
+
+    [simulation]   t_final, dt, integrator, record_every, backend
+    [agents]       n, dim, init = "normal" | "annulus", init_std, init_center
+    [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
+    [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
+    [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
+                   origin, velocity, t0, times, points
+    [failures]     count, window, min_separation, detection_delay, mode, events
+
+Unknown keys, wrong types and out-of-range values are rejected by pydantic
+with the dotted key and the allowed range in the message.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .params import ControllerParams, Gains, ShapeParams
+
+__all__ = [
+    "SimulationConfig",
+    "AgentsConfig",
+    "LeaderConfig",
+    "FailuresConfig",
+    "ScenarioConfig",
+    "ConfigError",
+    "load_config",
+    "parse_config",
+    "format_validation_error",
+    "apply_overrides",
+]
+
+_STRICT = ConfigDict(frozen=True, extra="forbid")
+
+
+class ConfigError(ValueError):
+    """An invalid scenario configuration; the message names the key and the allowed values."""
+
+
+class SimulationConfig(BaseModel):
+    """Integration settings (DESIGN §11)."""
+
+    model_config = _STRICT
+
+    t_final: float = Field(120.0, gt=0, le=1e5, description="simulated time in s, 0 < t_final <= 1e5")
+    dt: float = Field(0.1, gt=0, le=1.0, description="sampling time in s, 0 < dt <= 1")
+    integrator: Literal["euler", "semi-implicit"] = "euler"
+    record_every: int = Field(1, ge=1, description="keep every k-th step, k >= 1")
+    backend: Literal["dense", "kdtree"] = "dense"
+
+
+class AgentsConfig(BaseModel):
+    """Number of agents and their initial positions (velocities start at zero)."""
+
+    model_config = _STRICT
+
+    n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
+    dim: Literal[2, 3] = 2
+    init: Literal["normal"] = "normal"
+    init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
+
+
+class LeaderConfig(BaseModel):
+    """The virtual leader's reference trajectory (DESIGN §12)."""
+
+    model_config = _STRICT
+
+    kind: Literal["stationary", "stationary-then-constant", "waypoints"] = "stationary"
+    origin: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
+    velocity: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
+    t0: float = Field(20.0, ge=0, description="time the leader starts moving, >= 0")
+    times: list[float] = Field(default_factory=list)
+    points: list[list[float]] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "LeaderConfig":
+        if self.kind == "stationary-then-constant" and len(self.velocity) != len(self.origin):
+            raise ValueError("leader.velocity must have the length of leader.origin")
+        if self.kind == "waypoints":
+            if len(self.times) < 1 or len(self.times) != len(self.points):
+                raise ValueError("leader.times and leader.points must be non-empty and of equal length for kind='waypoints'")
+            if any(b <= a for a, b in zip(self.times, self.times[1:])):
+                raise ValueError("leader.times must be strictly increasing")
+        return self
+
+
+class FailuresConfig(BaseModel):
+    """Agent failures (Assumption 3): random (``count`` in ``window``) or listed ``events``."""
+
+    model_config = _STRICT
+
+    count: int = Field(0, ge=0, description="number of random failures, >= 0, leaving >= 3 agents")
+    window: tuple[float, float] = (0.0, 100.0)
+    min_separation: float = Field(0.0, ge=0, description="minimum time between random failures in s, >= 0")
+    detection_delay: float = Field(0.0, ge=0, description="seconds from failure to detection, >= 0")
+    mode: Literal["removed", "frozen"] = "removed"
+    events: list[tuple[float, int]] = Field(default_factory=list, description="explicit (time_s, agent) failures")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> "FailuresConfig":
+        if self.count and self.events:
+            raise ValueError("failures: give either count (random) or events (listed), not both")
+        lo, hi = self.window
+        if not 0 <= lo < hi:
+            raise ValueError(f"failures.window must satisfy 0 <= start < end; got {self.window}")
+        return self
+
+
+class ScenarioConfig(BaseModel):
+    """A whole scenario, fully resolved (every default filled in)."""
+
+    model_config = _STRICT
+
+    name: str = "custom"
+    description: str = ""
+    seed: int = Field(0, ge=0, description="random seed, >= 0")
+    simulation: SimulationConfig = Field(default_factory=SimulationConfig)
+    agents: AgentsConfig = Field(default_factory=AgentsConfig)
+    gains: Gains = Field(default_factory=Gains)
+    shape: ShapeParams = Field(default_factory=ShapeParams)
+    leader: LeaderConfig = Field(default_factory=LeaderConfig)
+    failures: FailuresConfig = Field(default_factory=FailuresConfig)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> "ScenarioConfig":
+        dim = self.agents.dim
+        if len(self.leader.origin) != dim:
+            raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
+        if self.failures.count > self.agents.n - 3:
+            raise ValueError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
+        for _, agent in self.failures.events:
+            if not 0 <= agent < self.agents.n:
+                raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        return self
+
+    @property
+    def controller_params(self) -> ControllerParams:
+        """The gains and shape parameters as one :class:`ControllerParams`."""
+        return ControllerParams(gains=self.gains, shape=self.shape)
+
+
+def format_validation_error(err: ValidationError, source: str = "config") -> str:
+    """One line per problem: ``source: key.path: message``."""
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        lines.append(f"{source}: {loc}: {msg}")
+    return "; ".join(lines)
+
+
+def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig:
+    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`."""
+    try:
+        return ScenarioConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(format_validation_error(err, source)) from None
+
+
+def load_config(path: str | Path) -> ScenarioConfig:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: invalid TOML: {err}") from None
+    return parse_config(data, source=str(path))
+
+
+def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """Return a copy of ``data`` with dotted keys (``"gains.c1_alpha"``) set to values."""
+    out = _deepcopy(data)
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = out
+        for part in parts[:-1]:
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"override {key!r}: {part!r} is not a table")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def _deepcopy(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _deepcopy(v) for k, v in d.items()}
+    if isinstance(d, list):
+        return [_deepcopy(v) for v in d]
+    return d

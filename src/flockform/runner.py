@@ -1,0 +1,213 @@
+"""Run a scenario configuration: build the model from config, simulate, measure."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+
+from .config import LeaderConfig, ScenarioConfig
+from .engine import default_terms, simulate
+from .failures import FailureSchedule, random_failure_times
+from .formation import Formation
+from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
+from .metrics import formed_mask, summarize
+from .params import BatchParams
+from .scenarios import resolve_config
+from .state import State
+from .trajectory import Trajectory
+
+__all__ = ["EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+
+
+def build_leader(cfg: LeaderConfig) -> Reference:
+    """The :class:`~flockform.leader.Reference` described by a leader table."""
+    if cfg.kind == "stationary":
+        return Stationary(np.array(cfg.origin))
+    if cfg.kind == "stationary-then-constant":
+        return StationaryThenConstant(np.array(cfg.origin), np.array(cfg.velocity), cfg.t0)
+    return Waypoints(np.array(cfg.times), np.array(cfg.points))
+
+
+def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
+    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed)."""
+    out = []
+    for s in seeds:
+        init_ss, fail_ss = np.random.SeedSequence(int(s)).spawn(2)
+        out.append((np.random.default_rng(init_ss), np.random.default_rng(fail_ss)))
+    return out
+
+
+def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
+    """Initial positions ~ N(0, init_std²) per coordinate, zero velocities; shape (len(seeds), N, D)."""
+    rngs = _member_rngs(seeds)
+    q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
+    return State.at_rest(q)
+
+
+def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
+    """The failure schedule of every seed (random draws or the listed events)."""
+    f = cfg.failures
+    n = cfg.agents.n
+    if f.events:
+        return FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode)
+    rngs = _member_rngs(seeds)
+    ft = np.stack([random_failure_times(n, f.count, f.window, r_fail, f.min_separation) for _, r_fail in rngs])
+    return FailureSchedule(ft, f.detection_delay, f.mode)
+
+
+@dataclass
+class SimulationParts:
+    """What a scenario is simulated with; extensions may change any field.
+
+    Attributes
+    ----------
+    terms : list of ControlTerm
+        The terms of eq. 4 (α and γ by default).
+    supervisors : list of Supervisor
+        Discrete logic run after the failure supervisor at every step.
+    formation : Formation
+        The initial desired geometry.
+    """
+
+    terms: list
+    supervisors: list
+    formation: Formation
+
+
+class Extension(Protocol):
+    """A feature that plugs into :func:`run_scenario` (obstacles, rings, …).
+
+    ``contribute`` adjusts the simulation parts for a config that uses the
+    feature; ``metrics`` adds per-member keys to ``metrics.json``.
+    """
+
+    def applies(self, cfg: ScenarioConfig) -> bool: ...
+
+    def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None: ...
+
+    def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]: ...
+
+
+#: Extensions consulted by :func:`run_scenario`, in order. Feature modules
+#: append to it when they are imported (see the end of this module).
+EXTENSIONS: list[Extension] = []
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """A finished scenario run.
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+        The fully resolved configuration.
+    seeds : list of int
+        Seed of each batch member.
+    trajectory : Trajectory
+    metrics : list of dict
+        Headline metrics per batch member (see :func:`flockform.metrics.summarize`).
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    trajectory: Trajectory
+    metrics: list[dict]
+
+
+def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
+    """Whether the polygon re-forms after each change of N (Assumption 3).
+
+    For the initial formation and after each failure detection, reports the
+    N in force, the eq. 8 spacing, and the first time the formation is formed
+    (:func:`~flockform.metrics.formed_mask`) before N changes again.
+
+    Returns
+    -------
+    list of dict
+        One entry per phase with keys ``n_agents``, ``spacing``, ``start_s``,
+        ``end_s``, ``formed`` and ``time_to_form_s`` (from the phase start).
+    """
+    n = traj.n_agents[:, b]
+    formed = formed_mask(traj)[:, b]
+    change = np.flatnonzero(np.diff(n) != 0) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(n)]])
+    out = []
+    for s, e in zip(starts, ends):
+        hit = np.flatnonzero(formed[s:e])
+        out.append(
+            {
+                "n_agents": int(n[s]),
+                "spacing": float(traj.spacing[s, b]),
+                "start_s": float(traj.t[s]),
+                "end_s": float(traj.t[e - 1]),
+                "formed": bool(hit.size),
+                "time_to_form_s": float(traj.t[s + hit[0]] - traj.t[s]) if hit.size else None,
+            }
+        )
+    return out
+
+
+def run_scenario(
+    scenario: str | Path | ScenarioConfig,
+    seeds: Sequence[int] | None = None,
+    overrides: dict[str, Any] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> ScenarioResult:
+    """Run a built-in scenario (by name), a TOML file or a config, for one or several seeds.
+
+    Every seed is one batch member; all members are simulated together in one
+    call, and member ``b`` equals a run with ``seeds=[seeds[b]]`` bit for bit.
+
+    Parameters
+    ----------
+    scenario : str, Path or ScenarioConfig
+    seeds : sequence of int, optional
+        Default: the config's ``seed``.
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+    progress : callable, optional
+        ``progress(step, n_steps)``.
+
+    Returns
+    -------
+    ScenarioResult
+    """
+    cfg = resolve_config(scenario, overrides)
+    seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+    B = len(seeds)
+    params = BatchParams.from_params(cfg.controller_params, batch=B)
+    sim = cfg.simulation
+    state = initial_state(cfg, seeds)
+    parts = SimulationParts(
+        terms=list(default_terms(sim.backend)),
+        supervisors=[],
+        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+    )
+    active = [ext for ext in EXTENSIONS if ext.applies(cfg)]
+    for ext in active:
+        ext.contribute(cfg, seeds, parts, state)
+    traj = simulate(
+        state,
+        params,
+        build_leader(cfg.leader),
+        t_final=sim.t_final,
+        dt=sim.dt,
+        integrator=sim.integrator,
+        formation=parts.formation,
+        failures=failure_schedule(cfg, seeds),
+        supervisors=parts.supervisors,
+        terms=parts.terms,
+        record_every=sim.record_every,
+        progress=progress,
+    )
+    metrics = [s.to_dict() | {"seed": seed} for s, seed in zip(summarize(traj), seeds)]
+    for ext in active:
+        for m, extra in zip(metrics, ext.metrics(cfg, traj)):
+            m.update(extra)
+    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)

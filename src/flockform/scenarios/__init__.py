@@ -1,0 +1,56 @@
+"""Built-in scenarios: TOML files shipped in this package, found by name."""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..config import ConfigError, ScenarioConfig, apply_overrides, load_config, parse_config
+
+__all__ = ["scenario_names", "scenario_data", "get_config", "resolve_config"]
+
+
+def _files() -> dict[str, Any]:
+    root = resources.files(__name__)
+    return {f.name.removesuffix(".toml"): f for f in root.iterdir() if f.name.endswith(".toml")}
+
+
+def scenario_names() -> list[str]:
+    """Names of the built-in scenarios, sorted."""
+    return sorted(_files())
+
+
+def scenario_data(name: str) -> dict[str, Any]:
+    """The raw TOML table of built-in scenario ``name``."""
+    files = _files()
+    if name not in files:
+        raise ConfigError(f"unknown scenario {name!r}; built-in scenarios: {', '.join(sorted(files))}")
+    return tomllib.loads(files[name].read_text(encoding="utf-8"))
+
+
+def get_config(name: str, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
+    """Validated configuration of built-in scenario ``name``, with optional dotted overrides."""
+    data = scenario_data(name)
+    return parse_config(apply_overrides(data, overrides or {}), source=f"scenario {name}")
+
+
+def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
+    """A config from a built-in name, a TOML path or a config object, with overrides."""
+    if isinstance(scenario, ScenarioConfig):
+        if not overrides:
+            return scenario
+        return parse_config(apply_overrides(scenario.model_dump(mode="json"), overrides))
+    path = Path(scenario)
+    if path.suffix == ".toml" or path.exists():
+        if not overrides:
+            return load_config(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such file") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: invalid TOML: {err}") from None
+        return parse_config(apply_overrides(data, overrides), source=str(path))
+    return get_config(str(scenario), overrides)
