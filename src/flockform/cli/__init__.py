@@ -1,0 +1,5 @@
+"""Command-line interface of flockform (typer). Each command group is a module."""
+
+from .app import app, entry, main
+
+__all__ = ["app", "entry", "main"]
