@@ -1,0 +1,37 @@
+"""Running built-in scenarios within a report :class:`~flockform.report.model.Budget`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..runner import ScenarioResult, run_scenario
+from ..scenarios import get_config
+from .model import Budget
+
+__all__ = ["run_for_report", "run_record"]
+
+
+def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None = None) -> ScenarioResult:
+    """Run built-in scenario ``name`` for the budget's seeds and a fraction of its duration.
+
+    Parameters
+    ----------
+    name : str
+        Built-in scenario.
+    budget : Budget
+        ``seeds`` (default: the scenario's own seed) and ``time_scale`` (fraction of
+        ``simulation.t_final``).
+    overrides : dict, optional
+        Further dotted overrides.
+    """
+    cfg = get_config(name, overrides)
+    extra = dict(overrides or {})
+    if budget.time_scale < 1.0:
+        extra["simulation.t_final"] = cfg.simulation.t_final * budget.time_scale
+    seeds = list(budget.seeds) if budget.seeds is not None else [cfg.seed]
+    return run_scenario(name, seeds=seeds, overrides=extra or None)
+
+
+def run_record(result: ScenarioResult) -> dict[str, Any]:
+    """Provenance of a scenario run for ``results.json``: config, seeds and metrics."""
+    return {"config": result.config.model_dump(mode="json"), "seeds": result.seeds, "metrics": result.metrics}
