@@ -140,7 +140,7 @@ class FailureSchedule:
         for time, agent in events:
             if not 0 <= int(agent) < n_agents:
                 raise ValueError(f"failure agent index must be in [0, {n_agents - 1}]; got {agent}")
-            if not np.isfinite(ft[0, int(agent)]):
+            if np.isfinite(ft[0, int(agent)]):
                 raise ValueError(f"agent {agent} is listed to fail twice")
             ft[:, int(agent)] = float(time)
         return cls(ft, detection_delay, mode)

@@ -51,8 +51,8 @@ class ShapeParams(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    a: float = Field(5.0, gt=0, description="sigmoid lower level a, 0 < a <= b")
-    b: float = Field(5.0, gt=0, description="sigmoid upper level b, b >= a")
+    a: float = Field(5.0, gt=0, description="attraction level a of φ (φ → a as z → ∞), 0 < a <= b")
+    b: float = Field(5.0, gt=0, description="repulsion level b of φ (φ → −b as z → −∞), b >= a")
     a_L: float = Field(3.0, gt=0, description="leader sigmoid a_L, 0 < a_L <= b_L")
     b_L: float = Field(3.0, gt=0, description="leader sigmoid b_L, b_L >= a_L")
     eps: float = Field(0.1, gt=0, lt=1, description="σ-norm ε of the α interaction, 0 < ε < 1")

@@ -167,7 +167,8 @@ def phi(z: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Uneven sigmoidal action ``φ(z) = ½[(a+b) σ1(z + c) + (a − b)]``, eq. 5.
 
     With ``0 < a ≤ b`` and ``c`` from :func:`sigmoid_offset`, ``φ(0) = 0``,
-    ``φ → −a`` as ``z → −∞`` (repulsion) and ``φ → b`` as ``z → ∞``.
+    ``φ → −b`` as ``z → −∞`` (repulsion) and ``φ → a`` as ``z → ∞``
+    (attraction), so ``a ≤ b`` makes repulsion at least as strong.
 
     Parameters
     ----------
