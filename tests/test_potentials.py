@@ -159,5 +159,19 @@ def test_bad_inputs_rejected():
         P.sigma_norm(1.0, 0.1)
     with pytest.raises(ValueError, match="trailing vector axis"):
         P.sigma_gradient(2.0, 0.1)
+    with pytest.raises(ValueError, match=r"h must lie in the open interval \(0, 1\)"):
+        P.rho_h(0.5, 1.0)
+    with pytest.raises(ValueError, match="0 < a <= b"):
+        P.phi(0.0, 3.0, 2.0)
+    with pytest.raises(ValueError, match="0 < a_L <= b_L"):
+        P.phi_alpha_L(1.0, 5.0, 3.0, 2.0)
+    with pytest.raises(ValueError, match="eps must be > 0"):
+        P.sigma_norm(np.ones(2), 0.0)
+    with pytest.raises(ValueError, match="eps must be > 0"):
+        P.sigma_gradient(np.ones(2), -1.0)
+    with pytest.raises(ValueError, match="r_alpha must be > 0"):
+        P.phi_alpha(1.0, 1.0, 0.0, 1, 1, 0.2)
+    with pytest.raises(ValueError, match="d_beta must be > 0"):
+        P.phi_beta(1.0, 0.0, 0.9)
     with pytest.raises(ValueError, match="must be a scalar"):
         P.psi_alpha(1.0, np.array([1.0, 2.0]), 3.0, 1, 1, 0.2)

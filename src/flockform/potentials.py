@@ -48,6 +48,12 @@ def _check_positive(name: str, value: ArrayLike) -> None:
         raise ValueError(f"{name} must be > 0; got {value!r}")
 
 
+def _check_ordered(lo_name: str, lo: ArrayLike, hi_name: str, hi: ArrayLike) -> None:
+    _check_positive(lo_name, lo)
+    if not np.all(np.asarray(lo, dtype=float) <= np.asarray(hi, dtype=float)):
+        raise ValueError(f"{lo_name} and {hi_name} must satisfy 0 < {lo_name} <= {hi_name} (eq. 5); got {lo!r}, {hi!r}")
+
+
 def sigma_norm(z: ArrayLike, eps: ArrayLike) -> FloatArray:
     """σ-norm of vectors, eq. 5 (last line): ``(sqrt(1 + ε‖z‖²) − 1) / ε``.
 
@@ -89,6 +95,7 @@ def sigma_norm_scalar(distance: ArrayLike, eps: ArrayLike) -> FloatArray:
     ndarray, shape (...)
     """
     s = np.asarray(distance, dtype=float)
+    _check_positive("eps", eps)
     eps = np.asarray(eps, dtype=float)
     return (np.sqrt(1.0 + eps * s * s) - 1.0) / eps
 
@@ -112,6 +119,7 @@ def sigma_gradient(z: ArrayLike, eps: ArrayLike) -> FloatArray:
     z = np.asarray(z, dtype=float)
     if z.ndim == 0:
         raise ValueError("z must have a trailing vector axis of shape (..., D)")
+    _check_positive("eps", eps)
     eps = np.asarray(eps, dtype=float)
     sq = np.einsum("...d,...d->...", z, z)
     return z / np.sqrt(1.0 + eps * sq)[..., None]
@@ -150,6 +158,7 @@ def rho_h(z: ArrayLike, h: ArrayLike) -> FloatArray:
     ndarray, shape (...), values in [0, 1]
     """
     z = np.asarray(z, dtype=float)
+    _check_open_unit("h", h)
     h = np.asarray(h, dtype=float)
     ramp = 0.5 * (1.0 + np.cos(np.pi * (z - h) / (1.0 - h)))
     out = np.where(z < h, 1.0, np.where(z <= 1.0, ramp, 0.0))
@@ -179,6 +188,7 @@ def phi(z: ArrayLike, a: ArrayLike, b: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (...)
     """
+    _check_ordered("a", a, "b", b)
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     c = sigmoid_offset(a, b)
@@ -205,6 +215,7 @@ def phi_alpha(z: ArrayLike, d_alpha: ArrayLike, r_alpha: ArrayLike, a: ArrayLike
         Zero for ``z ≥ r_α`` (the cut-off), zero at ``z = d_α``.
     """
     z = np.asarray(z, dtype=float)
+    _check_positive("r_alpha", r_alpha)
     return rho_h(z / np.asarray(r_alpha, dtype=float), h) * phi(z - d_alpha, a, b)
 
 
@@ -228,6 +239,9 @@ def phi_L(z: ArrayLike, a_L: ArrayLike, b_L: ArrayLike, d_alpha_L: ArrayLike, a_
     -------
     ndarray, shape (...)
     """
+    _check_ordered("a_L", a_L, "b_L", b_L)
+    _check_positive("d_alpha_L", d_alpha_L)
+    _check_positive("a_sigma_L", a_sigma_L)
     a_L = np.asarray(a_L, dtype=float)
     b_L = np.asarray(b_L, dtype=float)
     c_L = sigmoid_offset(a_L, b_L)
@@ -274,6 +288,7 @@ def phi_beta(z: ArrayLike, d_beta: ArrayLike, h: ArrayLike) -> FloatArray:
     ndarray, shape (...), values ≤ 0 (pure repulsion), zero for ``z ≥ d_β``.
     """
     z = np.asarray(z, dtype=float)
+    _check_positive("d_beta", d_beta)
     return rho_h(z / np.asarray(d_beta, dtype=float), h) * (sigma1(z - d_beta) - 1.0)
 
 
@@ -343,6 +358,9 @@ def psi_alpha_L(z: ArrayLike, d_alpha_L: float, a_L: float, b_L: float, a_sigma_
     ndarray, shape (...), minimum 0 at ``z = d_αL``.
     """
     z = np.asarray(z, dtype=float)
+    _check_ordered("a_L", a_L, "b_L", b_L)
+    _check_positive("d_alpha_L", d_alpha_L)
+    _check_positive("a_sigma_L", a_sigma_L)
     a_L = np.asarray(a_L, dtype=float)
     b_L = np.asarray(b_L, dtype=float)
     k = np.asarray(a_sigma_L, dtype=float) / np.asarray(d_alpha_L, dtype=float)
