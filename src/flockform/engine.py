@@ -15,7 +15,7 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "simulate", "default_terms", "INTEGRATORS"]
+__all__ = ["Supervisor", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -32,8 +32,26 @@ class Supervisor(Protocol):
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]: ...
 
 
+#: Backends of the α term: the pair backends of :mod:`flockform.pairs` and the
+#: compiled term of :mod:`flockform.fast`.
+BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
+
+
 def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
-    """The α and γ terms of eq. 4 with the single-circle leader action."""
+    """The α and γ terms of eq. 4 with the single-circle leader action.
+
+    Parameters
+    ----------
+    backend : {"dense", "kdtree", "numba"}
+        How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
+        or ``"numba"`` for the compiled :class:`flockform.fast.NumbaAlphaTerm`.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    if backend == "numba":
+        from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
+
+        return (NumbaAlphaTerm(), GammaTerm())
     return (AlphaTerm(make_backend(backend)), GammaTerm())
 
 

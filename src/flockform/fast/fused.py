@@ -1,0 +1,186 @@
+"""The whole run of the single-circle α + γ law in one compiled kernel.
+
+:func:`simulate_fused` integrates eq. 3 with the control law of eq. 4 exactly
+as :func:`flockform.engine.simulate` does with its default terms, but the time
+loop runs inside numba with batch members spread over threads (``prange``).
+It covers what the optimisers need (Sec. II-F): one circle, no obstacles, no
+failures, no supervisors. The leader is sampled once per step beforehand, so
+every :class:`flockform.leader.Reference` works.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..engine import INTEGRATORS, Integrator
+from ..formation import Formation
+from ..leader import Reference
+from ..params import BatchParams
+from ..state import State
+from ..trajectory import Trajectory
+from .kernels import alpha_member, gamma_member, member_coefficients
+
+__all__ = ["simulate_fused", "record_slots"]
+
+
+@njit(cache=False, parallel=True)
+def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
+    """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
+
+    Parameters
+    ----------
+    q0, p0 : ndarray, shape (B, N, D)
+    coeffs : ndarray, shape (B, N_COEFFS)
+    leader_q, leader_p : ndarray, shape (K + 1, D)
+        Leader position and velocity at every step time ``k dt``.
+    dt : float
+    semi_implicit : bool
+    slots : ndarray of int, shape (K + 1,)
+        Frame index of step k, or −1 when it is not recorded.
+    rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
+
+    """
+    n_batch, n, dim = q0.shape
+    n_steps = slots.shape[0] - 1
+    sensed = np.ones(n, dtype=np.bool_)
+    for b in prange(n_batch):
+        q = q0[b].copy()
+        p = p0[b].copy()
+        u = np.empty((n, dim))
+        c = coeffs[b]
+        for k in range(n_steps + 1):
+            if slots[k] >= 0:
+                rec_q[slots[k], b] = q
+                rec_p[slots[k], b] = p
+            if k == n_steps:
+                break
+            u[:] = 0.0
+            alpha_member(q, p, sensed, c, u)
+            gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            for i in range(n):
+                for d in range(dim):
+                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        p[i, d] += dt * u[i, d]
+                        q[i, d] += dt * p[i, d]
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        q[i, d] += dt * p[i, d]
+                        p[i, d] += dt * u[i, d]
+
+
+def record_slots(n_steps: int, record_every: int) -> np.ndarray:
+    """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
+
+    Every ``record_every``-th step and the last are kept, as in :func:`flockform.engine.simulate`.
+    """
+    keep = (np.arange(n_steps + 1) % record_every == 0)
+    keep[-1] = True
+    slots = np.full(n_steps + 1, -1, dtype=np.int64)
+    slots[keep] = np.arange(int(keep.sum()))
+    return slots
+
+
+def simulate_fused(
+    initial: State,
+    params: BatchParams,
+    leader: Reference,
+    *,
+    t_final: float,
+    dt: float = 0.1,
+    integrator: Integrator = "euler",
+    formation: Formation | None = None,
+    record_every: int = 1,
+) -> Trajectory:
+    """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
+
+    Equal, to round-off, to ``flockform.engine.simulate`` with the default
+    terms, no failures and no supervisors (``tests/test_fast.py``).
+
+    Parameters
+    ----------
+    initial : State
+        Initial positions and velocities, shape (B, N, D); every agent alive.
+    params : BatchParams
+        Per-member parameters, each of shape (B,).
+    leader : Reference
+        The virtual leader (dimension D), sampled at every step time ``k dt``.
+    t_final : float
+        End time in seconds; ``round(t_final / dt)`` steps are taken.
+    dt : float
+        Sampling time.
+    integrator : {"euler", "semi-implicit"}
+        As in :func:`flockform.engine.simulate`.
+    formation : Formation, optional
+        Desired geometry (fixed for the whole run); by default ``d_L`` from
+        ``params`` and N = number of agents (eq. 8).
+    record_every : int
+        Keep every k-th step (the first and last are always kept). Use
+        ``record_every >= round(t_final / dt)`` to keep only the first and last.
+
+    Returns
+    -------
+    Trajectory
+        With ``alive`` all True and no events.
+    """
+    if not isinstance(initial, State):
+        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+    B, N, D = initial.q.shape
+    if not isinstance(params, BatchParams):
+        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
+    if params.batch_size != B:
+        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
+    if leader.dim != D:
+        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0; got {dt!r}")
+    if not (np.isfinite(t_final) and t_final >= 0):
+        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+    if int(record_every) != record_every or record_every < 1:
+        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
+    if N < 2:
+        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
+    if not np.all(initial.alive):
+        raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
+    formation = formation if formation is not None else Formation(d_L=params.d_L.copy(), n_agents=np.full(B, N))
+    if formation.d_L.shape != (B,):
+        raise ValueError(f"formation must have batch size {B}; got {formation.d_L.shape[0]}")
+
+    n_steps = int(round(t_final / dt))
+    times = np.arange(n_steps + 1) * dt
+    leader_q = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    leader_p = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    slots = record_slots(n_steps, int(record_every))
+    kept = slots >= 0
+    T = int(kept.sum())
+    rec_q = np.empty((T, B, N, D))
+    rec_p = np.empty((T, B, N, D))
+    coeffs = member_coefficients(params, formation.spacing, formation.d_L)
+    _run(
+        np.ascontiguousarray(initial.q, dtype=np.float64),
+        np.ascontiguousarray(initial.p, dtype=np.float64),
+        coeffs,
+        leader_q,
+        leader_p,
+        float(dt),
+        integrator == "semi-implicit",
+        slots,
+        rec_q,
+        rec_p,
+    )
+    return Trajectory(
+        t=times[kept],
+        q=rec_q,
+        p=rec_p,
+        alive=np.ones((T, B, N), dtype=bool),
+        leader_q=leader_q[kept],
+        leader_p=leader_p[kept],
+        d_L=np.broadcast_to(formation.d_L, (T, B)).copy(),
+        spacing=np.broadcast_to(formation.spacing, (T, B)).copy(),
+        n_agents=np.broadcast_to(formation.n_agents, (T, B)).copy(),
+        params=params,
+        dt=float(dt),
+        stride=int(record_every),
+        events=[],
+    )

@@ -1,0 +1,41 @@
+"""The α term of eq. 4 as a compiled, batch-parallel control term."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..control import StepContext
+from .kernels import alpha_member, member_coefficients
+
+__all__ = ["NumbaAlphaTerm"]
+
+
+@njit(cache=False, parallel=True)
+def _alpha_batch(q, p, sensed, coeffs):
+    """α accelerations of every member, shape ``(B, N, D)`` (eq. 4, first two sums)."""
+    out = np.zeros(q.shape)
+    for b in prange(q.shape[0]):
+        alpha_member(q[b], p[b], sensed[b], coeffs[b], out[b])
+    return out
+
+
+@dataclass(frozen=True)
+class NumbaAlphaTerm:
+    """Drop-in :class:`flockform.control.AlphaTerm` computed by a compiled loop over (b, i, j).
+
+    Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
+    sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
+    formation's current spacing (eq. 8). Members run in parallel threads.
+    """
+
+    name = "numba"
+
+    def __call__(self, ctx: StepContext) -> np.ndarray:
+        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L)
+        q = np.ascontiguousarray(ctx.q, dtype=np.float64)
+        p = np.ascontiguousarray(ctx.p, dtype=np.float64)
+        sensed = np.ascontiguousarray(ctx.sensed, dtype=np.bool_)
+        return _alpha_batch(q, p, sensed, coeffs)
