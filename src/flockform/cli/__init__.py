@@ -1,5 +1,6 @@
 """Command-line interface of flockform (typer). Each command group is a module."""
 
 from .app import app, entry, main
+from . import reproduce as _reproduce  # noqa: F401,E402  (registers `flockform reproduce`)
 
 __all__ = ["app", "entry", "main"]

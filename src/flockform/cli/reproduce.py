@@ -1,0 +1,47 @@
+"""``flockform reproduce``: re-run every experiment of the paper into one HTML report."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .app import BadInput, app
+
+
+@app.command()
+def reproduce(
+    quick: bool = typer.Option(False, "--quick", help="One seed and few optimiser iterations (under 10 minutes on 2 cores)."),
+    out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output directory for report.html, results.json and figures/."),
+    only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this experiment (repeatable); see --list."),
+    list_: bool = typer.Option(False, "--list", help="List the experiments and whether this build can run them, then exit."),
+) -> None:
+    """Run the paper's experiments and write a self-contained report (report.html)."""
+    from ..report import experiment_names, get_experiment
+    from ..report import reproduce as run_reproduce
+
+    if list_:
+        for e in map(get_experiment, experiment_names()):
+            reason = e.unavailable()
+            typer.echo(f"{e.name:24s} {e.paper_ref:18s} {'ok' if reason is None else 'not available: ' + reason}")
+        return
+    unknown = [n for n in only or [] if n not in experiment_names()]
+    if unknown:
+        raise BadInput(f"--only: unknown experiment(s) {', '.join(unknown)}; choose from: {', '.join(experiment_names())}")
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out: {out} exists and is not a directory")
+    summary = run_reproduce(
+        out,
+        quick=quick,
+        only=only or None,
+        command=shlex.join(["flockform", *sys.argv[1:]]) if sys.argv[0].endswith("flockform") else None,
+        log=lambda msg: typer.echo(msg, err=True),
+    )
+    typer.echo(f"report: {summary.report}")
+    typer.echo(f"{'quick' if quick else 'full'} run took {summary.total_seconds:.1f} s")
+    if summary.failed:
+        typer.echo(f"failed experiments: {', '.join(summary.failed)}", err=True)
+        raise typer.Exit(1)

@@ -1,0 +1,144 @@
+"""The self-contained HTML report: figures as base64 PNG, tables, claims, viewers.
+
+The page loads nothing from the network: styles and the player script are
+inlined, images are data URIs and trajectory data sits in
+``<script type="application/json">`` blocks.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from dataclasses import dataclass
+from html import escape
+from typing import Any, Sequence
+
+from .model import Claim, Experiment, ExperimentResult, Table
+from .viewer import report_stylesheet, viewer_script
+
+__all__ = ["ExperimentOutcome", "render_report"]
+
+
+@dataclass(frozen=True)
+class ExperimentOutcome:
+    """One experiment as it ended in this build.
+
+    Attributes
+    ----------
+    experiment : Experiment
+    status : {"ok", "unavailable", "error"}
+    result : ExperimentResult or None
+        Set when ``status == "ok"``.
+    reason : str
+        Why it is unavailable, or the error message.
+    seconds : float
+        Wall time of the run.
+    """
+
+    experiment: Experiment
+    status: str
+    result: ExperimentResult | None = None
+    reason: str = ""
+    seconds: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.status not in ("ok", "unavailable", "error"):
+            raise ValueError(f"status must be 'ok', 'unavailable' or 'error'; got {self.status!r}")
+
+
+def _table(table: Table) -> str:
+    head = "".join(f"<th>{escape(c)}</th>" for c in table.columns)
+    body = "".join("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in row) + "</tr>" for row in table.rows)
+    note = f"<p class='meta'>{escape(table.note)}</p>" if table.note else ""
+    return f"<h4>{escape(table.title)}</h4><table><tr>{head}</tr>{body}</table>{note}"
+
+
+def _claims(claims: Sequence[Claim]) -> str:
+    rows = "".join(
+        f"<tr><td>{escape(c.text)}</td><td>{escape(c.paper)}</td><td>{escape(c.ours)}</td>"
+        f"<td class='{'held' if c.held else 'not-held'}'>{'held' if c.held else 'not held'}</td>"
+        f"<td class='meta'>{escape(c.criterion)}</td></tr>"
+        for c in claims
+    )
+    return ("<h4>Claims</h4><table class='claims'><tr><th>Claim of the paper</th><th>Paper</th><th>Ours</th>"
+            f"<th>Result</th><th>Criterion</th></tr>{rows}</table>")
+
+
+def _doc_href(doc: str, docs_root: str | None) -> str:
+    return doc if docs_root is None else f"{docs_root.rstrip('/')}/{doc}"
+
+
+def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
+    exp = out.experiment
+    parts = [f"<section id='{escape(exp.name)}'><h2>{escape(exp.paper_ref)}: {escape(exp.title)}</h2>"]
+    if out.status == "unavailable":
+        parts.append(f"<p class='unavailable'>Not available in this build: {escape(out.reason)}.</p></section>")
+        return "".join(parts)
+    if out.status == "error":
+        parts.append(f"<p class='unavailable'>This experiment failed: {escape(out.reason)}</p></section>")
+        return "".join(parts)
+    res = out.result
+    assert res is not None
+    parts.append(f"<p class='meta'>ran in {out.seconds:.1f} s</p>")
+    for fig in res.figures:
+        data = base64.b64encode(fig.png).decode("ascii")
+        parts.append(f"<figure><img alt='{escape(fig.name)}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{escape(fig.caption)} (file figures/{escape(exp.name)}/{escape(fig.name)}.png)</figcaption></figure>")
+    parts.extend(_table(t) for t in res.tables)
+    if res.claims:
+        parts.append(_claims(res.claims))
+    if res.readings:
+        items = "".join(f"<li>{escape(r.text)} <a href='{escape(_doc_href(r.doc, docs_root))}'>{escape(r.doc)}</a></li>" for r in res.readings)
+        parts.append(f"<h4>Readings of the paper</h4><ul>{items}</ul>")
+    for k, v in enumerate(res.viewers):
+        pid = f"ff-data-{index}-{k}"
+        payload = json.dumps(v.payload, separators=(",", ":")).replace("</", "<\\/")
+        parts.append(f"<h4>Viewer: {escape(v.title)}</h4><div class='ff-viewer' data-payload='{pid}'></div>"
+                     f"<script type='application/json' id='{pid}'>{payload}</script>")
+    parts.append("</section>")
+    return "".join(parts)
+
+
+def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
+    rows = []
+    for o in outcomes:
+        if o.status == "ok" and o.result is not None:
+            n_held = sum(c.held for c in o.result.claims)
+            status = f"{n_held} of {len(o.result.claims)} claims held"
+        elif o.status == "unavailable":
+            status = "not available in this build"
+        else:
+            status = "failed"
+        rows.append(f"<tr><td><a href='#{escape(o.experiment.name)}'>{escape(o.experiment.paper_ref)}</a></td>"
+                    f"<td>{escape(o.experiment.title)}</td><td>{escape(status)}</td><td>{o.seconds:.1f}</td></tr>")
+    return ("<table><tr><th>Paper</th><th>Experiment</th><th>Outcome</th><th>Time [s]</th></tr>" + "".join(rows) + "</table>")
+
+
+def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_root: str | None = None) -> str:
+    """The whole report as one HTML string.
+
+    Parameters
+    ----------
+    outcomes : sequence of ExperimentOutcome
+        In report order.
+    meta : dict
+        Shown in the header: at least ``version``, ``mode``, ``command``, ``started``,
+        ``total_seconds``; any further keys are listed too.
+    docs_root : str, optional
+        Prefix that turns a reading's ``docs/…`` path into a link (e.g. the relative
+        path from the report to the repository); ``None`` links the bare path.
+    """
+    meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>" for k, v in meta.items())
+    body = "".join(_section(o, i, docs_root) for i, o in enumerate(outcomes))
+    return (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta http-equiv='Content-Security-Policy' content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"
+        "<title>flockform: reproduction of Seyed Sajadi &amp; Atrianfar</title>"
+        f"<style>{report_stylesheet()}</style></head><body>"
+        "<h1>Reproduction report: dynamic circular formation with obstacle avoidance and size scaling (a flocking approach)</h1>"
+        "<p>Every experiment of the paper, re-run with flockform and set beside the paper's numbers. "
+        "A claim is <span class='held'>held</span> when our measurement meets the stated criterion, else "
+        "<span class='not-held'>not held</span>.</p>"
+        f"<table class='meta'>{meta_rows}</table><h2>Summary</h2>{_summary(outcomes)}{body}"
+        f"<script>{viewer_script()}</script></body></html>"
+    )

@@ -1,0 +1,177 @@
+"""Run every registered paper experiment and write the report directory.
+
+Output layout (``out``)::
+
+    report.html                  self-contained report
+    results.json                 claims, tables, provenance (configs, seeds, version)
+    figures/<experiment>/<name>.png / .pdf
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .. import __version__
+from . import experiments  # noqa: F401  (registers the experiments)
+from .html import ExperimentOutcome, render_report
+from .model import Budget
+from .registry import experiment_names, get_experiment
+
+__all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce", "write_atomic"]
+
+#: ``--quick``: one seed (each scenario's own), few optimiser iterations.
+QUICK = Budget(seeds=None, optimiser_iterations=20)
+#: The full run: five seeds per scenario, the paper's 500 optimiser iterations.
+FULL = Budget(seeds=(1, 2, 3, 4, 5), optimiser_iterations=500)
+
+
+@dataclass(frozen=True)
+class ReproduceSummary:
+    """What :func:`reproduce` wrote and how long it took."""
+
+    out: Path
+    report: Path
+    outcomes: tuple[ExperimentOutcome, ...]
+    total_seconds: float
+
+    @property
+    def failed(self) -> list[str]:
+        """Names of experiments that raised."""
+        return [o.experiment.name for o in self.outcomes if o.status == "error"]
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def _docs_root(out: Path) -> str | None:
+    """Relative path from ``out`` to the source checkout holding ``docs/``, if there is one."""
+    repo = Path(__file__).resolve().parents[3]
+    if not (repo / "docs").is_dir():
+        return None
+    return os.path.relpath(repo, out.resolve())
+
+
+def _run_one(name: str, budget: Budget, log: Callable[[str], None]) -> ExperimentOutcome:
+    exp = get_experiment(name)
+    reason = exp.unavailable()
+    if reason is not None:
+        log(f"{exp.paper_ref} {exp.name}: not available in this build ({reason})")
+        return ExperimentOutcome(exp, "unavailable", reason=reason)
+    log(f"{exp.paper_ref} {exp.name}: running")
+    start = time.perf_counter()
+    try:
+        result = exp.run(budget)
+    except Exception as err:  # noqa: BLE001 - one failed experiment is reported, the others still run
+        seconds = time.perf_counter() - start
+        log(f"{exp.paper_ref} {exp.name}: FAILED after {seconds:.1f} s: {type(err).__name__}: {err}")
+        return ExperimentOutcome(exp, "error", reason=f"{type(err).__name__}: {err}", seconds=seconds)
+    seconds = time.perf_counter() - start
+    held = sum(c.held for c in result.claims)
+    log(f"{exp.paper_ref} {exp.name}: {held}/{len(result.claims)} claims held ({seconds:.1f} s)")
+    return ExperimentOutcome(exp, "ok", result=result, seconds=seconds)
+
+
+def _results_json(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any]) -> bytes:
+    items = []
+    for o in outcomes:
+        entry: dict[str, Any] = {"name": o.experiment.name, "title": o.experiment.title, "paper_ref": o.experiment.paper_ref,
+                                 "status": o.status, "reason": o.reason, "seconds": o.seconds}
+        if o.result is not None:
+            entry |= {
+                "claims": [asdict(c) for c in o.result.claims],
+                "tables": [asdict(t) for t in o.result.tables],
+                "readings": [asdict(r) for r in o.result.readings],
+                "figures": [f"figures/{o.experiment.name}/{f.name}.png" for f in o.result.figures],
+                "records": o.result.records,
+            }
+        items.append(entry)
+    return json.dumps({"meta": meta, "experiments": items}, indent=1, default=float).encode("utf-8")
+
+
+def reproduce(
+    out: str | Path,
+    quick: bool = False,
+    only: Sequence[str] | None = None,
+    budget: Budget | None = None,
+    command: str | None = None,
+    log: Callable[[str], None] = lambda msg: None,
+) -> ReproduceSummary:
+    """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output directory (created).
+    quick : bool
+        Use :data:`QUICK` instead of :data:`FULL`.
+    only : sequence of str, optional
+        Names of the experiments to run (default: all, in report order).
+    budget : Budget, optional
+        Overrides the budget chosen by ``quick`` (tests use short runs).
+    command : str, optional
+        Command line recorded in the report.
+    log : callable
+        Receives one progress line per experiment.
+
+    Returns
+    -------
+    ReproduceSummary
+    """
+    names = experiment_names() if only is None else list(only)
+    for n in names:
+        get_experiment(n)
+    chosen = budget if budget is not None else (QUICK if quick else FULL)
+    out = Path(out)
+    started = datetime.now(timezone.utc)
+    t0 = time.perf_counter()
+    outcomes = tuple(_run_one(n, chosen, log) for n in names)
+    for o in outcomes:
+        for fig in o.result.figures if o.result is not None else ():
+            write_atomic(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
+            if fig.pdf is not None:
+                write_atomic(out / "figures" / o.experiment.name / f"{fig.name}.pdf", fig.pdf)
+    total = time.perf_counter() - t0
+    meta = {
+        "version": __version__,
+        "git_commit": _git_commit(),
+        "mode": "custom" if budget is not None else ("quick" if quick else "full"),
+        "budget": asdict(chosen),
+        "command": command or " ".join(sys.argv),
+        "started": started.isoformat(timespec="seconds"),
+        "total_seconds": round(total, 1),
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+    }
+    write_atomic(out / "results.json", _results_json(outcomes, meta))
+    html = render_report(outcomes, meta, docs_root=_docs_root(out))
+    report = out / "report.html"
+    write_atomic(report, html.encode("utf-8"))
+    return ReproduceSummary(out=out, report=report, outcomes=outcomes, total_seconds=total)

@@ -1,0 +1,78 @@
+"""The report in real headless Chromium (Debian's ``chromium`` package).
+
+Skipped, with the reason, when Chromium is not installed
+(``apt-get install -y chromium``). Checks: the page loads without console
+errors, every viewer plays (its frame index advances) and its slider moves the
+frame, and a screenshot is written.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from cdp_client import Browser, find_chromium
+from flockform.report import Budget, reproduce
+
+CHROMIUM = find_chromium()
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not found (/usr/bin/chromium); install it with `apt-get install -y chromium`")
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    summary = reproduce(out, budget=Budget(time_scale=0.25), only=["action-functions", "polygon-failures"])
+    with Browser(CHROMIUM) as browser:
+        browser.open_page()
+        browser.navigate(summary.report.resolve().as_uri())
+        yield browser, out
+
+
+def test_loads_without_console_errors(page):
+    browser, _ = page
+    assert browser.evaluate("document.querySelectorAll('section').length") == 2
+    assert browser.evaluate("window.flockformViewers.length") >= 1
+    assert browser.console_errors() == []
+
+
+def test_each_viewer_plays(page):
+    browser, _ = page
+    n = browser.evaluate("window.flockformViewers.length")
+    for i in range(n):
+        browser.evaluate(f"(() => {{ const v = window.flockformViewers[{i}]; v.pause(); v.setFrame(0); v.speed = 16; "
+                         f"v.root.querySelector('.ff-play').click(); }})()")
+        frame = browser.evaluate(f"new Promise(r => setTimeout(() => r(window.flockformViewers[{i}].frame), 700))")
+        assert frame > 0, f"viewer {i} did not advance"
+        assert browser.evaluate(f"window.flockformViewers[{i}].playing") in (True, False)
+        browser.evaluate(f"window.flockformViewers[{i}].root.querySelector('.ff-play').click()")
+        assert browser.evaluate(f"window.flockformViewers[{i}].playing") is False
+    assert browser.console_errors() == []
+
+
+def test_slider_moves_the_frame(page):
+    browser, _ = page
+    n = browser.evaluate("window.flockformViewers.length")
+    for i in range(n):
+        target = browser.evaluate(f"Math.floor(window.flockformViewers[{i}].nFrames / 2)")
+        moved = browser.evaluate(
+            f"(() => {{ const v = window.flockformViewers[{i}]; const s = v.root.querySelector('.ff-slider'); "
+            f"s.value = {target}; s.dispatchEvent(new Event('input')); return [v.frame, Number(v.root.dataset.frame)]; }})()"
+        )
+        assert moved == [target, target]
+    assert browser.console_errors() == []
+
+
+def test_layer_toggles_redraw_without_errors(page):
+    browser, _ = page
+    toggled = browser.evaluate(
+        "(() => { let n = 0; document.querySelectorAll('.ff-toggles input').forEach(b => { b.click(); b.click(); n++; }); return n; })()"
+    )
+    assert toggled >= 4
+    assert browser.console_errors() == []
+
+
+def test_screenshot_is_written(page):
+    browser, out = page
+    shot = out / "screenshot.png"
+    browser.screenshot(shot)
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert shot.stat().st_size > 10_000
