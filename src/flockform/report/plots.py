@@ -7,6 +7,7 @@ into PNG and PDF bytes.
 from __future__ import annotations
 
 import io
+from typing import Callable, Sequence
 
 import matplotlib
 
@@ -18,11 +19,14 @@ from matplotlib.figure import Figure as MplFigure  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from ..geometry import interaction_range  # noqa: E402
-from ..metrics import adjacent_distances, leader_distances  # noqa: E402
+from ..metrics import adjacent_distances, leader_distances, pairwise_distances  # noqa: E402
 from ..trajectory import Trajectory  # noqa: E402
 from .model import Figure  # noqa: E402
 
-__all__ = ["new_figure", "render", "formation_snapshot", "adjacent_distance_panel", "leader_distance_panel", "frame_at"]
+__all__ = [
+    "new_figure", "render", "formation_snapshot", "adjacent_distance_panel", "leader_distance_panel",
+    "min_distance_panel", "frame_at", "paper_layout",
+]
 
 
 def new_figure(width: float, height: float) -> MplFigure:
@@ -44,8 +48,15 @@ def frame_at(traj: Trajectory, time_s: float) -> int:
     return int(max(np.searchsorted(traj.t, time_s + 1e-9, side="right") - 1, 0))
 
 
-def formation_snapshot(ax: Axes, traj: Trajectory, frame: int, b: int = 0, trail: int = 80) -> None:
-    """Agents of member ``b`` at ``frame``: trails, α-edges (distance < κ d), the desired circle, failed agents (×)."""
+def formation_snapshot(ax: Axes, traj: Trajectory, frame: int, b: int = 0, trail: int = 80, obstacles: Sequence[dict] = ()) -> None:
+    """Agents of member ``b`` at ``frame``: trails, α-edges (distance < κ d), the desired circle, failed agents (×).
+
+    ``obstacles`` are static circles ``{"x", "y", "R", "range"}`` (filled, with the
+    interaction range dashed).
+    """
+    for o in obstacles:
+        ax.add_patch(Circle((o["x"], o["y"]), o["R"], color="0.55"))
+        ax.add_patch(Circle((o["x"], o["y"]), o["range"], fill=False, ls=":", color="0.55"))
     q = traj.q[:, b, :, :2]
     alive = traj.alive[frame, b]
     lead = traj.leader_q[:, :2]
@@ -90,3 +101,53 @@ def leader_distance_panel(ax: Axes, traj: Trajectory, b: int = 0) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance to the leader")
     ax.legend(fontsize=7)
+
+
+def min_distance_panel(ax: Axes, traj: Trajectory, b: int = 0, reference: float | None = None) -> None:
+    """Smallest distance between two alive agents of member ``b`` at each frame (optionally a reference line)."""
+    dmin = pairwise_distances(traj.q[:, b], traj.alive[:, b]).min(axis=(-2, -1))
+    ax.plot(traj.t, dmin, lw=1.0)
+    if reference is not None:
+        ax.axhline(reference, color="tab:red", ls=":", lw=1.0, label=f"paper: {reference:g}")
+        ax.legend(fontsize=7)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("smallest inter-agent distance")
+
+
+def paper_layout(
+    traj: Trajectory,
+    snapshot_times: Sequence[float],
+    wide: Sequence[tuple[str, Callable[[Axes], None]]],
+    name: str,
+    caption: str,
+    obstacles: Sequence[dict] = (),
+) -> Figure:
+    """The two-row layout of the paper's Figs. 7–10: four snapshots on top; the rest of the snapshots
+    and the ``wide`` panels ``(title, draw(ax))`` share the bottom row. Panels are lettered (a), (b), …
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A batch of one (``traj.member(b)``).
+    snapshot_times : sequence of float
+        4 or 5 times [s]; each shows the last frame at or before it.
+    """
+    n_snap = len(snapshot_times)
+    if not 4 <= n_snap <= 5 or not wide:
+        raise ValueError(f"paper_layout needs 4 or 5 snapshots and at least one wide panel; got {n_snap} and {len(wide)}")
+    fig = new_figure(12.0, 6.0)
+    cols = 24
+    grid = fig.add_gridspec(2, cols)
+    letters = iter("abcdefghij")
+    for k, time_s in enumerate(snapshot_times):
+        cell = grid[0, 6 * k : 6 * k + 6] if k < 4 else grid[1, 0:6]
+        ax = fig.add_subplot(cell)
+        formation_snapshot(ax, traj, frame_at(traj, time_s), obstacles=obstacles)
+        ax.set_title(f"({next(letters)}) " + ax.get_title(), fontsize=9)
+    start = 6 if n_snap == 5 else 0
+    width = (cols - start) // len(wide)
+    for k, (title, draw) in enumerate(wide):
+        ax = fig.add_subplot(grid[1, start + k * width : start + (k + 1) * width])
+        draw(ax)
+        ax.set_title(f"({next(letters)}) {title}", fontsize=9)
+    return render(fig, name, caption)

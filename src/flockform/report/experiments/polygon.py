@@ -7,7 +7,7 @@ import numpy as np
 from ...geometry import polygon_spacing
 from ...runner import reformation_report
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
-from ..plots import adjacent_distance_panel, formation_snapshot, frame_at, new_figure, render
+from ..plots import adjacent_distance_panel, paper_layout
 from ..registry import experiment
 from ..runs import run_for_report, run_record
 from ..viewer import viewer_payload
@@ -27,29 +27,21 @@ _READINGS = (
 def _fig7(traj):
     """Fig. 7 layout: snapshots (a)–(e), adjacent distances (f), desired distance d(t) (g)."""
     fail_times = sorted(e["time_s"] for e in traj.events if e["kind"] == "fail")
-    pick = [traj.t[0]]
-    for k in (0, 2, 4):
-        if k < len(fail_times):
-            pick.append(fail_times[k] - traj.dt)
-    pick.append(traj.t[-1])
-    fig = new_figure(12.0, 6.0)
-    grid = fig.add_gridspec(2, 8)
-    for k, time_s in enumerate(pick[:5]):
-        ax = fig.add_subplot(grid[0, 2 * k : 2 * k + 2] if k < 4 else grid[1, 0:2])
-        formation_snapshot(ax, traj, frame_at(traj, time_s))
-        ax.set_title(f"({'abcde'[k]}) " + ax.get_title(), fontsize=9)
-    ax_f = fig.add_subplot(grid[1, 2:5])
-    adjacent_distance_panel(ax_f, traj)
-    ax_f.set_title("(f) distances between adjacent agents", fontsize=9)
-    ax_g = fig.add_subplot(grid[1, 5:8])
-    ax_g.step(traj.t, traj.spacing[:, 0], where="post", color="k")
-    for t in fail_times:
-        ax_g.axvline(t, color="tab:red", lw=0.6, ls=":")
-    ax_g.set_xlabel("t [s]")
-    ax_g.set_ylabel("desired distance d(t), eq. 8")
-    ax_g.set_title("(g) desired distance, updated at each failure", fontsize=9)
-    return render(fig, "fig7-polygon-failures", "Fig. 7: eight agents, five failures, moving leader from 20 s. "
-                  "(a)–(e) snapshots (× = failed agent), (f) adjacent distances vs d(t), (g) d(t) of eq. 8.")
+    times = [traj.t[0]] + [fail_times[k] - traj.dt for k in (0, 2, 4) if k < len(fail_times)] + [traj.t[-1]]
+
+    def desired(ax):
+        ax.step(traj.t, traj.spacing[:, 0], where="post", color="k")
+        for t in fail_times:
+            ax.axvline(t, color="tab:red", lw=0.6, ls=":")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("desired distance d(t), eq. 8")
+
+    wide = [("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, traj)),
+            ("desired distance, updated at each failure", desired)]
+    if len(times) < 5:  # a run shorter than the failures: evenly spaced snapshots
+        times = list(np.linspace(traj.t[0], traj.t[-1], 5))
+    return paper_layout(traj, times, wide, "fig7-polygon-failures", "Fig. 7: eight agents, five failures, moving leader from 20 s. "
+                        "(a)–(e) snapshots (× = failed agent), (f) adjacent distances vs d(t), (g) d(t) of eq. 8.")
 
 
 def _phase_claims(phases_by_seed: list[list[dict]], d_L: float) -> list[Claim]:
