@@ -26,7 +26,7 @@ def reproduce(
     if list_:
         for e in map(get_experiment, experiment_names()):
             reason = e.unavailable()
-            typer.echo(f"{e.name:24s} {e.paper_ref:18s} {'ok' if reason is None else 'not available: ' + reason}")
+            typer.echo(f"{e.name:28s} {e.paper_ref:18s} {'ok' if reason is None else 'not available: ' + reason}")
         return
     unknown = [n for n in only or [] if n not in experiment_names()]
     if unknown:

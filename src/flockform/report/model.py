@@ -151,6 +151,8 @@ class Experiment:
     unavailable : callable
         ``unavailable() -> str | None``: why this build cannot run it (a feature
         not merged yet), or ``None`` when it can.
+    order : float
+        Position in the report.
     """
 
     name: str
@@ -158,3 +160,4 @@ class Experiment:
     paper_ref: str
     run: Callable[[Budget], ExperimentResult]
     unavailable: Callable[[], str | None]
+    order: float = 100.0

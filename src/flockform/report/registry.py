@@ -41,6 +41,7 @@ def experiment(
     paper_ref: str,
     scenarios: tuple[str, ...] = (),
     modules: tuple[str, ...] = (),
+    order: float = 100.0,
 ) -> Callable[[Callable[[Budget], ExperimentResult]], Callable[[Budget], ExperimentResult]]:
     """Register ``run(budget) -> ExperimentResult`` as a report experiment.
 
@@ -53,6 +54,8 @@ def experiment(
         Built-in scenarios the experiment needs.
     modules : tuple of str
         Dotted modules the experiment needs (features merged from other branches).
+    order : float
+        Position in the report (the paper's figure number fits); ties keep registration order.
     """
     if not _NAME.match(name):
         raise ValueError(f"experiment name must match [a-z0-9-]+; got {name!r}")
@@ -66,7 +69,8 @@ def experiment(
         return None if not lost else "this build lacks " + ", ".join(lost)
 
     def register(run: Callable[[Budget], ExperimentResult]) -> Callable[[Budget], ExperimentResult]:
-        EXPERIMENTS.append(Experiment(name=name, title=title, paper_ref=paper_ref, run=run, unavailable=unavailable))
+        EXPERIMENTS.append(Experiment(name=name, title=title, paper_ref=paper_ref, run=run, unavailable=unavailable, order=order))
+        EXPERIMENTS.sort(key=lambda e: e.order)
         return run
 
     return register

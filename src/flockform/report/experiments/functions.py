@@ -34,7 +34,7 @@ def _slope_at(x: np.ndarray, y: np.ndarray, x0: float) -> float:
     return float((y[k + 1] - y[k - 1]) / (x[k + 1] - x[k - 1]))
 
 
-@experiment("action-functions", "Action and potential functions", "Figs. 1, 2")
+@experiment("action-functions", "Action and potential functions", "Figs. 1, 2", order=1)
 def action_functions(budget: Budget) -> ExperimentResult:
     """Figs. 1 (φ_α with and without cut-off, d = 5) and 2 (leader φ_αL and ψ_αL, d_L = 5)."""
     sp = ShapeParams()

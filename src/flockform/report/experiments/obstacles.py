@@ -72,7 +72,7 @@ def _snapshot_times(traj, n: int) -> list[float]:
 
 
 @experiment("obstacles-moving-leader", "Obstacle avoidance with a moving leader", "Fig. 8, Table 2",
-            scenarios=("obstacles-moving-leader",))
+            scenarios=("obstacles-moving-leader",), order=8)
 def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
     """Fig. 8: ten agents follow the leader through the obstacle field; smallest distance between agents ≈ 2."""
     res = run_for_report("obstacles-moving-leader", budget)
@@ -101,7 +101,7 @@ def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
 
 
 @experiment("obstacles-stationary-leader", "Obstacle avoidance with a stationary leader", "Fig. 9, Table 2",
-            scenarios=("obstacles-stationary-leader",))
+            scenarios=("obstacles-stationary-leader",), order=9)
 def obstacles_stationary_leader(budget: Budget) -> ExperimentResult:
     """Fig. 9: the agents start beyond the obstacles and pass them to reach the stationary leader."""
     res = run_for_report("obstacles-stationary-leader", budget)
@@ -158,7 +158,7 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
     ]
 
 
-@experiment("size-scaling", "Size scaling of the formation", "Fig. 10, Table 2", scenarios=("size-scaling",))
+@experiment("size-scaling", "Size scaling of the formation", "Fig. 10, Table 2", scenarios=("size-scaling",), order=10)
 def size_scaling(budget: Budget) -> ExperimentResult:
     """Fig. 10: N = 12 expands (×2) at an obstacle as large as the formation, shrinks (×½) between side obstacles."""
     res = run_for_report("size-scaling", budget)

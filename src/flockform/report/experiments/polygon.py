@@ -70,7 +70,7 @@ def _phase_claims(phases_by_seed: list[list[dict]], d_L: float) -> list[Claim]:
     return claims
 
 
-@experiment("polygon-failures", "Polygon formation with failed agents", "Fig. 7", scenarios=("polygon-failures",))
+@experiment("polygon-failures", "Polygon formation with failed agents", "Fig. 7", scenarios=("polygon-failures",), order=7)
 def polygon_failures(budget: Budget) -> ExperimentResult:
     """Sec. III-B: the polygon re-forms at the eq. 8 spacing after each of five failures (N = 8 … 3)."""
     res = run_for_report("polygon-failures", budget)

@@ -38,7 +38,7 @@ _READINGS = (
 
 
 @experiment("piecewise-functions", "Piecewise leader action and potential for five circles", "Fig. 4",
-            modules=("flockform.multicircle",))
+            modules=("flockform.multicircle",), order=4)
 def piecewise_functions(budget: Budget) -> ExperimentResult:
     """Fig. 4: eq. 9 with radii 5, 10, 15, 20, 25 and cut-offs at κ = 1.2 times the first four radii."""
     from ...multicircle import phi_alpha_L_piecewise, psi_alpha_L_piecewise
@@ -143,7 +143,7 @@ def _table3(runs) -> tuple[Table, Table]:
 
 
 @experiment("multi-circle", "Multi-circle formations", "Fig. 11, Table 3",
-            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_metrics"))
+            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_metrics"), order=11)
 def multi_circle(budget: Budget) -> ExperimentResult:
     """Sec. III-D: four rings around the leader for 3, 5 and 6 agents on the first ring."""
     runs = {s: _run_shape(s, budget) for s in SHAPES}
