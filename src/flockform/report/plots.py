@@ -89,7 +89,7 @@ def adjacent_distance_panel(ax: Axes, traj: Trajectory, b: int = 0) -> None:
     ax.plot(traj.t, adj, lw=0.8)
     ax.plot(traj.t, traj.spacing[:, b], color="k", lw=1.5, ls="--", label="desired d(t), eq. 8")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("distance between adjacent agents")
+    ax.set_ylabel("adjacent distance")
     ax.legend(fontsize=7)
 
 
@@ -99,7 +99,7 @@ def leader_distance_panel(ax: Axes, traj: Trajectory, b: int = 0) -> None:
     ax.plot(traj.t, dl, lw=0.8)
     ax.plot(traj.t, traj.d_L[:, b], color="k", lw=1.5, ls="--", label="desired d_L(t)")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("distance to the leader")
+    ax.set_ylabel("distance to leader")
     ax.legend(fontsize=7)
 
 
@@ -111,7 +111,7 @@ def min_distance_panel(ax: Axes, traj: Trajectory, b: int = 0, reference: float 
         ax.axhline(reference, color="tab:red", ls=":", lw=1.0, label=f"paper: {reference:g}")
         ax.legend(fontsize=7)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("smallest inter-agent distance")
+    ax.set_ylabel("smallest distance")
 
 
 def paper_layout(
@@ -136,18 +136,17 @@ def paper_layout(
     if not 4 <= n_snap <= 5 or not wide:
         raise ValueError(f"paper_layout needs 4 or 5 snapshots and at least one wide panel; got {n_snap} and {len(wide)}")
     fig = new_figure(12.0, 6.0)
-    cols = 24
-    grid = fig.add_gridspec(2, cols)
+    top, bottom = fig.subfigures(2, 1)
     letters = iter("abcdefghij")
-    for k, time_s in enumerate(snapshot_times):
-        cell = grid[0, 6 * k : 6 * k + 6] if k < 4 else grid[1, 0:6]
-        ax = fig.add_subplot(cell)
+    snap_axes = list(top.subplots(1, 4))
+    ratios = ([2.0] if n_snap == 5 else []) + [(6.0 if n_snap == 5 else 8.0) / len(wide)] * len(wide)
+    low = list(np.atleast_1d(bottom.subplots(1, len(ratios), width_ratios=ratios)))
+    if n_snap == 5:
+        snap_axes.append(low.pop(0))
+    for ax, time_s in zip(snap_axes, snapshot_times):
         formation_snapshot(ax, traj, frame_at(traj, time_s), obstacles=obstacles)
         ax.set_title(f"({next(letters)}) " + ax.get_title(), fontsize=9)
-    start = 6 if n_snap == 5 else 0
-    width = (cols - start) // len(wide)
-    for k, (title, draw) in enumerate(wide):
-        ax = fig.add_subplot(grid[1, start + k * width : start + (k + 1) * width])
+    for ax, (title, draw) in zip(low, wide):
         draw(ax)
         ax.set_title(f"({next(letters)}) {title}", fontsize=9)
     return render(fig, name, caption)

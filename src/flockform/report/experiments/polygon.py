@@ -33,8 +33,9 @@ def _fig7(traj):
         ax.step(traj.t, traj.spacing[:, 0], where="post", color="k")
         for t in fail_times:
             ax.axvline(t, color="tab:red", lw=0.6, ls=":")
+        ax.set_ylim(0.0, 1.1 * float(traj.spacing.max()))
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("desired distance d(t), eq. 8")
+        ax.set_ylabel("d(t), eq. 8")
 
     wide = [("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, traj)),
             ("desired distance, updated at each failure", desired)]
