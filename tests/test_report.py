@@ -204,3 +204,18 @@ def test_cli_reproduce_list(capsys):
     assert main(["reproduce", "--list"]) == 0
     out = capsys.readouterr().out
     assert all(name in out for name in experiment_names())
+
+
+def test_every_reading_links_to_an_anchor_of_the_docs():
+    import re
+    from pathlib import Path
+
+    import flockform.report.experiments as pkg
+
+    root = Path(__file__).resolve().parents[1]
+    sources = "".join(p.read_text(encoding="utf-8") for p in Path(pkg.__file__).parent.glob("*.py"))
+    links = set(re.findall(r'"(docs/[a-z0-9_.-]+\.md)#([a-z0-9-]+)"', sources))
+    assert len(links) >= 10
+    for page, anchor in links:
+        text = (root / page).read_text(encoding="utf-8")
+        assert f'<a id="{anchor}"></a>' in text, f"{page}#{anchor} has no anchor"

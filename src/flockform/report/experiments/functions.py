@@ -24,7 +24,7 @@ _X_AXIS = Reading(
 _SLOPE = Reading(
     "Fig. 1b's 'action function without cut-off' is φ(‖·‖σ − d_α) of eq. 5 without ρ_h; "
     "Assumption 2's reduced slope is that of the leader action φ_αL at its zero.",
-    "docs/report.md#figs-1-2-axis",
+    "docs/report.md#fig-1b-slope",
 )
 
 

@@ -27,9 +27,9 @@ _GAINS = ("c1_alpha", "c2_alpha", "c1_beta", "c2_beta", "c1_gamma", "c2_gamma")
 
 _READINGS = (
     Reading("β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: d′ = 0.6 d, "
-            "r′ = 1.2 d′, h_β = 0.9 (Olfati-Saber's values).", "docs/obstacles.md"),
-    Reading("The paper gives no obstacle positions; the layouts are designed so that each behaviour happens.", "docs/obstacles.md"),
-    Reading("b_{i,k} of eq. 5 uses d_β (Olfati-Saber), not d_α as printed.", "docs/obstacles.md"),
+            "r′ = 1.2 d′, h_β = 0.9 (Olfati-Saber's values).", "docs/report.md#beta-agents"),
+    Reading("The paper gives no obstacle positions; the layouts are designed so that each behaviour happens.", "docs/report.md#obstacle-layouts"),
+    Reading("b_{i,k} of eq. 5 uses d_β (Olfati-Saber), not d_α as printed.", "docs/report.md#b-ik"),
 )
 
 
@@ -184,5 +184,5 @@ def size_scaling(budget: Budget) -> ExperimentResult:
                             viewers=(Viewer(f"size-scaling, seed {res.seeds[0]}", viewer_payload(traj, 0, obstacles=circles)),),
                             readings=_READINGS + (Reading("Size-scaling rule: trigger when ≥ N/4 agents have b_ik > 0 for 3 steps; "
                                                           "expand if each is an α-neighbour of another, else shrink; hold 20 s.",
-                                                          "docs/obstacles.md"),),
+                                                          "docs/report.md#size-scaling-rule"),),
                             records=run_record(res))

@@ -18,9 +18,9 @@ from ..registry import experiment
 
 _READINGS = (
     Reading("Eq. 15 is evaluated at the final time only, with the N shortest pairwise distances as the adjacent ones: the "
-            "paper's costs (1.6–35) are far too small for a sum over every step.", "docs/model.md#metrics--flockformmetrics"),
+            "paper's costs (1.6–35) are far too small for a sum over every step.", "docs/report.md#fitness"),
     Reading("Scenario 4 optimises c1α, c2α, c1γ, c2γ with the others fixed at the values of scenarios 2 and 3; the table's "
-            "parameter counts for scenarios 2 and 3 (8, 7) are swapped against the text (7, 8).", "docs/optimize.md"),
+            "parameter counts for scenarios 2 and 3 (8, 7) are swapped against the text (7, 8).", "docs/report.md#table-1-scenarios"),
 )
 
 

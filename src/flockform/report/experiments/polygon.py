@@ -14,13 +14,13 @@ from ..viewer import viewer_payload
 
 _READINGS = (
     Reading("A failed agent is removed from the formation (it no longer acts as a neighbour); failures are detected at once "
-            "and N in eq. 8 is updated (Assumption 3).", "docs/model.md#failures-assumption-3--flockformfailures"),
+            "and N in eq. 8 is updated (Assumption 3).", "docs/report.md#failures"),
     Reading("The paper gives no failure times: five are drawn per seed, uniformly in [25, 100] s, at least 12 s apart.",
-            "docs/model.md#the-papers-first-scenario-sec-iii-b-fig-7"),
+            "docs/report.md#failure-times"),
     Reading("'The polygon formation is formed' is read as: every alive agent within 2 % of d_L from the leader and every "
-            "angular gap within 5 % of d(t).", "docs/model.md#metrics--flockformmetrics"),
+            "angular gap within 5 % of d(t).", "docs/report.md#formed"),
     Reading("Semi-implicit Euler at dt = 0.1 s (explicit Euler leaves a bounded ~3 % chatter with these gains).",
-            "docs/model.md#integration-design-11--flockformenginesimulate"),
+            "docs/report.md#integration"),
 )
 
 

@@ -29,11 +29,11 @@ _T3_COLUMNS = ("", "c1α", "c2α", "c1γ", "c2γ", "d", "κ", "d_L2", "d_L3", "d
 
 _READINGS = (
     Reading("Each ring's radius follows from eq. 8 at the common spacing d; cut-offs r_Li = d_Li cos(π/N_i) + (√3/2) d − d_ε "
-            "(eqs. 11–12).", "docs/multicircle.md"),
+            "(eqs. 11–12).", "docs/report.md#ring-geometry"),
     Reading("Table 3's SW column is read as steps of dt = 0.1 s (SW = 110 → ts = 11 s); read as seconds, the fourth ring "
-            "would never switch on within T = 200 s.", "docs/multicircle.md"),
+            "would never switch on within T = 200 s.", "docs/report.md#switching-steps"),
     Reading("The 'minimum adjacent distance' is the smallest distance between angular neighbours on the same ring, over all "
-            "frames, relative to d.", "docs/multicircle.md"),
+            "frames, relative to d.", "docs/report.md#min-adjacent"),
 )
 
 
