@@ -18,7 +18,7 @@ from flockform.report.experiments.polygon import polygon_failures
 from flockform.report.model import Claim, Table
 from flockform.report.viewer import frame_indices
 
-SHORT = Budget(time_scale=0.2)
+SHORT = Budget(time_scale=0.2, optimiser_iterations=1, optimiser_population=4, jobs=1)
 
 
 class _Links(HTMLParser):
@@ -75,7 +75,8 @@ def test_table_rejects_ragged_rows():
 
 @pytest.mark.parametrize("kwargs, match", [({"time_scale": 0.0}, "time_scale"), ({"time_scale": 1.5}, "time_scale"),
                                            ({"optimiser_iterations": 0}, "optimiser_iterations"), ({"seeds": ()}, "seeds"),
-                                           ({"seeds": (-1,)}, "seeds")])
+                                           ({"seeds": (-1,)}, "seeds"), ({"jobs": 0}, "jobs"),
+                                           ({"optimiser_population": 1}, "optimiser_population")])
 def test_budget_rejects_bad_values(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Budget(**kwargs)
@@ -149,7 +150,7 @@ def test_report_lists_every_registered_experiment_and_writes_figures(small_repor
     assert meta["version"] and meta["budget"]["time_scale"] == 0.2
     poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
     assert poly["records"]["seeds"] == [1] and poly["records"]["config"]["name"] == "polygon-failures"
-    assert "docs/model.md" in html and "ff-viewer" in html
+    assert "docs/report.md#failures" in html and "ff-viewer" in html
     assert not list(out.rglob("*.tmp"))
 
 

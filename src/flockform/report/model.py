@@ -22,16 +22,27 @@ class Budget:
         ``None`` uses each scenario's own seed only.
     optimiser_iterations : int
         Iterations of each optimiser run (the paper: 500).
+    optimiser_population : int or None
+        Population of each optimiser run; ``None`` keeps the scenario's (the paper: 30).
     time_scale : float
-        Fraction of each scenario's simulated duration to run, in (0, 1]. 1 is the
-        paper's duration; tests use less (claims may then not hold).
+        Fraction of each simulated duration to run (scenarios and the optimiser's
+        T = 50 s), in (0, 1]. 1 is the paper's duration; tests use less (claims may
+        then not hold).
+    jobs : int
+        Local processes for independent runs (the twelve optimiser runs).
     """
 
     seeds: tuple[int, ...] | None = None
     optimiser_iterations: int = 500
+    optimiser_population: int | None = None
     time_scale: float = 1.0
+    jobs: int = 2
 
     def __post_init__(self) -> None:
+        if self.jobs < 1:
+            raise ValueError(f"jobs must be >= 1; got {self.jobs}")
+        if self.optimiser_population is not None and self.optimiser_population < 2:
+            raise ValueError(f"optimiser_population must be >= 2; got {self.optimiser_population}")
         if not 0.0 < self.time_scale <= 1.0:
             raise ValueError(f"time_scale must be in (0, 1]; got {self.time_scale}")
         if self.optimiser_iterations < 1:

@@ -44,10 +44,14 @@ def _convergence(results: list[dict]):
 def table_1(budget: Budget) -> ExperimentResult:
     """The twelve optimiser runs (GWO, PSO, GA × scenarios 1–4), optimiser seed 0, beside the paper's Table 1."""
     from ...optimize.table1 import PAPER_TABLE1, run_tasks, table1_specs
+    from ...scenarios import get_config
 
-    specs = table1_specs(seed=0, iterations=budget.optimiser_iterations)
+    overrides = None
+    if budget.time_scale < 1.0:
+        overrides = {"simulation.t_final": get_config("optimize-1").simulation.t_final * budget.time_scale}
+    specs = table1_specs(seed=0, iterations=budget.optimiser_iterations, population=budget.optimiser_population, overrides=overrides)
     with tempfile.TemporaryDirectory(prefix="ff-table1-") as tmp:
-        results = run_tasks(specs, tmp, jobs=max(1, min(2, os.cpu_count() or 1)))
+        results = run_tasks(specs, tmp, jobs=max(1, min(budget.jobs, os.cpu_count() or 1)))
     rows, costs = [], {}
     for r in results:
         sc = int(str(r["scenario"]).rsplit("-", 1)[-1])
@@ -59,8 +63,8 @@ def table_1(budget: Budget) -> ExperimentResult:
     best = min(costs, key=costs.get)
     table = Table("Table 1: cost of the best parameters, paper vs ours",
                   ("Algorithm", "Scenario", "# params (paper)", "# params", "Cost (paper)", "Cost", "Held-out success", "Iterations"),
-                  tuple(rows), note=f"Optimiser seed 0, population {results[0]['population']}, {budget.optimiser_iterations} iterations "
-                  f"(the paper: 30 × 500); fitness rule: {results[0]['fitness_rule']}.")
+                  tuple(rows), note=f"Optimiser seed 0, population {results[0]['population']}, {budget.optimiser_iterations} iterations, "
+                  f"T = {specs[0].scenario.simulation.t_final:g} s (the paper: 30 × 500, T = 50 s); fitness rule: {results[0]['fitness_rule']}.")
     claim = Claim("The lowest cost is obtained by the GWO algorithm, scenario 4.", "GWO, scenario 4 (1.61788)",
                   f"{best[0].upper()}, scenario {best[1]} ({costs[best]:.4g})", best == ("gwo", 4), "our lowest of the twelve costs is GWO scenario 4")
     records = {"runs": [{k: v for k, v in r.items() if k != "history"} | {"history": r.get("history")} for r in results]}
