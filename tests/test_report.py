@@ -18,7 +18,7 @@ from flockform.report.experiments.polygon import polygon_failures
 from flockform.report.model import Claim, Table
 from flockform.report.viewer import frame_indices
 
-SHORT = Budget(time_scale=0.2, optimiser_iterations=1, optimiser_population=4, jobs=1)
+SHORT = Budget(time_scale=0.2, optimiser_iterations=1, optimiser_population=4, jobs=1, optimiser_kernel="numpy")
 
 
 class _Links(HTMLParser):

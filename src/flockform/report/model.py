@@ -30,6 +30,9 @@ class Budget:
         then not hold).
     jobs : int
         Local processes for independent runs (the twelve optimiser runs).
+    optimiser_kernel : str
+        Simulation kernel of the optimiser (``"auto"``, ``"numpy"``, ``"fused"``); tiny
+        runs use ``"numpy"`` to skip the compiled kernel's one-off compilation.
     """
 
     seeds: tuple[int, ...] | None = None
@@ -37,6 +40,7 @@ class Budget:
     optimiser_population: int | None = None
     time_scale: float = 1.0
     jobs: int = 2
+    optimiser_kernel: str = "auto"
 
     def __post_init__(self) -> None:
         if self.jobs < 1:

@@ -49,7 +49,8 @@ def table_1(budget: Budget) -> ExperimentResult:
     overrides = None
     if budget.time_scale < 1.0:
         overrides = {"simulation.t_final": get_config("optimize-1").simulation.t_final * budget.time_scale}
-    specs = table1_specs(seed=0, iterations=budget.optimiser_iterations, population=budget.optimiser_population, overrides=overrides)
+    specs = table1_specs(seed=0, iterations=budget.optimiser_iterations, population=budget.optimiser_population,
+                         overrides=overrides, kernel=budget.optimiser_kernel)
     with tempfile.TemporaryDirectory(prefix="ff-table1-") as tmp:
         results = run_tasks(specs, tmp, jobs=max(1, min(budget.jobs, os.cpu_count() or 1)))
     rows, costs = [], {}
