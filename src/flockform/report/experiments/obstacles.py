@@ -32,6 +32,9 @@ _READINGS = (
     Reading("b_{i,k} of eq. 5 uses d_β (Olfati-Saber), not d_α as printed.", "docs/report.md#b-ik"),
 )
 
+_SCALING_RULE = Reading("Size-scaling rule: trigger when ≥ N/4 agents have b_ik > 0 for 3 steps; expand if each is an "
+                        "α-neighbour of another, else shrink; hold 20 s.", "docs/report.md#size-scaling-rule")
+
 
 def static_circles(cfg) -> list[dict]:
     """Static circular obstacles of a config as ``{"x", "y", "R", "range"}``.
@@ -71,17 +74,28 @@ def _snapshot_times(traj, n: int) -> list[float]:
     return list(np.linspace(traj.t[0], traj.t[-1], n))
 
 
+def _run(name: str, budget: Budget):
+    """The scenario's run, its static circles and its first member."""
+    res = run_for_report(name, budget)
+    return res, static_circles(res.config), res.trajectory.member(0)
+
+
+def _result(res, circles, fig, claims, readings=_READINGS) -> ExperimentResult:
+    """Figure, claims, the Table 2 row, one viewer (first seed) and the run's provenance."""
+    viewer = Viewer(f"{res.config.name}, seed {res.seeds[0]}", viewer_payload(res.trajectory, 0, obstacles=circles))
+    return ExperimentResult(figures=(fig,), claims=tuple(claims), tables=(_table2(res.config),), viewers=(viewer,),
+                            readings=readings, records=run_record(res))
+
+
 @experiment("obstacles-moving-leader", "Obstacle avoidance with a moving leader", "Fig. 8, Table 2",
             scenarios=("obstacles-moving-leader",), order=8)
 def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
     """Fig. 8: ten agents follow the leader through the obstacle field; smallest distance between agents ≈ 2."""
-    res = run_for_report("obstacles-moving-leader", budget)
-    cfg, traj = res.config, res.trajectory
-    circles = static_circles(cfg)
-    moving = traj.t >= cfg.leader.t0 - 1e-9
+    res, circles, member = _run("obstacles-moving-leader", budget)
+    traj = res.trajectory
+    moving = traj.t >= res.config.leader.t0 - 1e-9
     after = pairwise_distances(traj.q[moving], traj.alive[moving]).min(axis=(0, 2, 3)) if moving.any() else np.array([np.nan])
     smallest = float(np.min(after))
-    member = traj.member(0)
     fig = paper_layout(member, _snapshot_times(member, 5),
                        [("distances to the leader", lambda ax: leader_distance_panel(ax, member)),
                         ("smallest distance between agents", lambda ax: min_distance_panel(ax, member, reference=2.0))],
@@ -95,19 +109,14 @@ def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
         Claim("…so the agents do not collide with each other.", "no collision", f"smallest distance {smallest:.3f}", smallest > 0.0,
               "smallest distance > 0"),
     )
-    return ExperimentResult(figures=(fig,), claims=claims, tables=(_table2(cfg),),
-                            viewers=(Viewer(f"obstacles-moving-leader, seed {res.seeds[0]}", viewer_payload(traj, 0, obstacles=circles)),),
-                            readings=_READINGS, records=run_record(res))
+    return _result(res, circles, fig, claims)
 
 
 @experiment("obstacles-stationary-leader", "Obstacle avoidance with a stationary leader", "Fig. 9, Table 2",
             scenarios=("obstacles-stationary-leader",), order=9)
 def obstacles_stationary_leader(budget: Budget) -> ExperimentResult:
     """Fig. 9: the agents start beyond the obstacles and pass them to reach the stationary leader."""
-    res = run_for_report("obstacles-stationary-leader", budget)
-    cfg, traj = res.config, res.trajectory
-    circles = static_circles(cfg)
-    member = traj.member(0)
+    res, circles, member = _run("obstacles-stationary-leader", budget)
     fig = paper_layout(member, _snapshot_times(member, 4),
                        [("distances to the leader", lambda ax: leader_distance_panel(ax, member)),
                         ("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, member))],
@@ -115,9 +124,7 @@ def obstacles_stationary_leader(budget: Budget) -> ExperimentResult:
                        obstacles=circles)
     claims = (_clearance_claim(res.metrics),
               _formed_claim("The agents reach the leader after passing through the obstacles and form the polygon.", res.metrics))
-    return ExperimentResult(figures=(fig,), claims=claims, tables=(_table2(cfg),),
-                            viewers=(Viewer(f"obstacles-stationary-leader, seed {res.seeds[0]}", viewer_payload(traj, 0, obstacles=circles)),),
-                            readings=_READINGS, records=run_record(res))
+    return _result(res, circles, fig, claims)
 
 
 def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[Claim]:
@@ -161,10 +168,8 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
 @experiment("size-scaling", "Size scaling of the formation", "Fig. 10, Table 2", scenarios=("size-scaling",), order=10)
 def size_scaling(budget: Budget) -> ExperimentResult:
     """Fig. 10: N = 12 expands (×2) at an obstacle as large as the formation, shrinks (×½) between side obstacles."""
-    res = run_for_report("size-scaling", budget)
-    cfg, traj = res.config, res.trajectory
-    circles = static_circles(cfg)
-    member = traj.member(0)
+    res, circles, member = _run("size-scaling", budget)
+    cfg = res.config
     events = [e for e in member.events if e["kind"] in ("expand", "shrink", "restore")]
 
     def radius(ax):
@@ -180,9 +185,5 @@ def size_scaling(budget: Budget) -> ExperimentResult:
                         ("distances to the leader", lambda ax: leader_distance_panel(ax, member))],
                        "fig10-size-scaling", "Fig. 10: size scaling, N = 12, d = 2.5882.", obstacles=circles)
     claims = [_clearance_claim(res.metrics)] + _scaling_claims(res.metrics, cfg.shape.d_L, cfg.scaling.hold_s)
-    return ExperimentResult(figures=(fig,), claims=tuple(claims), tables=(_table2(cfg),),
-                            viewers=(Viewer(f"size-scaling, seed {res.seeds[0]}", viewer_payload(traj, 0, obstacles=circles)),),
-                            readings=_READINGS + (Reading("Size-scaling rule: trigger when ≥ N/4 agents have b_ik > 0 for 3 steps; "
-                                                          "expand if each is an α-neighbour of another, else shrink; hold 20 s.",
-                                                          "docs/report.md#size-scaling-rule"),),
-                            records=run_record(res))
+    return _result(res, circles, fig, claims,
+                   readings=_READINGS + (_SCALING_RULE,))
