@@ -11,16 +11,20 @@ from __future__ import annotations
 import pytest
 
 from cdp_client import Browser, find_chromium
-from flockform.report import Budget, reproduce
+from flockform.report import Budget, experiment_names, reproduce
 
 CHROMIUM = find_chromium()
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Chromium not found (/usr/bin/chromium); install it with `apt-get install -y chromium`")
 
 
+#: Every experiment with a viewer: all but the optimiser's Table 1 (no trajectories, the slowest).
+WITH_VIEWERS = [n for n in experiment_names() if n != "table-1"]
+
+
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    summary = reproduce(out, budget=Budget(time_scale=0.25), only=["action-functions", "polygon-failures"])
+    summary = reproduce(out, budget=Budget(time_scale=0.1), only=WITH_VIEWERS)
     with Browser(CHROMIUM) as browser:
         browser.open_page()
         browser.navigate(summary.report.resolve().as_uri())
@@ -29,8 +33,9 @@ def page(tmp_path_factory):
 
 def test_loads_without_console_errors(page):
     browser, _ = page
-    assert browser.evaluate("document.querySelectorAll('section').length") == 2
-    assert browser.evaluate("window.flockformViewers.length") >= 1
+    assert browser.evaluate("document.querySelectorAll('section').length") == len(WITH_VIEWERS)
+    n_viewers = browser.evaluate("document.querySelectorAll('.ff-viewer').length")
+    assert n_viewers >= 1 and browser.evaluate("window.flockformViewers.length") == n_viewers
     assert browser.console_errors() == []
 
 
@@ -66,7 +71,7 @@ def test_layer_toggles_redraw_without_errors(page):
     toggled = browser.evaluate(
         "(() => { let n = 0; document.querySelectorAll('.ff-toggles input').forEach(b => { b.click(); b.click(); n++; }); return n; })()"
     )
-    assert toggled >= 4
+    assert toggled >= 4 * browser.evaluate("window.flockformViewers.length")
     assert browser.console_errors() == []
 
 
