@@ -19,12 +19,15 @@ from .formation import Formation
 from .geometry import interaction_range, polygon_spacing
 from .leader import Stationary, StationaryThenConstant, Waypoints
 from .runner import ScenarioResult, reformation_report, run_scenario
+from .io import Run, load_run
 from .params import BatchParams, ControllerParams, Gains, ShapeParams
 from .state import State
 from .trajectory import Trajectory
 
 __all__ = [
     "__version__",
+    "Run",
+    "load_run",
     "ScenarioResult",
     "reformation_report",
     "run_scenario",

@@ -150,14 +150,32 @@ class ScenarioConfig(BaseModel):
         return ControllerParams(gains=self.gains, shape=self.shape)
 
 
+def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:
+    """The model holding the last key of ``loc`` and that key's field info (None if unknown)."""
+    model: type[BaseModel] | None = ScenarioConfig
+    for part in loc[:-1]:
+        info = model.model_fields.get(str(part)) if model else None
+        ann = info.annotation if info else None
+        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+    info = model.model_fields.get(str(loc[-1])) if model and loc else None
+    return model, info
+
+
 def format_validation_error(err: ValidationError, source: str = "config") -> str:
-    """One line per problem: ``source: key.path: message``."""
+    """One line per problem: ``source: key.path: message (allowed: …)``.
+
+    An unknown key lists the keys allowed in its table; a bad value repeats
+    the value given and the field's description (which states its range).
+    """
     lines = []
     for e in err.errors():
         loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
         msg = e["msg"].removeprefix("Value error, ")
+        model, info = _model_at(tuple(e["loc"]))
         if e["type"] == "extra_forbidden":
-            msg = "unknown key"
+            msg = "unknown key" + (f"; allowed keys: {', '.join(model.model_fields)}" if model else "")
+        elif info is not None and e["type"] not in ("value_error", "assertion_error"):
+            msg += f"; got {e['input']!r}" + (f" ({info.description})" if info.description else "")
         lines.append(f"{source}: {loc}: {msg}")
     return "; ".join(lines)
 

@@ -1,5 +1,6 @@
 """Command-line interface of flockform (typer). Each command group is a module."""
 
 from .app import app, entry, main
+from . import run as _run  # noqa: F401  (registers run, scenarios, config, animate, plot-functions)
 
 __all__ = ["app", "entry", "main"]

@@ -28,7 +28,7 @@ class BadInput(Exception):
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 2 bad input, 1 internal error)."""
     try:
-        app(args=argv, standalone_mode=False)
+        app(args=argv, standalone_mode=False, obj={"argv": ["flockform", *(sys.argv[1:] if argv is None else argv)]})
     except (ConfigError, BadInput, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         return 2

@@ -1,0 +1,220 @@
+"""The ``run``, ``scenarios``, ``config``, ``animate`` and ``plot-functions`` commands."""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+from ..config import ScenarioConfig
+from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
+from ..scenarios import resolve_config, scenario_data, scenario_names
+from .app import BadInput, app
+from .progress import DelayedProgress
+
+__all__ = ["parse_set", "parse_seeds", "resolve_run"]
+
+_ANIMATION_FORMATS = ("mp4", "gif")
+
+
+def _toml_value(text: str) -> Any:
+    """``text`` read as a TOML value (``7``, ``[1, 0]``, ``"euler"``), or as a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_set(items: list[str] | None) -> dict[str, Any]:
+    """Parse ``--set key=value`` items into dotted-key overrides; values are TOML literals."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        parts = key.split(".")
+        if not sep or not key or not all(p.strip() for p in parts):
+            raise BadInput(f"--set {item!r}: expected key=value with a dotted key, e.g. gains.c1_alpha=7")
+        out[key] = _toml_value(value.strip())
+    return out
+
+
+def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
+    """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded)."""
+    out = [int(s) for s in seed or []]
+    if seeds is not None:
+        lo, sep, hi = seeds.partition(":")
+        try:
+            a, b = int(lo), int(hi)
+        except ValueError:
+            raise BadInput(f"--seeds {seeds!r}: expected a range A:B of integers, e.g. 0:10") from None
+        if not sep or not 0 <= a < b:
+            raise BadInput(f"--seeds {seeds!r}: expected A:B with 0 <= A < B")
+        out += list(range(a, b))
+    if any(s < 0 for s in out):
+        raise BadInput(f"--seed must be >= 0; got {[s for s in out if s < 0]}")
+    if len(set(out)) != len(out):
+        raise BadInput(f"seeds must be distinct; got {out}")
+    return out
+
+
+def resolve_run(scenario: str, sets: list[str] | None, seed: list[int] | None = None, seeds: str | None = None) -> tuple[ScenarioConfig, list[int]]:
+    """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed."""
+    overrides = parse_set(sets)
+    chosen = parse_seeds(seed, seeds)
+    if chosen:
+        overrides["seed"] = chosen[0]
+    cfg = resolve_config(scenario, overrides)
+    return cfg, chosen or [cfg.seed]
+
+
+def _default_out(cfg: ScenarioConfig) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{cfg.name}-{stamp}"
+
+
+def _animation_name(fmt: str, seed: int, several: bool) -> str:
+    return f"animation_seed{seed}.{fmt}" if several else f"animation.{fmt}"
+
+
+def _write_animations(out: Path, run_traj, cfg: ScenarioConfig, seeds: list[int], formats: list[str], fps: int, max_frames: int) -> list[Path]:
+    from ..animation import write_animation
+
+    paths = []
+    for b, s in enumerate(seeds):
+        for fmt in formats:
+            path = out / _animation_name(fmt, s, len(seeds) > 1)
+            with DelayedProgress(f"animation {path.name}") as bar:
+                paths.append(write_animation(path, run_traj, cfg, member=b, fps=fps, max_frames=max_frames, progress=bar))
+    return paths
+
+
+def _check_formats(formats: list[str] | None) -> list[str]:
+    chosen = formats or ["mp4"]
+    bad = [f for f in chosen if f not in _ANIMATION_FORMATS]
+    if bad:
+        raise BadInput(f"--format must be one of {list(_ANIMATION_FORMATS)}; got {bad[0]!r}")
+    return list(dict.fromkeys(chosen))
+
+
+def _summary_line(m: dict) -> str:
+    ttf = "never" if m["time_to_form_s"] is None else f"{m['time_to_form_s']:.1f} s"
+    return (
+        f"seed {m['seed']}: formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
+        f"leader_err={m['final_leader_distance_max_error']:.3g} spacing_err={m['final_spacing_max_error']:.3g} "
+        f"fitness_eq15={m['fitness_eq15']:.4g} min_dist={m['min_inter_agent_distance']:.3g}"
+    )
+
+
+SET_HELP = "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 --set leader.velocity=[1,0]."
+
+
+@app.command()
+def run(
+    ctx: typer.Context,
+    scenario: str = typer.Argument(..., help="Built-in scenario name (see `flockform scenarios`) or path to a TOML file."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run directory (default runs/<name>-<UTC time>)."),
+    seed: Optional[list[int]] = typer.Option(None, "--seed", help="Seed (repeatable: one batch member per seed). Default: the config's seed."),
+    seeds: Optional[str] = typer.Option(None, "--seeds", help="A range of seeds A:B (A included, B excluded), added to --seed."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
+    no_figures: bool = typer.Option(False, "--no-figures", help="Do not draw the figures."),
+    animate: bool = typer.Option(False, "--animate", help="Also write the animation (see --format)."),
+    formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format for --animate: mp4 (default) or gif; repeatable."),
+) -> None:
+    """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
+    from ..plots import write_figures
+    from ..runner import reformation_report, run_scenario
+
+    cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
+    anim_formats = _check_formats(formats) if animate else []
+    out = out or _default_out(cfg)
+    argv = (ctx.obj or {}).get("argv", sys.argv)
+    meta = begin_run(out, cfg, seed_list, argv)
+    with DelayedProgress(f"{cfg.name} ({len(seed_list)} seed{'s' if len(seed_list) > 1 else ''})") as bar:
+        result = run_scenario(cfg, seeds=seed_list, progress=bar)
+    metrics = [m | {"reformation_report": reformation_report(result.trajectory, b)} for b, m in enumerate(result.metrics)]
+    save_results(out, cfg, result.trajectory, seed_list, metrics)
+    files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
+    if not no_figures:
+        files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
+    if anim_formats:
+        files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats, fps=20, max_frames=300)
+    complete_run(out, meta, files)
+    for m in metrics:
+        typer.echo(_summary_line(m))
+    typer.echo(f"run directory: {out}")
+
+
+@app.command()
+def scenarios() -> None:
+    """List the built-in scenarios, one per line with its description."""
+    names = scenario_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        description = str(scenario_data(name).get("description", "")).strip()
+        typer.echo(f"{name:<{width}}  {description}")
+
+
+@app.command()
+def config(
+    scenario: str = typer.Argument(..., help="Built-in scenario name or path to a TOML file."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed to put in the config."),
+) -> None:
+    """Print the fully resolved configuration as TOML."""
+    cfg, _ = resolve_run(scenario, set_, None if seed is None else [seed])
+    typer.echo(config_to_toml(cfg), nl=False)
+
+
+@app.command("animate")
+def animate_cmd(
+    run_dir: Path = typer.Argument(..., help="A run directory written by `flockform run`."),
+    formats: Optional[list[str]] = typer.Option(None, "--format", help="mp4 (default) or gif; repeatable."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Which seed of a several-seed run (default: all)."),
+    fps: int = typer.Option(20, "--fps", min=1, max=60, help="Frames per second, 1-60."),
+    max_frames: int = typer.Option(300, "--max-frames", min=2, help="At most this many frames, evenly spaced in time."),
+) -> None:
+    """Write the animation of a finished run into its directory."""
+    chosen = _check_formats(formats)
+    try:
+        run_data = load_run(run_dir)
+    except FileNotFoundError as err:
+        raise BadInput(str(err)) from None
+    seeds = run_data.seeds
+    if seed is not None and seed not in seeds:
+        raise BadInput(f"--seed {seed}: not in this run; its seeds are {seeds}")
+    members = [(b, s) for b, s in enumerate(seeds) if seed is None or s == seed]
+    from ..animation import write_animation
+
+    paths = []
+    for b, s in members:
+        for fmt in chosen:
+            path = run_dir / _animation_name(fmt, s, len(seeds) > 1)
+            with DelayedProgress(f"animation {path.name}") as bar:
+                paths.append(write_animation(path, run_data.trajectory, run_data.config, member=b, fps=fps, max_frames=max_frames, progress=bar))
+    if run_data.meta:
+        record_files(run_dir, run_data.meta, paths)
+    for p in paths:
+        typer.echo(str(p))
+
+
+@app.command("plot-functions")
+def plot_functions(
+    out: Path = typer.Option(Path("runs/functions"), "--out", "-o", help="Folder for fig1_action and fig2_leader (PNG and PDF)."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Take the shape parameters from this scenario (default: the paper's values)."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
+    d: float = typer.Option(5.0, "--d", help="Desired inter-agent distance d of Fig. 1, > 0."),
+) -> None:
+    """Draw the action and potential functions (the paper's Figs. 1 and 2), with and without cut-off."""
+    from ..plots.functions import write_function_figures
+
+    cfg, _ = resolve_run(scenario or "polygon-failures", set_) if (scenario or set_) else (None, None)
+    shape = cfg.shape if cfg is not None else None
+    d_L = cfg.shape.d_L if cfg is not None else 5.0
+    if not d > 0:
+        raise BadInput(f"--d must be > 0; got {d}")
+    for p in write_function_figures(out, shape, d=d, d_L=d_L):
+        typer.echo(str(p))

@@ -1,0 +1,106 @@
+"""Figures of a run, as a small extensible API.
+
+Every figure is an *axes function* ``draw(ax, scene)`` (see :class:`Scene`:
+a one-member trajectory and its config), registered by name in
+:data:`FIGURES`. :func:`write_figures` draws each registered figure for each
+seed and saves PNG and PDF atomically. A feature adds a figure with
+:func:`register_figure` and adds things to every plan view (trajectories,
+final formation, animation frames) with :func:`flockform.plots.scene.register_layer`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from matplotlib.axes import Axes
+
+from ..config import ScenarioConfig
+from ..trajectory import Trajectory
+from .base import new_figure, save_figure
+from .distances import plot_leader_distances, plot_rmse, plot_spacing
+from .formation import plot_final_formation, plot_trajectories
+from .functions import write_function_figures
+from .scene import SCENE_LAYERS, Layer, Scene, draw_scene, register_layer
+
+__all__ = [
+    "FigureSpec",
+    "FIGURES",
+    "register_figure",
+    "write_figures",
+    "Scene",
+    "Layer",
+    "SCENE_LAYERS",
+    "register_layer",
+    "draw_scene",
+    "plot_trajectories",
+    "plot_final_formation",
+    "plot_leader_distances",
+    "plot_spacing",
+    "plot_rmse",
+    "write_function_figures",
+]
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """A figure of a run: ``draw(ax, scene)`` on one axes of ``size`` inches."""
+
+    draw: Callable[[Axes, Scene], None]
+    size: tuple[float, float] = (6.4, 4.8)
+
+
+#: Figures written by :func:`write_figures`, by file stem.
+FIGURES: dict[str, FigureSpec] = {
+    "trajectories": FigureSpec(plot_trajectories, (9.0, 5.0)),
+    "leader_distances": FigureSpec(plot_leader_distances),
+    "spacing": FigureSpec(plot_spacing),
+    "rmse": FigureSpec(plot_rmse),
+    "final_formation": FigureSpec(plot_final_formation, (6.0, 6.0)),
+}
+
+
+def register_figure(name: str, draw: Callable[[Axes, Scene], None], size: tuple[float, float] = (6.4, 4.8)) -> None:
+    """Add (or replace) figure ``name`` in :data:`FIGURES`."""
+    if not name or "/" in name:
+        raise ValueError(f"figure name must be a non-empty file stem; got {name!r}")
+    FIGURES[name] = FigureSpec(draw, size)
+
+
+def write_figures(
+    out: str | Path,
+    traj: Trajectory,
+    config: ScenarioConfig | None = None,
+    seeds: Sequence[int] | None = None,
+    formats: Sequence[str] = ("png", "pdf"),
+    names: Sequence[str] | None = None,
+) -> list[Path]:
+    """Draw the registered figures of every batch member into folder ``out``.
+
+    With one member the files are ``out/<name>.<fmt>``; with several,
+    ``out/<name>_seed<seed>.<fmt>``.
+
+    Returns
+    -------
+    list of Path
+        Every file written.
+    """
+    seeds = list(range(traj.batch_size)) if seeds is None else list(seeds)
+    if len(seeds) != traj.batch_size:
+        raise ValueError(f"seeds must have one entry per member (B={traj.batch_size}); got {len(seeds)}")
+    chosen = list(FIGURES) if names is None else list(names)
+    unknown = [n for n in chosen if n not in FIGURES]
+    if unknown:
+        raise ValueError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
+    out = Path(out)
+    paths: list[Path] = []
+    for b, seed in enumerate(seeds):
+        scene = Scene.of(traj, config, member=b, seed=seed)
+        suffix = "" if traj.batch_size == 1 else f"_seed{seed}"
+        for name in chosen:
+            spec = FIGURES[name]
+            fig, ax = new_figure(spec.size)
+            spec.draw(ax, scene)
+            paths += save_figure(fig, out / f"{name}{suffix}", formats)
+    return paths
