@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(err.code or 0)
     except Exception as err:  # noqa: BLE001 - the CLI reports internal errors in one line
         if getattr(err, "exit_code", None) is not None and type(err).__name__ in {"UsageError", "BadParameter", "NoSuchOption", "MissingParameter"}:
-            typer.echo(f"error: {err}", err=True)
+            typer.echo(f"error: {err.format_message() if hasattr(err, 'format_message') else err}", err=True)
             return 2
         typer.echo(f"internal error: {type(err).__name__}: {err}", err=True)
         return 1
