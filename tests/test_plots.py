@@ -1,0 +1,156 @@
+"""Figures and animation: valid non-empty files, the extension API, α-edges, leader-following views."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+from PIL import Image
+
+from flockform import run_scenario
+from flockform.animation import follow_views, frame_indices, render_frames, write_animation
+from flockform.params import BatchParams, ControllerParams, ShapeParams
+from flockform.plots import FIGURES, SCENE_LAYERS, Layer, Scene, register_figure, register_layer, write_figures
+from flockform.plots.scene import alpha_edges, draw_scene
+from flockform.trajectory import Trajectory
+
+PNG = b"\x89PNG\r\n\x1a\n"
+SHORT_MOVING = {
+    "simulation.t_final": 3.0,
+    "leader.t0": 0.5,
+    "leader.velocity": [2.0, 1.0],
+    "failures.count": 2,
+    "failures.window": [0.5, 2.5],
+    "failures.min_separation": 0.5,
+}
+
+
+@pytest.fixture(scope="module")
+def result():
+    return run_scenario("polygon-failures", overrides=SHORT_MOVING)
+
+
+def test_every_figure_is_a_valid_png_and_pdf(tmp_path, result):
+    paths = write_figures(tmp_path, result.trajectory, result.config, result.seeds)
+    assert {p.name for p in paths} == {f"{n}.{ext}" for n in FIGURES for ext in ("png", "pdf")}
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == PNG if p.suffix == ".png" else data[:5] == b"%PDF-"
+        assert data.rstrip().endswith(b"%%EOF") if p.suffix == ".pdf" else len(data) > 5000
+    with Image.open(tmp_path / "trajectories.png") as im:
+        im.verify()
+    assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
+
+
+def test_unknown_figure_name_is_rejected(tmp_path, result):
+    with pytest.raises(ValueError, match="unknown figure"):
+        write_figures(tmp_path, result.trajectory, names=["nope"])
+
+
+def test_registered_figure_and_layer_are_drawn_everywhere(tmp_path, result):
+    calls = []
+
+    def draw_marker(ax, scene, k):
+        calls.append(k)
+        ax.plot([0.0], [0.0], "s")
+
+    def extra(ax, scene):
+        ax.plot(scene.traj.t, scene.traj.d_L[:, 0])
+
+    register_layer(Layer("test-marker", draw_marker), before="agents")
+    register_figure("extra", extra)
+    try:
+        names = [layer.name for layer in SCENE_LAYERS]
+        assert names.index("test-marker") == names.index("agents") - 1
+        paths = write_figures(tmp_path, result.trajectory, result.config, names=["extra", "trajectories", "final_formation"], formats=["png"])
+        assert (tmp_path / "extra.png") in paths
+        n_frames = len(result.trajectory.t)
+        assert calls == [n_frames - 1, n_frames - 1]  # trajectories and snapshot, at the final frame
+        list(render_frames(Scene.of(result.trajectory, result.config), np.array([0, 5]), width_px=128))
+        assert calls[-2:] == [0, 5]
+    finally:
+        SCENE_LAYERS[:] = [layer for layer in SCENE_LAYERS if layer.name != "test-marker"]
+        FIGURES.pop("extra")
+
+
+def test_register_layer_rejects_unknown_anchor():
+    with pytest.raises(ValueError, match="before must name a registered layer"):
+        register_layer(Layer("x", lambda ax, s, k: None), before="no-such-layer")
+
+
+def _line_trajectory(x: list[float], spacing: float, kappa: float, alive: list[bool]) -> Trajectory:
+    n = len(x)
+    q = np.zeros((1, 1, n, 2))
+    q[0, 0, :, 0] = x
+    params = BatchParams.from_params(ControllerParams(shape=ShapeParams(kappa=kappa)))
+    return Trajectory(
+        t=np.zeros(1), q=q, p=np.zeros_like(q), alive=np.array([[alive]]), leader_q=np.zeros((1, 2)), leader_p=np.zeros((1, 2)),
+        d_L=np.full((1, 1), 5.0), spacing=np.full((1, 1), spacing), n_agents=np.full((1, 1), n), params=params, dt=0.1, stride=1,
+    )
+
+
+def test_alpha_edges_follow_eq1_range():
+    # r = κ d = 1.2: pairs closer than 1.2 are neighbours, failed agents are not
+    traj = _line_trajectory([0.0, 1.0, 2.1, 3.0, 3.5], spacing=1.0, kappa=1.2, alive=[True, True, True, True, False])
+    assert alpha_edges(Scene(traj), 0).tolist() == [[0, 1], [1, 2], [2, 3]]
+    traj = _line_trajectory([0.0, 1.0, 2.1, 3.0, 3.5], spacing=1.0, kappa=1.05, alive=[True] * 5)
+    assert alpha_edges(Scene(traj), 0).tolist() == [[0, 1], [2, 3], [3, 4]]
+
+
+@given(st.integers(1, 5000), st.integers(2, 400))
+def test_frame_indices_span_the_run(n, max_frames):
+    idx = frame_indices(n, max_frames)
+    assert idx[0] == 0 and idx[-1] == n - 1
+    assert len(idx) <= max_frames + 1 and np.all(np.diff(idx) > 0)
+
+
+def test_views_follow_the_moving_leader(result):
+    scene = Scene.of(result.trajectory, result.config)
+    idx = frame_indices(len(scene.traj.t), 10)
+    views = follow_views(scene, idx)
+    np.testing.assert_allclose(views[:, :2], scene.traj.leader_q[idx, :2])
+    assert scene.traj.leader_q[idx[-1], 0] > 1.0  # the leader did move
+    assert np.all(views[:, 2] >= scene.traj.d_L[idx, 0])
+    assert np.all(views[1:, 2] >= 0.97 * views[:-1, 2] - 1e-12)
+
+
+def test_frames_are_rgb_and_not_blank(result):
+    frames = list(render_frames(Scene.of(result.trajectory, result.config), np.array([0, 10, 30]), width_px=160))
+    assert len(frames) == 3
+    for f in frames:
+        assert f.shape == (160, 160, 3) and f.dtype == np.uint8 and f.std() > 5
+    assert not np.array_equal(frames[0], frames[-1])
+
+
+@pytest.mark.parametrize("suffix, magic", [(".mp4", b"ftyp"), (".gif", b"GIF89a")])
+def test_animation_files_are_valid(tmp_path, result, suffix, magic):
+    ticks = []
+    path = write_animation(tmp_path / f"a{suffix}", result.trajectory, result.config, max_frames=8, width_px=160, progress=lambda f, n: ticks.append((f, n)))
+    data = path.read_bytes()
+    assert magic in data[:12] and len(data) > 1000
+    assert ticks[-1][0] == ticks[-1][1] == len(frame_indices(len(result.trajectory.t), 8))
+    if suffix == ".gif":
+        with Image.open(path) as im:
+            assert im.n_frames == ticks[-1][1] and im.size == (160, 160)
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+@pytest.mark.parametrize("kwargs, message", [({"fps": 0}, "fps must be in"), ({"width_px": 100}, "multiple of 16")])
+def test_animation_rejects_bad_arguments(tmp_path, result, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        write_animation(tmp_path / "a.mp4", result.trajectory, **kwargs)
+    with pytest.raises(ValueError, match="must end in one of"):
+        write_animation(tmp_path / "a.avi", result.trajectory)
+
+
+def test_draw_scene_marks_failed_agents(result):
+    from matplotlib.figure import Figure
+
+    traj = result.trajectory
+    k = len(traj.t) - 1
+    n_failed = int((~traj.alive[k, 0]).sum())
+    assert n_failed == 2
+    ax = Figure().add_subplot()
+    draw_scene(ax, Scene.of(traj, result.config), k)
+    failed = [c for c in ax.collections if c.get_label() == "failed agents"]
+    assert len(failed) == 1 and len(failed[0].get_offsets()) == n_failed
