@@ -74,7 +74,7 @@ def test_run_writes_the_run_directory(tmp_path, capsys):
 
 def test_run_several_seeds(tmp_path, capsys):
     out = tmp_path / "r"
-    code, stdout, err = run_main(["run", "polygon-failures", "--out", str(out), "--seed", "3", "--seeds", "5:7", *FAST, "--set", "simulation.t_final=0.5"], capsys)
+    code, stdout, err = run_main(["run", "polygon-failures", "--out", str(out), "--seed", "3", "--seeds", "5:7", "--set", "simulation.t_final=0.5"], capsys)
     assert code == 0, err
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["seeds"] == [3, 5, 6]
@@ -187,3 +187,21 @@ def test_parse_seeds():
     for bad in ("x:3", "3", "-1:2"):
         with pytest.raises(BadInput):
             parse_seeds(None, bad)
+
+
+def test_progress_bar_only_for_long_tasks():
+    import io
+
+    from rich.console import Console
+
+    from flockform.cli.progress import DelayedProgress
+
+    for delay, expect_shown in ((3600.0, False), (0.0, True)):
+        buf = io.StringIO()
+        with DelayedProgress("sim", delay_s=delay, console=Console(file=buf, force_terminal=True, width=80)) as bar:
+            for step in range(1, 4):
+                bar(step, 3)
+        assert bar.shown is expect_shown
+        assert ("sim" in buf.getvalue()) is expect_shown
+    with pytest.raises(ValueError, match="delay_s"):
+        DelayedProgress("x", delay_s=-1)
