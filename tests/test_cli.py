@@ -124,6 +124,14 @@ def test_plot_functions_command(tmp_path):
         assert (tmp_path / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
 
 
+def test_plot_functions_bad_inputs(tmp_path, capsys):
+    code, _, err = run_main(["plot-functions", "--out", str(tmp_path), "--set", "shape.kappa=2"], capsys)
+    assert code == 2 and "shape.kappa: Input should be less than 2" in err
+    code, _, err = run_main(["plot-functions", "--out", str(tmp_path), "--d", "0"], capsys)
+    assert code == 2 and "--d must be > 0" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 BAD_CONFIGS = [
     (["--set", "gains.c3=1"], "gains.c3: unknown key; allowed keys: c1_alpha, c2_alpha"),
     (["--set", "nonsense=1"], "nonsense: unknown key; allowed keys: name, description, seed"),

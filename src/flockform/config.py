@@ -162,7 +162,7 @@ def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:
 
 
 def format_validation_error(err: ValidationError, source: str = "config") -> str:
-    """One line per problem: ``source: key.path: message (allowed: …)``.
+    """One line per problem: ``source: key.path: message; got value (field description)``.
 
     An unknown key lists the keys allowed in its table; a bad value repeats
     the value given and the field's description (which states its range).

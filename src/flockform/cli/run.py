@@ -80,15 +80,18 @@ def _animation_name(fmt: str, seed: int, several: bool) -> str:
     return f"animation_seed{seed}.{fmt}" if several else f"animation.{fmt}"
 
 
-def _write_animations(out: Path, run_traj, cfg: ScenarioConfig, seeds: list[int], formats: list[str], fps: int, max_frames: int) -> list[Path]:
+def _write_animations(out: Path, traj, cfg: ScenarioConfig, seeds: list[int], formats: list[str], only_seed: int | None = None, fps: int = 20, max_frames: int = 300) -> list[Path]:
+    """Animations of every seed (or ``only_seed``) in every format, into ``out``."""
     from ..animation import write_animation
 
     paths = []
     for b, s in enumerate(seeds):
+        if only_seed is not None and s != only_seed:
+            continue
         for fmt in formats:
             path = out / _animation_name(fmt, s, len(seeds) > 1)
             with DelayedProgress(f"animation {path.name}") as bar:
-                paths.append(write_animation(path, run_traj, cfg, member=b, fps=fps, max_frames=max_frames, progress=bar))
+                paths.append(write_animation(path, traj, cfg, member=b, fps=fps, max_frames=max_frames, progress=bar))
     return paths
 
 
@@ -141,7 +144,7 @@ def run(
     if not no_figures:
         files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
     if anim_formats:
-        files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats, fps=20, max_frames=300)
+        files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
     complete_run(out, meta, files)
     for m in metrics:
         typer.echo(_summary_line(m))
@@ -183,18 +186,9 @@ def animate_cmd(
         run_data = load_run(run_dir)
     except FileNotFoundError as err:
         raise BadInput(str(err)) from None
-    seeds = run_data.seeds
-    if seed is not None and seed not in seeds:
-        raise BadInput(f"--seed {seed}: not in this run; its seeds are {seeds}")
-    members = [(b, s) for b, s in enumerate(seeds) if seed is None or s == seed]
-    from ..animation import write_animation
-
-    paths = []
-    for b, s in members:
-        for fmt in chosen:
-            path = run_dir / _animation_name(fmt, s, len(seeds) > 1)
-            with DelayedProgress(f"animation {path.name}") as bar:
-                paths.append(write_animation(path, run_data.trajectory, run_data.config, member=b, fps=fps, max_frames=max_frames, progress=bar))
+    if seed is not None and seed not in run_data.seeds:
+        raise BadInput(f"--seed {seed}: not in this run; its seeds are {run_data.seeds}")
+    paths = _write_animations(run_dir, run_data.trajectory, run_data.config, run_data.seeds, chosen, seed, fps, max_frames)
     if run_data.meta:
         record_files(run_dir, run_data.meta, paths)
     for p in paths:
@@ -204,17 +198,15 @@ def animate_cmd(
 @app.command("plot-functions")
 def plot_functions(
     out: Path = typer.Option(Path("runs/functions"), "--out", "-o", help="Folder for fig1_action and fig2_leader (PNG and PDF)."),
-    scenario: Optional[str] = typer.Option(None, "--scenario", help="Take the shape parameters from this scenario (default: the paper's values)."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Take the shape parameters (and d_L) from this scenario (default: the paper's values)."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
     d: float = typer.Option(5.0, "--d", help="Desired inter-agent distance d of Fig. 1, > 0."),
 ) -> None:
     """Draw the action and potential functions (the paper's Figs. 1 and 2), with and without cut-off."""
     from ..plots.functions import write_function_figures
 
-    cfg, _ = resolve_run(scenario or "polygon-failures", set_) if (scenario or set_) else (None, None)
-    shape = cfg.shape if cfg is not None else None
-    d_L = cfg.shape.d_L if cfg is not None else 5.0
     if not d > 0:
         raise BadInput(f"--d must be > 0; got {d}")
-    for p in write_function_figures(out, shape, d=d, d_L=d_L):
+    cfg = resolve_config(scenario if scenario else ScenarioConfig(), parse_set(set_))
+    for p in write_function_figures(out, cfg.shape, d=d, d_L=cfg.shape.d_L):
         typer.echo(str(p))
