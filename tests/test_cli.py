@@ -74,14 +74,14 @@ def test_run_writes_the_run_directory(tmp_path, capsys):
 
 def test_run_several_seeds(tmp_path, capsys):
     out = tmp_path / "r"
-    code, stdout, err = run_main(["run", "polygon-failures", "--out", str(out), "--seed", "3", "--seeds", "5:7", "--set", "simulation.t_final=0.5"], capsys)
+    code, stdout, err = run_main(["run", "polygon-failures", "--out", str(out), "--seed", "3", "--seeds", "5:7", "--no-figures", "--set", "simulation.t_final=0.5"], capsys)
     assert code == 0, err
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["seeds"] == [3, 5, 6]
     assert [m["seed"] for m in doc["members"]] == [3, 5, 6]
     assert all(METRIC_KEYS <= set(m) for m in doc["members"])
     assert tomllib.loads((out / "config.toml").read_text())["seed"] == 3
-    assert {p.name for p in (out / "figures").glob("trajectories_seed*.png")} == {"trajectories_seed3.png", "trajectories_seed5.png", "trajectories_seed6.png"}
+    assert load_run(out).trajectory.batch_size == 3
     assert stdout.count("seed ") >= 3
 
 

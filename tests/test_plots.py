@@ -42,6 +42,13 @@ def test_every_figure_is_a_valid_png_and_pdf(tmp_path, result):
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 
+def test_several_seeds_get_one_file_each(tmp_path):
+    res = run_scenario("polygon-failures", seeds=[2, 9], overrides={"simulation.t_final": 0.5})
+    paths = write_figures(tmp_path, res.trajectory, res.config, res.seeds, formats=["png"], names=["final_formation"])
+    assert [p.name for p in paths] == ["final_formation_seed2.png", "final_formation_seed9.png"]
+    assert paths[0].read_bytes() != paths[1].read_bytes()
+
+
 def test_unknown_figure_name_is_rejected(tmp_path, result):
     with pytest.raises(ValueError, match="unknown figure"):
         write_figures(tmp_path, result.trajectory, names=["nope"])
