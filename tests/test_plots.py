@@ -66,11 +66,12 @@ def test_registered_figure_and_layer_are_drawn_everywhere(tmp_path, result):
 
     register_layer(Layer("test-marker", draw_marker), before="agents")
     register_figure("extra", extra)
+    register_figure("never", extra, applies=lambda cfg: False)
     try:
         names = [layer.name for layer in SCENE_LAYERS]
         assert names.index("test-marker") == names.index("agents") - 1
-        paths = write_figures(tmp_path, result.trajectory, result.config, names=["extra", "trajectories", "final_formation"], formats=["png"])
-        assert (tmp_path / "extra.png") in paths
+        paths = write_figures(tmp_path, result.trajectory, result.config, names=["extra", "never", "trajectories", "final_formation"], formats=["png"])
+        assert (tmp_path / "extra.png") in paths and not (tmp_path / "never.png").exists()
         n_frames = len(result.trajectory.t)
         assert calls == [n_frames - 1, n_frames - 1]  # trajectories and snapshot, at the final frame
         list(render_frames(Scene.of(result.trajectory, result.config), np.array([0, 5]), width_px=128))
@@ -78,6 +79,7 @@ def test_registered_figure_and_layer_are_drawn_everywhere(tmp_path, result):
     finally:
         SCENE_LAYERS[:] = [layer for layer in SCENE_LAYERS if layer.name != "test-marker"]
         FIGURES.pop("extra")
+        FIGURES.pop("never")
 
 
 def test_register_layer_rejects_unknown_anchor():

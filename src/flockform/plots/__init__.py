@@ -6,6 +6,9 @@ a one-member trajectory and its config), registered by name in
 seed and saves PNG and PDF atomically. A feature adds a figure with
 :func:`register_figure` and adds things to every plan view (trajectories,
 final formation, animation frames) with :func:`flockform.plots.scene.register_layer`.
+
+Register from a feature's own plotting module and import it at the end of
+this file, so that matplotlib is imported only when plotting.
 """
 
 from __future__ import annotations
@@ -45,10 +48,15 @@ __all__ = [
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """A figure of a run: ``draw(ax, scene)`` on one axes of ``size`` inches."""
+    """A figure of a run: ``draw(ax, scene)`` on one axes of ``size`` inches.
+
+    ``applies(config)``, when given, says whether a run with that config gets
+    this figure (e.g. only runs with obstacles); by default every run does.
+    """
 
     draw: Callable[[Axes, Scene], None]
     size: tuple[float, float] = (6.4, 4.8)
+    applies: Callable[[ScenarioConfig | None], bool] | None = None
 
 
 #: Figures written by :func:`write_figures`, by file stem.
@@ -61,11 +69,16 @@ FIGURES: dict[str, FigureSpec] = {
 }
 
 
-def register_figure(name: str, draw: Callable[[Axes, Scene], None], size: tuple[float, float] = (6.4, 4.8)) -> None:
-    """Add (or replace) figure ``name`` in :data:`FIGURES`."""
+def register_figure(
+    name: str,
+    draw: Callable[[Axes, Scene], None],
+    size: tuple[float, float] = (6.4, 4.8),
+    applies: Callable[[ScenarioConfig | None], bool] | None = None,
+) -> None:
+    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`)."""
     if not name or "/" in name:
         raise ValueError(f"figure name must be a non-empty file stem; got {name!r}")
-    FIGURES[name] = FigureSpec(draw, size)
+    FIGURES[name] = FigureSpec(draw, size, applies)
 
 
 def write_figures(
@@ -79,7 +92,8 @@ def write_figures(
     """Draw the registered figures of every batch member into folder ``out``.
 
     With one member the files are ``out/<name>.<fmt>``; with several,
-    ``out/<name>_seed<seed>.<fmt>``.
+    ``out/<name>_seed<seed>.<fmt>``. Figures whose ``applies(config)`` is
+    false are skipped.
 
     Returns
     -------
@@ -93,6 +107,7 @@ def write_figures(
     unknown = [n for n in chosen if n not in FIGURES]
     if unknown:
         raise ValueError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
+    chosen = [n for n in chosen if FIGURES[n].applies is None or FIGURES[n].applies(config)]
     out = Path(out)
     paths: list[Path] = []
     for b, seed in enumerate(seeds):
