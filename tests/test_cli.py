@@ -106,6 +106,14 @@ def test_run_from_a_toml_path_and_rerun_from_config_toml(tmp_path, capsys):
     assert (load_run(first).trajectory.q == load_run(second).trajectory.q).all()
 
 
+def test_run_with_animation_format(tmp_path, capsys):
+    out = tmp_path / "r"
+    code, _, err = run_main(["run", "polygon-failures", "--out", str(out), "--no-figures", "--format", "mp4", "--set", "simulation.t_final=0.4"], capsys)
+    assert code == 0, err
+    assert b"ftyp" in (out / "animation.mp4").read_bytes()[:12]
+    assert "animation.mp4" in json.loads((out / "meta.json").read_text())["files"]
+
+
 def test_animate_command(tmp_path, capsys):
     out = tmp_path / "r"
     assert run_main(["run", "polygon-failures", "--out", str(out), "--no-figures", *FAST], capsys)[0] == 0

@@ -13,6 +13,7 @@ import typer
 from ..config import ScenarioConfig
 from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
 from ..scenarios import resolve_config, scenario_data, scenario_names
+from ..trajectory import Trajectory
 from .app import BadInput, app
 from .progress import DelayedProgress
 
@@ -80,7 +81,7 @@ def _animation_name(fmt: str, seed: int, several: bool) -> str:
     return f"animation_seed{seed}.{fmt}" if several else f"animation.{fmt}"
 
 
-def _write_animations(out: Path, traj, cfg: ScenarioConfig, seeds: list[int], formats: list[str], only_seed: int | None = None, fps: int = 20, max_frames: int = 300) -> list[Path]:
+def _write_animations(out: Path, traj: Trajectory, cfg: ScenarioConfig, seeds: list[int], formats: list[str], only_seed: int | None = None, fps: int = 20, max_frames: int = 300) -> list[Path]:
     """Animations of every seed (or ``only_seed``) in every format, into ``out``."""
     from ..animation import write_animation
 
@@ -125,14 +126,14 @@ def run(
     set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
     no_figures: bool = typer.Option(False, "--no-figures", help="Do not draw the figures."),
     animate: bool = typer.Option(False, "--animate", help="Also write the animation (see --format)."),
-    formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format for --animate: mp4 (default) or gif; repeatable."),
+    formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
     from ..plots import write_figures
     from ..runner import reformation_report, run_scenario
 
     cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
-    anim_formats = _check_formats(formats) if animate else []
+    anim_formats = _check_formats(formats) if animate or formats else []
     out = out or _default_out(cfg)
     argv = (ctx.obj or {}).get("argv", sys.argv)
     meta = begin_run(out, cfg, seed_list, argv)
