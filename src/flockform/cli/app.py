@@ -21,11 +21,6 @@ app = typer.Typer(
 )
 
 
-@app.callback()
-def _root() -> None:
-    """Flocking-based circular formation control (Seyed Sajadi & Atrianfar)."""
-
-
 class BadInput(Exception):
     """Raised by commands for invalid user input; reported with exit code 2."""
 
@@ -33,7 +28,7 @@ class BadInput(Exception):
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 2 bad input, 1 internal error)."""
     try:
-        app(args=argv, standalone_mode=False)
+        app(args=argv, standalone_mode=False, obj={"argv": ["flockform", *(sys.argv[1:] if argv is None else argv)]})
     except (ConfigError, BadInput, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         return 2
@@ -46,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(err.code or 0)
     except Exception as err:  # noqa: BLE001 - the CLI reports internal errors in one line
         if getattr(err, "exit_code", None) is not None and type(err).__name__ in {"UsageError", "BadParameter", "NoSuchOption", "MissingParameter"}:
-            typer.echo(f"error: {err}", err=True)
+            typer.echo(f"error: {err.format_message() if hasattr(err, 'format_message') else err}", err=True)
             return 2
         typer.echo(f"internal error: {type(err).__name__}: {err}", err=True)
         return 1

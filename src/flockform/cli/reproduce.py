@@ -14,6 +14,7 @@ from .app import BadInput, app
 
 @app.command()
 def reproduce(
+    ctx: typer.Context,
     quick: bool = typer.Option(False, "--quick", help="One seed and few optimiser iterations (under 10 minutes on 2 cores)."),
     out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output directory for report.html, results.json and figures/."),
     only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this experiment (repeatable); see --list."),
@@ -37,7 +38,7 @@ def reproduce(
         out,
         quick=quick,
         only=only or None,
-        command=shlex.join(["flockform", *sys.argv[1:]]) if sys.argv[0].endswith("flockform") else None,
+        command=shlex.join((ctx.obj or {}).get("argv", sys.argv)),
         log=lambda msg: typer.echo(msg, err=True),
     )
     typer.echo(f"report: {summary.report}")
