@@ -1,6 +1,8 @@
 """Figs. 1 and 2: the agent–agent and leader action and potential functions.
 
-Drawn from :mod:`flockform.potentials` with the paper's shape parameters
+Drawn by :mod:`flockform.plots.functions` (as ``flockform plot-functions``); the claims
+are measured here on a fine grid.
+They use the paper's shape parameters
 (d = 5, κ = 1.2, a = b = 5, h = 0.2, ε = 0.1; d_L = 5, a_L = b_L = 3, ε_L = 0.1,
 a_σL = 1). The x axis is the Euclidean distance; the functions take its σ-norm.
 """
@@ -13,7 +15,8 @@ from ...geometry import interaction_range
 from ...params import ShapeParams
 from ...potentials import phi, phi_alpha, phi_alpha_L, psi_alpha_L, sigma_norm_scalar
 from ..model import Budget, Claim, ExperimentResult, Reading
-from ..plots import new_figure, render
+from ...plots.functions import plot_alpha_action, plot_leader_action, plot_leader_potential
+from ..panels import new_figure, render
 from ..registry import experiment
 
 _X_AXIS = Reading(
@@ -48,14 +51,10 @@ def action_functions(budget: Budget) -> ExperimentResult:
 
     fig1 = new_figure(8.0, 3.0)
     ax1, ax2 = fig1.subplots(1, 2)
-    for ax, y, title in ((ax1, with_cut, "(a) φ_α with cut-off"), (ax2, without_cut, "(b) φ_α without cut-off")):
-        ax.plot(dist, y)
-        ax.axhline(0, color="k", lw=0.5)
-        ax.axvline(d, color="tab:green", ls="--", lw=0.8, label="d = 5")
-        ax.set_xlabel("z (distance)")
-        ax.set_title(title, fontsize=10)
-    ax1.axvline(r, color="tab:red", ls=":", lw=0.8, label="r = κd = 6")
-    ax1.legend(fontsize=7)
+    plot_alpha_action(ax1, sp, d, cutoff=True)
+    plot_alpha_action(ax2, sp, d, cutoff=False)
+    ax1.set_title("(a) " + ax1.get_title(), fontsize=10)
+    ax2.set_title("(b) " + ax2.get_title(), fontsize=10)
     f1 = render(fig1, "fig1-action-function", "Fig. 1: action function φ_α with d = 5, κ = 1.2, with (a) and without (b) the cut-off ρ_h.")
 
     d_L = sp.d_L
@@ -66,13 +65,10 @@ def action_functions(budget: Budget) -> ExperimentResult:
     pot_L = psi_alpha_L(zL, d_aL, sp.a_L, sp.b_L, sp.a_sigma_L)
     fig2 = new_figure(8.0, 3.0)
     bx1, bx2 = fig2.subplots(1, 2)
-    for ax, y, title in ((bx1, act_L, "(a) φ_αL without cut-off"), (bx2, pot_L, "(b) ψ_αL without cut-off")):
-        ax.plot(dist_L, y)
-        ax.axvline(d_L, color="tab:green", ls="--", lw=0.8, label="d_L = 5")
-        ax.axhline(0, color="k", lw=0.5)
-        ax.set_xlabel("z (distance to the leader)")
-        ax.set_title(title, fontsize=10)
-    bx1.legend(fontsize=7)
+    plot_leader_action(bx1, sp, d_L)
+    plot_leader_potential(bx2, sp, d_L)
+    bx1.set_title("(a) " + bx1.get_title(), fontsize=10)
+    bx2.set_title("(b) " + bx2.get_title(), fontsize=10)
     f2 = render(fig2, "fig2-leader-functions", "Fig. 2: leader action φ_αL and potential ψ_αL (Assumptions 1–2, a_σL = 1, d_L = 5).")
 
     beyond = dist >= r

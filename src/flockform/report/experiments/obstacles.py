@@ -12,7 +12,7 @@ import numpy as np
 from ...geometry import polygon_spacing
 from ...metrics import pairwise_distances
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
-from ..plots import adjacent_distance_panel, leader_distance_panel, min_distance_panel, paper_layout
+from ..panels import adjacent_distance_panel, leader_distance_panel, min_distance_panel, paper_layout
 from ..registry import experiment
 from ..runs import run_for_report, run_record
 from ..viewer import viewer_payload
@@ -97,10 +97,10 @@ def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
     after = pairwise_distances(traj.q[moving], traj.alive[moving]).min(axis=(0, 2, 3)) if moving.any() else np.array([np.nan])
     smallest = float(np.min(after))
     fig = paper_layout(member, _snapshot_times(member, 5),
-                       [("distances to the leader", lambda ax: leader_distance_panel(ax, member)),
+                       [("distances to the leader", lambda ax: leader_distance_panel(ax, member, res.config)),
                         ("smallest distance between agents", lambda ax: min_distance_panel(ax, member, reference=2.0))],
                        "fig8-obstacles-moving-leader", "Fig. 8: first obstacle scenario, N = 10, d = 3.0902, moving leader.",
-                       obstacles=circles)
+                       obstacles=circles, config=res.config)
     claims = (
         _clearance_claim(res.metrics),
         Claim("The smallest distance between agents is 2 (Fig. 8g), with d = 3.0902.", "2",
@@ -118,10 +118,10 @@ def obstacles_stationary_leader(budget: Budget) -> ExperimentResult:
     """Fig. 9: the agents start beyond the obstacles and pass them to reach the stationary leader."""
     res, circles, member = _run("obstacles-stationary-leader", budget)
     fig = paper_layout(member, _snapshot_times(member, 4),
-                       [("distances to the leader", lambda ax: leader_distance_panel(ax, member)),
-                        ("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, member))],
+                       [("distances to the leader", lambda ax: leader_distance_panel(ax, member, res.config)),
+                        ("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, member, res.config))],
                        "fig9-obstacles-stationary-leader", "Fig. 9: second obstacle scenario, N = 10, stationary leader.",
-                       obstacles=circles)
+                       obstacles=circles, config=res.config)
     claims = (_clearance_claim(res.metrics),
               _formed_claim("The agents reach the leader after passing through the obstacles and form the polygon.", res.metrics))
     return _result(res, circles, fig, claims)
@@ -182,8 +182,8 @@ def size_scaling(budget: Budget) -> ExperimentResult:
 
     fig = paper_layout(member, _snapshot_times(member, 5),
                        [("desired radius with scaling events", radius),
-                        ("distances to the leader", lambda ax: leader_distance_panel(ax, member))],
-                       "fig10-size-scaling", "Fig. 10: size scaling, N = 12, d = 2.5882.", obstacles=circles)
+                        ("distances to the leader", lambda ax: leader_distance_panel(ax, member, res.config))],
+                       "fig10-size-scaling", "Fig. 10: size scaling, N = 12, d = 2.5882.", obstacles=circles, config=res.config)
     claims = [_clearance_claim(res.metrics)] + _scaling_claims(res.metrics, cfg.shape.d_L, cfg.scaling.hold_s)
     return _result(res, circles, fig, claims,
                    readings=_READINGS + (_SCALING_RULE,))

@@ -13,7 +13,7 @@ import tempfile
 import numpy as np
 
 from ..model import Budget, Claim, ExperimentResult, Reading, Table
-from ..plots import new_figure, render
+from ..panels import new_figure, render
 from ..registry import experiment
 
 _READINGS = (

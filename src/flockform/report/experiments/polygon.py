@@ -7,7 +7,7 @@ import numpy as np
 from ...geometry import polygon_spacing
 from ...runner import reformation_report
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
-from ..plots import adjacent_distance_panel, paper_layout
+from ..panels import adjacent_distance_panel, paper_layout
 from ..registry import experiment
 from ..runs import run_for_report, run_record
 from ..viewer import viewer_payload
@@ -24,7 +24,7 @@ _READINGS = (
 )
 
 
-def _fig7(traj):
+def _fig7(traj, config):
     """Fig. 7 layout: snapshots (a)–(e), adjacent distances (f), desired distance d(t) (g)."""
     fail_times = sorted(e["time_s"] for e in traj.events if e["kind"] == "fail")
     times = [traj.t[0]] + [fail_times[k] - traj.dt for k in (0, 2, 4) if k < len(fail_times)] + [traj.t[-1]]
@@ -37,12 +37,13 @@ def _fig7(traj):
         ax.set_xlabel("t [s]")
         ax.set_ylabel("d(t), eq. 8")
 
-    wide = [("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, traj)),
+    wide = [("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, traj, config)),
             ("desired distance, updated at each failure", desired)]
     if len(times) < 5:  # a run shorter than the failures: evenly spaced snapshots
         times = list(np.linspace(traj.t[0], traj.t[-1], 5))
     return paper_layout(traj, times, wide, "fig7-polygon-failures", "Fig. 7: eight agents, five failures, moving leader from 20 s. "
-                        "(a)–(e) snapshots (× = failed agent), (f) adjacent distances vs d(t), (g) d(t) of eq. 8.")
+                        "(a)–(e) snapshots (× = failed agent), (f) adjacent distances vs d(t), (g) d(t) of eq. 8.",
+                        config=config)
 
 
 def _phase_claims(phases_by_seed: list[list[dict]], d_L: float) -> list[Claim]:
@@ -89,7 +90,7 @@ def polygon_failures(budget: Budget) -> ExperimentResult:
     )
     member = traj.member(0)
     return ExperimentResult(
-        figures=(_fig7(member),),
+        figures=(_fig7(member, res.config),),
         claims=tuple(claims),
         tables=(table,),
         viewers=(Viewer(f"polygon-failures, seed {res.seeds[0]}", viewer_payload(traj, 0)),),

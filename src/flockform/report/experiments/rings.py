@@ -12,7 +12,7 @@ from matplotlib.patches import Circle
 from ...params import ShapeParams
 from ...potentials import sigma_norm_scalar
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
-from ..plots import new_figure, render
+from ..panels import new_figure, render
 from ..registry import experiment
 from ..runs import run_for_report, run_record
 from ..viewer import viewer_payload
