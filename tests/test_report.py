@@ -151,7 +151,7 @@ def test_report_lists_every_registered_experiment_and_writes_figures(small_repor
     poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
     assert poly["records"]["seeds"] == [1] and poly["records"]["config"]["name"] == "polygon-failures"
     assert "docs/report.md#failures" in html and "ff-viewer" in html
-    assert not list(out.rglob("*.tmp"))
+    assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
 
 
 def test_same_budget_gives_the_same_claims(tmp_path, small_report):

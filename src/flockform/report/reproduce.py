@@ -14,7 +14,6 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
@@ -22,12 +21,13 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .. import __version__
+from ..io.atomic import atomic_write_bytes
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
 from .model import Budget
 from .registry import experiment_names, get_experiment
 
-__all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce", "write_atomic"]
+__all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce"]
 
 #: ``--quick``: one seed (each scenario's own), few optimiser iterations.
 QUICK = Budget(seeds=None, optimiser_iterations=20)
@@ -48,20 +48,6 @@ class ReproduceSummary:
     def failed(self) -> list[str]:
         """Names of experiments that raised."""
         return [o.experiment.name for o in self.outcomes if o.status == "error"]
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _git_commit() -> str | None:
@@ -156,9 +142,9 @@ def reproduce(
     outcomes = tuple(_run_one(n, chosen, log) for n in names)
     for o in outcomes:
         for fig in o.result.figures if o.result is not None else ():
-            write_atomic(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
+            atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
             if fig.pdf is not None:
-                write_atomic(out / "figures" / o.experiment.name / f"{fig.name}.pdf", fig.pdf)
+                atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.pdf", fig.pdf)
     total = time.perf_counter() - t0
     meta = {
         "version": __version__,
@@ -170,8 +156,8 @@ def reproduce(
         "total_seconds": round(total, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
     }
-    write_atomic(out / "results.json", _results_json(outcomes, meta))
+    atomic_write_bytes(out / "results.json", _results_json(outcomes, meta))
     html = render_report(outcomes, meta, docs_root=_docs_root(out))
     report = out / "report.html"
-    write_atomic(report, html.encode("utf-8"))
+    atomic_write_bytes(report, html.encode("utf-8"))
     return ReproduceSummary(out=out, report=report, outcomes=outcomes, total_seconds=total)
