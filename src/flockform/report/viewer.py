@@ -53,6 +53,7 @@ def viewer_payload(
     circles: Sequence[float] | None = None,
     obstacles: Sequence[dict[str, float]] = (),
     decimals: int = 2,
+    follow: bool = False,
 ) -> dict[str, Any]:
     """The JSON object one player draws: batch member ``b`` of ``traj``.
 
@@ -71,6 +72,9 @@ def viewer_payload(
         the radius within which agents interact with the obstacle.
     decimals : int
         Rounding of coordinates.
+    follow : bool
+        Start with the view following the leader (for runs whose start is spread far
+        beyond the formation).
 
     Returns
     -------
@@ -78,7 +82,7 @@ def viewer_payload(
         Keys ``t`` (F,), ``n``, ``q`` (F lists of 2N numbers x0, y0, x1, …),
         ``alive`` (F strings of N "0"/"1"), ``leader`` (F × 2), ``dL``, ``d``,
         ``r`` (interaction range κ d(t)), ``events`` (``t``, ``kind``, ``label``),
-        and optionally ``circles`` and ``obstacles``.
+        ``follow``, and optionally ``circles`` and ``obstacles``.
     """
     m = traj.member(b)
     idx = frame_indices(len(m.t), max_frames)
@@ -96,6 +100,7 @@ def viewer_payload(
         "d": _round(m.spacing[idx, 0], 4),
         "r": _round(r, 4),
         "events": [{"t": float(e["time_s"]), "kind": str(e["kind"]), "label": _event_label(e)} for e in m.events],
+        "follow": bool(follow),
     }
     if circles is not None:
         payload["circles"] = [float(c) for c in circles]

@@ -7,7 +7,7 @@
  */
 (function () {
   "use strict";
-  var KIND_COLOURS = {fail: "#d62728", detect: "#ff7f0e", expand: "#1f77b4", shrink: "#9467bd", restore: "#2ca02c", "switch": "#8c564b"};
+  var KIND_COLOURS = {fail: "#d62728", detect: "#ff7f0e", expand: "#1f77b4", shrink: "#9467bd", restore: "#2ca02c", "ring-switch": "#8c564b"};
   var SPEEDS = [0.5, 1, 2, 4, 8, 16];
 
   function el(tag, attrs, parent) {
@@ -28,7 +28,7 @@
     this.speed = 4;
     this.playing = false;
     this.timer = null;
-    this.layers = {edges: true, circles: true, obstacles: true, trails: true, follow: false};
+    this.layers = {edges: true, circles: true, obstacles: true, trails: true, follow: Boolean(data.follow)};
     this.bounds = this.computeBounds();
     this.build();
     this.draw();

@@ -168,7 +168,7 @@ def multi_circle(budget: Budget) -> ExperimentResult:
                             "so collision avoidance is guaranteed.", "≈ 0.7 d", f"{ratio:.3f} d (worst over seeds and frames)",
                             ratio >= 0.6, "≥ 0.6 d (the paper's ≈ 0.7 d, read off a plot, less 0.1)"))
     t3, geo = _table3(runs)
-    viewers = tuple(Viewer(f"multi-circle-{s}, seed {r[0].seeds[0]}", viewer_payload(r[0].trajectory, 0, circles=r[1].radii.tolist()))
+    viewers = tuple(Viewer(f"multi-circle-{s}, seed {r[0].seeds[0]}", viewer_payload(r[0].trajectory, 0, circles=r[1].radii.tolist(), follow=True))
                     for s, r in runs.items())
     return ExperimentResult(figures=(_fig11(runs),), claims=tuple(claims), tables=(t3, geo), viewers=viewers, readings=_READINGS,
                             records={s: run_record(r[0]) for s, r in runs.items()})
