@@ -91,6 +91,11 @@
       self.pause();
       self.setFrame(Math.round(frac * (self.nFrames - 1)));
     });
+    this.timeline.addEventListener("mousemove", function (ev) {
+      var rect = self.timeline.getBoundingClientRect(), t0 = d.t[0], span = Math.max(d.t[self.nFrames - 1] - t0, 1e-9);
+      var x = (ev.clientX - rect.left) / rect.width, near = (d.events || []).filter(function (e) { return Math.abs((e.t - t0) / span - x) < 0.01; });
+      self.timeline.title = near.map(function (e) { return e.label; }).join("\n");
+    });
     var legend = el("div", {"class": "ff-legend"}, this.root);
     var kinds = {};
     (d.events || []).forEach(function (e) { kinds[e.kind] = true; });
