@@ -221,3 +221,17 @@ def test_progress_bar_only_for_long_tasks():
         assert ("sim" in buf.getvalue()) is expect_shown
     with pytest.raises(ValueError, match="delay_s"):
         DelayedProgress("x", delay_s=-1)
+
+
+def test_keyboard_interrupt_exits_130_without_traceback(monkeypatch, capsys):
+    import importlib
+
+    app_module = importlib.import_module("flockform.cli.app")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(app_module, "app", interrupted)
+    assert app_module.main(["scenarios"]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "interrupted"

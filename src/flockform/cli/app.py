@@ -1,7 +1,7 @@
 """The typer application and the entry point that turns errors into exit codes.
 
 Exit codes: 0 success, 2 bad input (invalid configuration or arguments, one
-line on stderr, no traceback), 1 internal error.
+line on stderr, no traceback), 1 internal error, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -11,6 +11,10 @@ import sys
 import typer
 
 from ..config import ConfigError
+
+# typer vendors click privately; its usage-error base class is reached through
+# the public ``typer.BadParameter`` instead of a private import.
+_UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
 
 app = typer.Typer(
     name="flockform",
@@ -32,6 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, BadInput, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         return 2
+    except _UsageError as err:
+        typer.echo(f"error: {err.format_message()}", err=True)
+        return 2
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        return 130
     except typer.Exit as err:
         return int(err.exit_code or 0)
     except typer.Abort:
@@ -40,9 +50,6 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as err:
         return int(err.code or 0)
     except Exception as err:  # noqa: BLE001 - the CLI reports internal errors in one line
-        if getattr(err, "exit_code", None) is not None and type(err).__name__ in {"UsageError", "BadParameter", "NoSuchOption", "MissingParameter"}:
-            typer.echo(f"error: {err.format_message() if hasattr(err, 'format_message') else err}", err=True)
-            return 2
         typer.echo(f"internal error: {type(err).__name__}: {err}", err=True)
         return 1
     return 0
