@@ -190,6 +190,8 @@ def test_batch_member_equals_single_run():
         one = State(q=state.q[b : b + 1], p=state.p[b : b + 1], alive=state.alive[b : b + 1])
         single = simulate_fused(one, BatchParams(**{k: v[b : b + 1] for k, v in vars(params).items()}), Stationary(), t_final=2.0, integrator="semi-implicit")
         np.testing.assert_array_equal(single.q[:, 0], batch.q[:, b])
+    serial = simulate_fused(state, params, Stationary(), t_final=2.0, integrator="semi-implicit", parallel=False)
+    np.testing.assert_array_equal(serial.q, batch.q)
 
 
 def test_scenario_backend_numba_equals_dense():

@@ -24,7 +24,6 @@ from .kernels import alpha_member, gamma_member, member_coefficients
 __all__ = ["simulate_fused", "record_slots"]
 
 
-@njit(cache=False, parallel=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
@@ -68,6 +67,10 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                         p[i, d] += dt * u[i, d]
 
 
+_run_parallel = njit(cache=False, parallel=True)(_run)
+_run_serial = njit(cache=False)(_run)
+
+
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
 
@@ -90,6 +93,7 @@ def simulate_fused(
     integrator: Integrator = "euler",
     formation: Formation | None = None,
     record_every: int = 1,
+    parallel: bool = True,
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -116,6 +120,9 @@ def simulate_fused(
     record_every : int
         Keep every k-th step (the first and last are always kept). Use
         ``record_every >= round(t_final / dt)`` to keep only the first and last.
+    parallel : bool
+        Spread batch members over numba's threads (``numba.set_num_threads``);
+        pass False when the caller already runs one process per core.
 
     Returns
     -------
@@ -157,7 +164,8 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
-    _run(
+    kernel = _run_parallel if parallel else _run_serial
+    kernel(
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),
         coeffs,

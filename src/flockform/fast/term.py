@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..control import StepContext
 from .kernels import alpha_member, member_coefficients
@@ -13,11 +13,15 @@ from .kernels import alpha_member, member_coefficients
 __all__ = ["NumbaAlphaTerm"]
 
 
-@njit(cache=False, parallel=True)
+@njit(cache=False)
 def _alpha_batch(q, p, sensed, coeffs):
-    """α accelerations of every member, shape ``(B, N, D)`` (eq. 4, first two sums)."""
+    """α accelerations of every member, shape ``(B, N, D)`` (eq. 4, first two sums).
+
+    Serial on purpose: a step is tens of microseconds, less than what a thread
+    team costs to wake, and a busy core would stall every step.
+    """
     out = np.zeros(q.shape)
-    for b in prange(q.shape[0]):
+    for b in range(q.shape[0]):
         alpha_member(q[b], p[b], sensed[b], coeffs[b], out[b])
     return out
 
@@ -28,7 +32,7 @@ class NumbaAlphaTerm:
 
     Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
     sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
-    formation's current spacing (eq. 8). Members run in parallel threads.
+    formation's current spacing (eq. 8).
     """
 
     name = "numba"

@@ -1,0 +1,150 @@
+"""Time per engine step for each α backend, the fused kernel, and a per-agent Python loop.
+
+Run: ``.venv/bin/python benchmarks/bench_step.py`` (about 2 minutes on 2 cores).
+
+Every figure is the best of k repeats after a warm-up call; JIT compile time
+(the first call in this process) is reported separately. Ratios are against
+the per-agent Python loop of ``loop_baseline.py``, measured in the same run;
+before it is timed, the script checks that the loop's accelerations equal the
+engine's.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+
+import numba
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+import loop_baseline  # noqa: E402
+
+from flockform import __version__  # noqa: E402
+from flockform.control import StepContext  # noqa: E402
+from flockform.engine import default_terms, simulate  # noqa: E402
+from flockform.fast import simulate_fused  # noqa: E402
+from flockform.formation import Formation  # noqa: E402
+from flockform.leader import Stationary  # noqa: E402
+from flockform.params import BatchParams, ControllerParams  # noqa: E402
+from flockform.runner import run_scenario  # noqa: E402
+from flockform.state import State  # noqa: E402
+
+DT = 0.1
+SIZES = [(1, 31), (30, 31), (1, 100), (1, 1000)]
+BACKENDS = ("dense", "kdtree", "numba")
+
+
+def best_of(fn, k: int) -> float:
+    """Best wall time of ``k`` calls of ``fn`` after one warm-up call, in seconds."""
+    fn()
+    times = []
+    for _ in range(k):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def first_call(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def problem(B: int, N: int):
+    """The paper's setting: gains of Sec. III-B, starts from N(0, 10²), stationary leader at 0."""
+    params = BatchParams.from_params(ControllerParams(), batch=B)
+    return State.random_normal(B, N, 2, std=10.0, seed=0), params, Stationary(np.zeros(2))
+
+
+def engine_step(B, N, backend, n_steps, k):
+    state, params, leader = problem(B, N)
+    terms = default_terms(backend)
+    return best_of(lambda: simulate(state, params, leader, t_final=n_steps * DT, record_every=n_steps, terms=terms), k) / n_steps
+
+
+def fused_step(B, N, n_steps, k):
+    state, params, leader = problem(B, N)
+    return best_of(lambda: simulate_fused(state, params, leader, t_final=n_steps * DT, record_every=n_steps), k) / n_steps
+
+
+def check_loop_baseline() -> float:
+    """Largest |u_loop − u_engine| over a random 2-member state with close agents."""
+    rng = np.random.default_rng(1)
+    B, N = 2, 20
+    params = BatchParams.from_params([ControllerParams(), ControllerParams().with_vector([5.0, 1.0], ["c1_alpha", "c2_gamma"])])
+    q, p = rng.normal(0.0, 2.0, (B, N, 2)), rng.normal(0.0, 1.0, (B, N, 2))
+    q_r, p_r = np.array([0.5, -0.3]), np.array([0.2, 0.1])
+    ones = np.ones((B, N), dtype=bool)
+    ctx = StepContext(q, p, ones, ones, 0.0, np.tile(q_r, (B, 1)), np.tile(p_r, (B, 1)), params, Formation.uniform(B, 5.0, N))
+    u_engine = sum(term(ctx) for term in default_terms("dense"))
+    u_loop = np.array(loop_baseline.accelerations(q.tolist(), p.tolist(), loop_baseline.member_constants(params, N), list(q_r), list(p_r)))
+    err = float(np.abs(u_loop - u_engine).max())
+    if not err < 1e-10:
+        raise SystemExit(f"loop baseline disagrees with the engine: max |Δu| = {err:.3e}")
+    return err
+
+
+def main() -> None:
+    print(f"flockform {__version__}, numpy {np.__version__}, numba {numba.__version__}, python {platform.python_version()}")
+    print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
+    print()
+
+    state, params, leader = problem(2, 8)
+    jit_term = first_call(lambda: simulate(state, params, leader, t_final=DT, terms=default_terms("numba")))
+    jit_fused = first_call(lambda: simulate_fused(state, params, leader, t_final=DT))
+    print(f"JIT compile (first call, excluded below): numba term {jit_term:.2f} s, fused kernel {jit_fused:.2f} s")
+    print(f"loop baseline check: max |u_loop - u_engine| = {check_loop_baseline():.1e}")
+    print()
+
+    # steps per timed call and repeats, chosen to keep the whole script under 3 minutes
+    plan = {
+        (1, 31): dict(steps=200, k=5, loop_steps=20, loop_k=3),
+        (30, 31): dict(steps=100, k=5, loop_steps=3, loop_k=3),
+        (1, 100): dict(steps=100, k=5, loop_steps=5, loop_k=3),
+        (1, 1000): dict(steps=20, k=3, loop_steps=1, loop_k=2),
+    }
+    print("time per step (ms), ratio = per-agent Python loop / this path")
+    print()
+    print("| B | N | loop | dense | kdtree | numba | fused | loop/dense | loop/kdtree | loop/numba | loop/fused |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for B, N in SIZES:
+        cfg = plan[(B, N)]
+        st, prm, _ = problem(B, N)
+        loop = best_of(lambda: loop_baseline.run(st.q, st.p, prm, [0.0, 0.0], [0.0, 0.0], cfg["loop_steps"], DT), cfg["loop_k"]) / cfg["loop_steps"]
+        dense_steps = cfg["steps"] if N < 1000 else 5
+        t = {be: engine_step(B, N, be, dense_steps if be == "dense" else cfg["steps"], cfg["k"]) for be in BACKENDS}
+        t["fused"] = fused_step(B, N, 10 * cfg["steps"], cfg["k"])
+        cols = [t[c] for c in (*BACKENDS, "fused")]
+        print(f"| {B} | {N} | {loop * 1e3:.3g} | " + " | ".join(f"{c * 1e3:.3g}" for c in cols) + " | " + " | ".join(f"{loop / c:.0f}×" for c in cols) + " |")
+    print()
+
+    print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of 3:")
+    for be in BACKENDS:
+        secs = best_of(lambda: run_scenario("polygon-failures", overrides={"simulation.backend": be}), 3)
+        print(f"  backend {be:7s} {secs:.3f} s")
+    print()
+
+    print("optimiser workload: B = 30, N = 31, 500 steps (T = 50 s) per iteration, x 500 iterations:")
+    st, prm, ld = problem(30, 31)
+    rows = {
+        "fused": lambda: simulate_fused(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500),
+        "numba": lambda: simulate(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500, terms=default_terms("numba")),
+        "dense": lambda: simulate(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500),
+    }
+    for name, fn in rows.items():
+        secs = best_of(fn, 3 if name == "fused" else 1)
+        print(f"  {name:7s} {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    secs = best_of(rows["fused"], 3)
+    numba.set_num_threads(n_threads)
+    print(f"  fused, 1 thread {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
+
+
+if __name__ == "__main__":
+    main()
