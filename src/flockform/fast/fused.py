@@ -10,6 +10,7 @@ every :class:`flockform.leader.Reference` works.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -24,6 +25,7 @@ from .kernels import alpha_member, gamma_member, member_coefficients
 __all__ = ["simulate_fused", "record_slots"]
 
 
+@njit(cache=False, parallel=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
@@ -65,10 +67,6 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                     else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
-
-
-_run_parallel = njit(cache=False, parallel=True)(_run)
-_run_serial = njit(cache=False)(_run)
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -122,7 +120,7 @@ def simulate_fused(
         ``record_every >= round(t_final / dt)`` to keep only the first and last.
     parallel : bool
         Spread batch members over numba's threads (``numba.set_num_threads``);
-        pass False when the caller already runs one process per core.
+        False runs on one thread, for callers that already run one process per core.
 
     Returns
     -------
@@ -164,19 +162,23 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
-    kernel = _run_parallel if parallel else _run_serial
-    kernel(
-        np.ascontiguousarray(initial.q, dtype=np.float64),
-        np.ascontiguousarray(initial.p, dtype=np.float64),
-        coeffs,
-        leader_q,
-        leader_p,
-        float(dt),
-        integrator == "semi-implicit",
-        slots,
-        rec_q,
-        rec_p,
-    )
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(n_threads if parallel else 1)
+    try:
+        _run(
+            np.ascontiguousarray(initial.q, dtype=np.float64),
+            np.ascontiguousarray(initial.p, dtype=np.float64),
+            coeffs,
+            leader_q,
+            leader_p,
+            float(dt),
+            integrator == "semi-implicit",
+            slots,
+            rec_q,
+            rec_p,
+        )
+    finally:
+        numba.set_num_threads(n_threads)
     return Trajectory(
         t=times[kept],
         q=rec_q,
