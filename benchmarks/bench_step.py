@@ -72,8 +72,8 @@ def fused_step(B, N, n_steps, k):
     return best_of(lambda: simulate_fused(state, params, leader, t_final=n_steps * DT, record_every=n_steps), k) / n_steps
 
 
-def check_loop_baseline() -> float:
-    """Largest |u_loop − u_engine| over a random 2-member state with close agents."""
+def check_loop_baselines() -> tuple[float, float]:
+    """Largest |u_loop − u_engine| of both loop styles over a random 2-member state with close agents."""
     rng = np.random.default_rng(1)
     B, N = 2, 20
     params = BatchParams.from_params([ControllerParams(), ControllerParams().with_vector([5.0, 1.0], ["c1_alpha", "c2_gamma"])])
@@ -82,45 +82,65 @@ def check_loop_baseline() -> float:
     ones = np.ones((B, N), dtype=bool)
     ctx = StepContext(q, p, ones, ones, 0.0, np.tile(q_r, (B, 1)), np.tile(p_r, (B, 1)), params, Formation.uniform(B, 5.0, N))
     u_engine = sum(term(ctx) for term in default_terms("dense"))
-    u_loop = np.array(loop_baseline.accelerations(q.tolist(), p.tolist(), loop_baseline.member_constants(params, N), list(q_r), list(p_r)))
-    err = float(np.abs(u_loop - u_engine).max())
-    if not err < 1e-10:
-        raise SystemExit(f"loop baseline disagrees with the engine: max |Δu| = {err:.3e}")
-    return err
+    consts = loop_baseline.member_constants(params, N)
+    u_scalar = np.array(loop_baseline.accelerations(q.tolist(), p.tolist(), consts, list(q_r), list(p_r)))
+    u_vector = loop_baseline.accelerations_vector(q, p, consts, q_r, p_r)
+    errs = (float(np.abs(u_scalar - u_engine).max()), float(np.abs(u_vector - u_engine).max()))
+    if not max(errs) < 1e-10:
+        raise SystemExit(f"a loop baseline disagrees with the engine: max |Δu| = {errs}")
+    return errs
 
 
 def main() -> None:
     print(f"flockform {__version__}, numpy {np.__version__}, numba {numba.__version__}, python {platform.python_version()}")
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
+    print("load average at start (other processes share the cores): %.2f %.2f %.2f" % os.getloadavg())
     print()
 
     state, params, leader = problem(2, 8)
     jit_term = first_call(lambda: simulate(state, params, leader, t_final=DT, terms=default_terms("numba")))
     jit_fused = first_call(lambda: simulate_fused(state, params, leader, t_final=DT))
     print(f"JIT compile (first call, excluded below): numba term {jit_term:.2f} s, fused kernel {jit_fused:.2f} s")
-    print(f"loop baseline check: max |u_loop - u_engine| = {check_loop_baseline():.1e}")
+    err_scalar, err_vector = check_loop_baselines()
+    print(f"loop baselines check: max |u_loop - u_engine| = {err_scalar:.1e} (scalar), {err_vector:.1e} (vector)")
     print()
 
     # steps per timed call and repeats, chosen to keep the whole script under 3 minutes
     plan = {
-        (1, 31): dict(steps=200, k=5, loop_steps=20, loop_k=3),
-        (30, 31): dict(steps=100, k=5, loop_steps=3, loop_k=3),
-        (1, 100): dict(steps=100, k=5, loop_steps=5, loop_k=3),
-        (1, 1000): dict(steps=20, k=3, loop_steps=1, loop_k=2),
+        (1, 31): dict(steps=200, k=5, loop_steps=10, loop_k=3),
+        (30, 31): dict(steps=100, k=5, loop_steps=2, loop_k=2),
+        (1, 100): dict(steps=100, k=5, loop_steps=3, loop_k=3),
+        (1, 1000): dict(steps=20, k=3, loop_steps=1, loop_k=1),
     }
-    print("time per step (ms), ratio = per-agent Python loop / this path")
-    print()
-    print("| B | N | loop | dense | kdtree | numba | fused | loop/dense | loop/kdtree | loop/numba | loop/fused |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    paths = (*BACKENDS, "fused")
+    times = {}
     for B, N in SIZES:
         cfg = plan[(B, N)]
         st, prm, _ = problem(B, N)
-        loop = best_of(lambda: loop_baseline.run(st.q, st.p, prm, [0.0, 0.0], [0.0, 0.0], cfg["loop_steps"], DT), cfg["loop_k"]) / cfg["loop_steps"]
-        dense_steps = cfg["steps"] if N < 1000 else 5
-        t = {be: engine_step(B, N, be, dense_steps if be == "dense" else cfg["steps"], cfg["k"]) for be in BACKENDS}
+        t = {
+            "loop-vector": best_of(lambda: loop_baseline.run_vector(st.q, st.p, prm, [0.0, 0.0], [0.0, 0.0], cfg["loop_steps"], DT), cfg["loop_k"]),
+            "loop-scalar": best_of(lambda: loop_baseline.run(st.q, st.p, prm, [0.0, 0.0], [0.0, 0.0], cfg["loop_steps"], DT), cfg["loop_k"]),
+        }
+        t = {name: secs / cfg["loop_steps"] for name, secs in t.items()}
+        for be in BACKENDS:
+            steps = 5 if (be == "dense" and N >= 1000) else cfg["steps"]
+            t[be] = engine_step(B, N, be, steps, cfg["k"])
         t["fused"] = fused_step(B, N, 10 * cfg["steps"], cfg["k"])
-        cols = [t[c] for c in (*BACKENDS, "fused")]
-        print(f"| {B} | {N} | {loop * 1e3:.3g} | " + " | ".join(f"{c * 1e3:.3g}" for c in cols) + " | " + " | ".join(f"{loop / c:.0f}×" for c in cols) + " |")
+        times[(B, N)] = t
+    print("time per step (ms); dense/kdtree/numba are whole engine steps (simulate), fused is simulate_fused")
+    print()
+    cols = ("loop-vector", "loop-scalar", *paths)
+    print("| B | N | " + " | ".join(cols) + " |")
+    print("|---|---|" + "---|" * len(cols))
+    for (B, N), t in times.items():
+        print(f"| {B} | {N} | " + " | ".join(f"{t[c] * 1e3:.3g}" for c in cols) + " |")
+    print()
+    print("speed-up over the loops, measured in this run: loop-vector / path (loop-scalar / path)")
+    print()
+    print("| B | N | " + " | ".join(paths) + " |")
+    print("|---|---|" + "---|" * len(paths))
+    for (B, N), t in times.items():
+        print(f"| {B} | {N} | " + " | ".join(f"{t['loop-vector'] / t[c]:.0f}× ({t['loop-scalar'] / t[c]:.0f}×)" for c in paths) + " |")
     print()
 
     print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of 3:")
@@ -144,6 +164,8 @@ def main() -> None:
     secs = best_of(rows["fused"], 3)
     numba.set_num_threads(n_threads)
     print(f"  fused, 1 thread {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
+    print()
+    print("load average at end: %.2f %.2f %.2f" % os.getloadavg())
 
 
 if __name__ == "__main__":

@@ -1,10 +1,17 @@
-"""BASELINE ONLY: the α + γ law of eq. 4 as a plain per-agent Python loop.
+"""BASELINE ONLY: the α + γ law of eq. 4 as plain per-agent Python loops.
 
-This is the reference point of ``bench_step.py``'s ratios, not library code.
-State and parameters are converted once to Python lists and floats; every
-agent then sums over every other agent with scalar ``math`` operations, and the
-step is explicit Euler (positions move with the old velocity, as the engine's
-default). All agents are alive and sensed.
+These are the reference points of ``bench_step.py``'s ratios, not library code.
+Two styles, both explicit Euler (positions move with the old velocity, as the
+engine's default), all agents alive and sensed:
+
+``scalar``
+    State and parameters converted once to Python lists and floats; every agent
+    sums over every other agent with scalar ``math`` operations. The fastest
+    plain-Python form we know.
+``vector``
+    The style of public flocking code: each agent is a small NumPy vector and
+    every pair calls the library's scalar laws (:mod:`flockform.potentials`),
+    after a Euclidean neighbour test ``‖q_j − q_i‖ < r`` (eq. 1).
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ import math
 import numpy as np
 
 from flockform.params import BatchParams
+from flockform.potentials import phi, phi_alpha_L, rho_h, sigma_gradient, sigma_norm
 
 
 def member_constants(params: BatchParams, n_agents: int) -> list[dict[str, float]]:
@@ -69,8 +77,44 @@ def accelerations(q, p, consts, q_r, p_r):
     return u_all
 
 
+def accelerations_vector(q: np.ndarray, p: np.ndarray, consts, q_r: np.ndarray, p_r: np.ndarray) -> np.ndarray:
+    """u of eq. 4, shape (B, N, D), one agent pair at a time on NumPy vectors."""
+    u = np.zeros_like(q)
+    B, N, _ = q.shape
+    for b, g in enumerate(consts):
+        r = g["kappa"] * 2.0 * math.sin(math.pi / N) * g["d_L"]
+        for i in range(N):
+            for j in range(N):
+                if j == i:
+                    continue
+                dq = q[b, j] - q[b, i]
+                if np.linalg.norm(dq) >= r:
+                    continue
+                z = sigma_norm(dq, g["eps"])
+                bump = rho_h(z / g["r_alpha"], g["h"])
+                u[b, i] += g["c1_alpha"] * bump * phi(z - g["d_alpha"], g["a"], g["b"]) * sigma_gradient(dq, g["eps"])
+                u[b, i] += g["c2_alpha"] * bump * (p[b, j] - p[b, i])
+            rel = q[b, i] - q_r
+            z = sigma_norm(rel, g["eps_L"])
+            act = phi_alpha_L(z, g["d_alpha_L"], g["a_L"], g["b_L"], g["a_sigma_L"])
+            u[b, i] += -g["c1_gamma"] * act * sigma_gradient(rel, g["eps_L"]) - g["c2_gamma"] * (p[b, i] - p_r)
+    return u
+
+
+def run_vector(q0: np.ndarray, p0: np.ndarray, params: BatchParams, q_r, p_r, n_steps: int, dt: float = 0.1):
+    """``n_steps`` explicit-Euler steps (eq. 3) in the ``vector`` style; returns final (q, p)."""
+    consts = member_constants(params, q0.shape[1])
+    q, p = q0.copy(), p0.copy()
+    q_r, p_r = np.asarray(q_r, dtype=float), np.asarray(p_r, dtype=float)
+    for _ in range(n_steps):
+        u = accelerations_vector(q, p, consts, q_r, p_r)
+        q = q + dt * p
+        p = p + dt * u
+    return q, p
+
+
 def run(q0: np.ndarray, p0: np.ndarray, params: BatchParams, q_r, p_r, n_steps: int, dt: float = 0.1):
-    """``n_steps`` explicit-Euler steps (eq. 3) with a stationary leader; returns final (q, p) lists."""
+    """``n_steps`` explicit-Euler steps (eq. 3) in the ``scalar`` style; returns final (q, p) lists."""
     consts = member_constants(params, q0.shape[1])
     q, p = q0.tolist(), p0.tolist()
     q_r, p_r = list(map(float, q_r)), list(map(float, p_r))
