@@ -91,6 +91,15 @@ def check_loop_baselines() -> tuple[float, float]:
     return errs
 
 
+def print_table(times: dict, cols, cell) -> None:
+    """A Markdown table with one row per (B, N) and ``cell(times[(B, N)], col)`` entries."""
+    print("| B | N | " + " | ".join(cols) + " |")
+    print("|---|---|" + "---|" * len(cols))
+    for (B, N), t in times.items():
+        print(f"| {B} | {N} | " + " | ".join(cell(t, c) for c in cols) + " |")
+    print()
+
+
 def main() -> None:
     print(f"flockform {__version__}, numpy {np.__version__}, numba {numba.__version__}, python {platform.python_version()}")
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
@@ -129,19 +138,10 @@ def main() -> None:
         times[(B, N)] = t
     print("time per step (ms); dense/kdtree/numba are whole engine steps (simulate), fused is simulate_fused")
     print()
-    cols = ("loop-vector", "loop-scalar", *paths)
-    print("| B | N | " + " | ".join(cols) + " |")
-    print("|---|---|" + "---|" * len(cols))
-    for (B, N), t in times.items():
-        print(f"| {B} | {N} | " + " | ".join(f"{t[c] * 1e3:.3g}" for c in cols) + " |")
-    print()
+    print_table(times, ("loop-vector", "loop-scalar", *paths), lambda t, c: f"{t[c] * 1e3:.3g}")
     print("speed-up over the loops, measured in this run: loop-vector / path (loop-scalar / path)")
     print()
-    print("| B | N | " + " | ".join(paths) + " |")
-    print("|---|---|" + "---|" * len(paths))
-    for (B, N), t in times.items():
-        print(f"| {B} | {N} | " + " | ".join(f"{t['loop-vector'] / t[c]:.0f}× ({t['loop-scalar'] / t[c]:.0f}×)" for c in paths) + " |")
-    print()
+    print_table(times, paths, lambda t, c: f"{t['loop-vector'] / t[c]:.0f}× ({t['loop-scalar'] / t[c]:.0f}×)")
 
     print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of 3:")
     for be in BACKENDS:
