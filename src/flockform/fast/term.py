@@ -1,4 +1,4 @@
-"""The α term of eq. 4 as a compiled, batch-parallel control term."""
+"""The α term of eq. 4 as a compiled control term."""
 
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ __all__ = ["NumbaAlphaTerm"]
 def _alpha_batch(q, p, sensed, coeffs):
     """α accelerations of every member, shape ``(B, N, D)`` (eq. 4, first two sums).
 
-    Serial on purpose: a step is tens of microseconds, less than what a thread
-    team costs to wake, and a busy core would stall every step.
+    Serial on purpose: one step is too short to pay for waking a thread team,
+    and with a busy core a threaded step would stall.
     """
     out = np.zeros(q.shape)
     for b in range(q.shape[0]):
