@@ -38,11 +38,16 @@ SIZES = [(1, 31), (30, 31), (1, 100), (1, 1000)]
 BACKENDS = ("dense", "kdtree", "numba")
 
 
-def best_of(fn, k: int) -> float:
-    """Best wall time of ``k`` calls of ``fn`` after one warm-up call, in seconds."""
+def best_of(fn, k: int, budget_s: float = 1.5) -> float:
+    """Best wall time of up to ``k`` calls of ``fn`` after one warm-up call, in seconds.
+
+    Stops early once ``budget_s`` seconds have been spent on timed calls (at
+    least one is always made). Many short calls make the minimum robust to
+    other processes sharing the cores.
+    """
     fn()
     times = []
-    for _ in range(k):
+    while len(times) < k and sum(times) < budget_s:
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
@@ -116,10 +121,10 @@ def main() -> None:
 
     # steps per timed call and repeats, chosen to keep the whole script under 3 minutes
     plan = {
-        (1, 31): dict(steps=200, k=5, loop_steps=10, loop_k=3),
-        (30, 31): dict(steps=100, k=5, loop_steps=2, loop_k=2),
-        (1, 100): dict(steps=100, k=5, loop_steps=3, loop_k=3),
-        (1, 1000): dict(steps=20, k=3, loop_steps=1, loop_k=1),
+        (1, 31): dict(steps=50, k=30, loop_steps=5, loop_k=10),
+        (30, 31): dict(steps=20, k=30, loop_steps=1, loop_k=5),
+        (1, 100): dict(steps=30, k=30, loop_steps=2, loop_k=5),
+        (1, 1000): dict(steps=20, k=30, loop_steps=1, loop_k=1),
     }
     paths = (*BACKENDS, "fused")
     times = {}
@@ -132,7 +137,7 @@ def main() -> None:
         }
         t = {name: secs / cfg["loop_steps"] for name, secs in t.items()}
         for be in BACKENDS:
-            steps = 5 if (be == "dense" and N >= 1000) else cfg["steps"]
+            steps = 3 if (be == "dense" and N >= 1000) else cfg["steps"]
             t[be] = engine_step(B, N, be, steps, cfg["k"])
         t["fused"] = fused_step(B, N, 10 * cfg["steps"], cfg["k"])
         times[(B, N)] = t
@@ -143,9 +148,9 @@ def main() -> None:
     print()
     print_table(times, paths, lambda t, c: f"{t['loop-vector'] / t[c]:.0f}× ({t['loop-scalar'] / t[c]:.0f}×)")
 
-    print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of 3:")
+    print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of up to 5:")
     for be in BACKENDS:
-        secs = best_of(lambda: run_scenario("polygon-failures", overrides={"simulation.backend": be}), 3)
+        secs = best_of(lambda: run_scenario("polygon-failures", overrides={"simulation.backend": be}), 5)
         print(f"  backend {be:7s} {secs:.3f} s")
     print()
 
@@ -157,11 +162,11 @@ def main() -> None:
         "dense": lambda: simulate(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500),
     }
     for name, fn in rows.items():
-        secs = best_of(fn, 3 if name == "fused" else 1)
+        secs = best_of(fn, 10 if name == "fused" else 2)
         print(f"  {name:7s} {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
     n_threads = numba.get_num_threads()
     numba.set_num_threads(1)
-    secs = best_of(rows["fused"], 3)
+    secs = best_of(rows["fused"], 10)
     numba.set_num_threads(n_threads)
     print(f"  fused, 1 thread {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
     print()
