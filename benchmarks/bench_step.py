@@ -38,20 +38,22 @@ SIZES = [(1, 31), (30, 31), (1, 100), (1, 1000)]
 BACKENDS = ("dense", "kdtree", "numba")
 
 
-def best_of(fn, k: int, budget_s: float = 1.5) -> float:
-    """Best wall time of up to ``k`` calls of ``fn`` after one warm-up call, in seconds.
+def best_of(fn, k: int, budget_s: float = 1.5) -> np.ndarray:
+    """Best (wall, CPU) time of up to ``k`` calls of ``fn`` after one warm-up call, in seconds.
 
-    Stops early once ``budget_s`` seconds have been spent on timed calls (at
-    least one is always made). Many short calls make the minimum robust to
-    other processes sharing the cores.
+    Stops early once ``budget_s`` seconds of wall time have been spent on timed
+    calls (at least one is always made). Many short calls make the minimum
+    robust to other processes sharing the cores; the process CPU time
+    (``time.process_time``, all threads summed) is robust to them too.
     """
     fn()
-    times = []
-    while len(times) < k and sum(times) < budget_s:
-        t0 = time.perf_counter()
+    wall, cpu = [], []
+    while len(wall) < k and sum(wall) < budget_s:
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return np.array([min(wall), min(cpu)])
 
 
 def first_call(fn) -> float:
@@ -141,17 +143,18 @@ def main() -> None:
             t[be] = engine_step(B, N, be, steps, cfg["k"])
         t["fused"] = fused_step(B, N, 10 * cfg["steps"], cfg["k"])
         times[(B, N)] = t
-    print("time per step (ms); dense/kdtree/numba are whole engine steps (simulate), fused is simulate_fused")
-    print()
-    print_table(times, ("loop-vector", "loop-scalar", *paths), lambda t, c: f"{t[c] * 1e3:.3g}")
-    print("speed-up over the loops, measured in this run: loop-vector / path (loop-scalar / path)")
-    print()
-    print_table(times, paths, lambda t, c: f"{t['loop-vector'] / t[c]:.0f}× ({t['loop-scalar'] / t[c]:.0f}×)")
+    for w, clock in enumerate(("wall", "CPU (all threads summed)")):
+        print(f"{clock} time per step (ms); dense/kdtree/numba are whole engine steps (simulate), fused is simulate_fused")
+        print()
+        print_table(times, ("loop-vector", "loop-scalar", *paths), lambda t, c: f"{t[c][w] * 1e3:.3g}")
+        print(f"speed-up over the loops in {clock} time, this run: loop-vector / path (loop-scalar / path)")
+        print()
+        print_table(times, paths, lambda t, c: f"{t['loop-vector'][w] / t[c][w]:.0f}× ({t['loop-scalar'][w] / t[c][w]:.0f}×)")
 
     print("N = 8 paper scenario (run_scenario('polygon-failures'), 1200 steps, incl. metrics), best of up to 5:")
     for be in BACKENDS:
-        secs = best_of(lambda: run_scenario("polygon-failures", overrides={"simulation.backend": be}), 5)
-        print(f"  backend {be:7s} {secs:.3f} s")
+        wall, cpu = best_of(lambda: run_scenario("polygon-failures", overrides={"simulation.backend": be}), 5)
+        print(f"  backend {be:7s} {wall:.3f} s wall, {cpu:.3f} s CPU")
     print()
 
     print("optimiser workload: B = 30, N = 31, 500 steps (T = 50 s) per iteration, x 500 iterations:")
@@ -161,14 +164,10 @@ def main() -> None:
         "numba": lambda: simulate(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500, terms=default_terms("numba")),
         "dense": lambda: simulate(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500),
     }
+    rows["fused, 1 thread"] = lambda: simulate_fused(st, prm, ld, t_final=50.0, integrator="semi-implicit", record_every=500, parallel=False)
     for name, fn in rows.items():
-        secs = best_of(fn, 10 if name == "fused" else 2)
-        print(f"  {name:7s} {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
-    n_threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    secs = best_of(rows["fused"], 10)
-    numba.set_num_threads(n_threads)
-    print(f"  fused, 1 thread {secs * 1e3:8.1f} ms/iteration -> {secs * 500:7.1f} s per 500 iterations")
+        wall, cpu = best_of(fn, 2 if name == "dense" else 10)
+        print(f"  {name:15s} {wall * 1e3:8.1f} ms/iteration wall -> {wall * 500:7.1f} s per 500 iterations ({cpu * 1e3:.1f} ms CPU)")
     print()
     print("load average at end: %.2f %.2f %.2f" % os.getloadavg())
 
