@@ -150,8 +150,8 @@ def test_engine_with_numba_backend_equals_dense_under_failures(dim, mode):
 @pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_fused_equals_reference_engine(dim, integrator):
-    # Explicit Euler at dt = 0.1 amplifies round-off through the stiff α mode
-    # (about ×1.25 per step here), so the comparison uses 30 steps.
+    # Explicit Euler at dt = 0.1 amplifies round-off exponentially through the
+    # stiff α mode, so the comparison uses 30 steps.
     B, N = 4, 12
     params = varied_params(B)
     state = State.random_normal(B, N, dim, std=3.0, seed=3)
