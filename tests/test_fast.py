@@ -150,8 +150,8 @@ def test_engine_with_numba_backend_equals_dense_under_failures(dim, mode):
 @pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_fused_equals_reference_engine(dim, integrator):
-    # Explicit Euler at dt = 0.1 amplifies round-off through the stiff α mode
-    # (about ×1.25 per step here), so the comparison uses 30 steps.
+    # Explicit Euler at dt = 0.1 amplifies round-off exponentially through the
+    # stiff α mode, so the comparison uses 30 steps.
     B, N = 4, 12
     params = varied_params(B)
     state = State.random_normal(B, N, dim, std=3.0, seed=3)
@@ -190,6 +190,8 @@ def test_batch_member_equals_single_run():
         one = State(q=state.q[b : b + 1], p=state.p[b : b + 1], alive=state.alive[b : b + 1])
         single = simulate_fused(one, BatchParams(**{k: v[b : b + 1] for k, v in vars(params).items()}), Stationary(), t_final=2.0, integrator="semi-implicit")
         np.testing.assert_array_equal(single.q[:, 0], batch.q[:, b])
+    serial = simulate_fused(state, params, Stationary(), t_final=2.0, integrator="semi-implicit", parallel=False)
+    np.testing.assert_array_equal(serial.q, batch.q)
 
 
 def test_scenario_backend_numba_equals_dense():

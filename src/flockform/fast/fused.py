@@ -10,6 +10,7 @@ every :class:`flockform.leader.Reference` works.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -90,6 +91,7 @@ def simulate_fused(
     integrator: Integrator = "euler",
     formation: Formation | None = None,
     record_every: int = 1,
+    parallel: bool = True,
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -116,6 +118,9 @@ def simulate_fused(
     record_every : int
         Keep every k-th step (the first and last are always kept). Use
         ``record_every >= round(t_final / dt)`` to keep only the first and last.
+    parallel : bool
+        Spread batch members over numba's threads (``numba.set_num_threads``);
+        False runs on one thread, for callers that already run one process per core.
 
     Returns
     -------
@@ -157,18 +162,23 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
-    _run(
-        np.ascontiguousarray(initial.q, dtype=np.float64),
-        np.ascontiguousarray(initial.p, dtype=np.float64),
-        coeffs,
-        leader_q,
-        leader_p,
-        float(dt),
-        integrator == "semi-implicit",
-        slots,
-        rec_q,
-        rec_p,
-    )
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(n_threads if parallel else 1)
+    try:
+        _run(
+            np.ascontiguousarray(initial.q, dtype=np.float64),
+            np.ascontiguousarray(initial.p, dtype=np.float64),
+            coeffs,
+            leader_q,
+            leader_p,
+            float(dt),
+            integrator == "semi-implicit",
+            slots,
+            rec_q,
+            rec_p,
+        )
+    finally:
+        numba.set_num_threads(n_threads)
     return Trajectory(
         t=times[kept],
         q=rec_q,
