@@ -13,6 +13,8 @@ A scenario file has these tables (every key optional unless noted)::
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
+    [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
+    [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s, rule
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.
@@ -26,7 +28,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .obstacles import ObstaclesConfig
 from .params import ControllerParams, Gains, ShapeParams
+from .scaling import ScalingConfig
 
 __all__ = [
     "SimulationConfig",
@@ -131,6 +135,8 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
+    obstacles: ObstaclesConfig | None = None
+    scaling: ScalingConfig | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":

@@ -211,3 +211,5 @@ def run_scenario(
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
             m.update(extra)
     return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)
+
+from . import obstacle_extension  # noqa: E402,F401  (registers the obstacle/scaling extension)

@@ -1,0 +1,127 @@
+"""Plugs obstacles (β term) and size scaling into :func:`flockform.runner.run_scenario`.
+
+A scenario with an ``[obstacles]`` table gets the β term of eq. 4; with a
+``[scaling]`` table (``enabled = true``) also the Sec. II-D supervisor. Its
+metrics (per batch member, merged into ``metrics.json``):
+
+* ``min_obstacle_clearance``: smallest signed distance of any alive agent to any
+  obstacle surface over the recorded frames (negative means a collision);
+* ``min_clearance_per_obstacle``: the same per obstacle, keyed by config name;
+* ``min_inter_agent_distance``: smallest distance between two alive agents;
+* ``scaling_events``: ``[{time_s, kind, d_L}]`` with kind expand | shrink | restore;
+* ``formation_radius``: desired d_L and the measured mean agent–leader distance,
+  sampled once per second.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .beta import BetaSettings, BetaTerm
+from .config import ConfigError, ScenarioConfig
+from .metrics import leader_distances, min_inter_agent_distance
+from .obstacles import ObstacleField
+from .params import BatchParams
+from .runner import EXTENSIONS, SimulationParts
+from .scaling import ScalingSupervisor
+from .state import State
+from .trajectory import Trajectory
+
+__all__ = ["ObstacleExtension", "SCALING_KINDS", "check_initial_clearance", "formation_radius", "scaling_events", "obstacle_clearance"]
+
+SCALING_KINDS: tuple[str, ...] = ("expand", "shrink", "restore")
+
+
+def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
+    """Raise :class:`ConfigError` if an agent starts inside (or on) an obstacle.
+
+    Parameters
+    ----------
+    field : ObstacleField
+    q : ndarray, shape (B, N, D)
+        Initial positions.
+    seeds : sequence of int, length B
+    """
+    clear = field.clearance(q, 0.0)
+    if np.all(clear > 0):
+        return
+    b, i, k = (int(x) for x in np.argwhere(clear <= 0)[0])
+    raise ConfigError(
+        f"obstacles.{field.names[k]}: agent {i} of seed {seeds[b]} starts inside the obstacle "
+        f"(clearance {clear[b, i, k]:.3g}); move the obstacle, or change agents.init_std or the seed"
+    )
+
+
+def obstacle_clearance(cfg: ScenarioConfig, traj: Trajectory) -> np.ndarray:
+    """Signed clearance of every agent to every obstacle per frame, NaN for failed agents.
+
+    Returns
+    -------
+    ndarray, shape (T, B, N, K)
+    """
+    field = ObstacleField.from_config(cfg.obstacles)
+    clear = field.clearance_history(traj.q, traj.t)
+    return np.where(traj.alive[..., None], clear, np.nan)
+
+
+def formation_radius(traj: Trajectory) -> np.ndarray:
+    """Measured formation radius: mean distance of the alive agents to the leader, shape (T, B)."""
+    q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
+    return np.nanmean(leader_distances(traj.q, q_r, traj.alive), axis=-1)
+
+
+def scaling_events(traj: Trajectory, b: int) -> list[dict]:
+    """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order."""
+    return [
+        {"time_s": float(e["time_s"]), "kind": e["kind"], "d_L": float(e["d_L"])}
+        for e in traj.events
+        if e.get("batch") == b and e.get("kind") in SCALING_KINDS
+    ]
+
+
+class ObstacleExtension:
+    """The :class:`~flockform.runner.Extension` for ``[obstacles]`` and ``[scaling]``."""
+
+    def applies(self, cfg: ScenarioConfig) -> bool:
+        return cfg.obstacles is not None or cfg.scaling is not None
+
+    def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        if cfg.obstacles is None:
+            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
+        if cfg.obstacles.dim != cfg.agents.dim:
+            raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
+        field = ObstacleField.from_config(cfg.obstacles)
+        check_initial_clearance(field, state.q, seeds)
+        settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
+        parts.terms.append(BetaTerm(field, settings))
+        if cfg.scaling is not None and cfg.scaling.enabled:
+            params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
+
+    def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        clear = obstacle_clearance(cfg, traj)
+        names = ObstacleField.from_config(cfg.obstacles).names
+        per_obstacle = np.nanmin(clear, axis=(0, 2))
+        radius = formation_radius(traj)
+        every = max(1, int(round(1.0 / (traj.dt * traj.stride))))
+        sample = slice(None, None, every)
+        min_dist = min_inter_agent_distance(traj)
+        return [
+            {
+                "min_obstacle_clearance": float(np.nanmin(per_obstacle[b])),
+                "min_clearance_per_obstacle": {n: float(v) for n, v in zip(names, per_obstacle[b])},
+                "min_inter_agent_distance": float(min_dist[b]),
+                "scaling_events": scaling_events(traj, b),
+                "formation_radius": {
+                    "time_s": [float(x) for x in traj.t[sample]],
+                    "desired": [float(x) for x in traj.d_L[sample, b]],
+                    "measured": [float(x) for x in radius[sample, b]],
+                },
+            }
+            for b in range(traj.batch_size)
+        ]
+
+
+EXTENSIONS.append(ObstacleExtension())

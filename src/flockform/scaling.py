@@ -1,0 +1,208 @@
+"""Size scaling of the circular formation near obstacles (the paper, Sec. II-D; DESIGN §7).
+
+The rule, evaluated before every step for each batch member at its nominal
+radius:
+
+1. **Trigger.** Let S be the alive agents in the interaction range of some
+   obstacle, ``b_{i,k} > 0`` (eq. 5). The trigger holds when
+   ``|S| ≥ trigger_fraction · N`` (N of eq. 8). It must hold for
+   ``confirm_steps`` consecutive steps (the authors' code uses 3).
+2. **Choice.** If the agents of S are "in each other's neighbourhood", the
+   formation expands (``d_L ← expand_factor · d_L``); otherwise it shrinks
+   (``d_L ← shrink_factor · d_L``). Neighbourhood is the α adjacency
+   ``a_ij > 0``, i.e. ``‖q_j − q_i‖ < r = κ d`` (eq. 5). Two readings are
+   offered by ``rule``:
+
+   * ``"connected"`` (default): S is one connected cluster of the α graph
+     restricted to S. Agents pressed against one big obstacle form one arc
+     of neighbours; agents touching two side obstacles form two separate arcs.
+   * ``"paired"``: every agent of S has at least one α-neighbour in S
+     (DESIGN §7 as written). Two arcs of two agents each pass this test,
+     so a gap between two obstacles can be read as "expand".
+3. **Update** eq. 8 (the spacing follows d_L through
+   :attr:`~flockform.formation.Formation.spacing`), hold for ``hold_s``
+   seconds, then return to the nominal radius and check again.
+
+Each change is recorded as an event ``{time_s, batch, kind, d_L, n_in_range}``
+with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from .beta import BetaSettings, beta_interaction
+from .control import StepContext
+from .formation import Formation
+from .geometry import interaction_range
+from .obstacles import ObstacleField
+from .params import BatchParams
+from .state import State
+
+__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "neighbour_clusters", "scaling_choice"]
+
+ScalingRule = Literal["connected", "paired"]
+SCALING_RULES: tuple[str, ...] = ("connected", "paired")
+
+_NOMINAL, _EXPANDED, _SHRUNK = 0, 1, 2
+
+
+class ScalingConfig(BaseModel):
+    """The ``[scaling]`` table (Sec. II-D); it needs an ``[obstacles]`` table."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    enabled: bool = Field(True, description="switch the supervisor on or off")
+    trigger_fraction: float = Field(0.25, gt=0, le=1, description="fraction of N in obstacle range that triggers, 0 < f <= 1")
+    confirm_steps: int = Field(3, ge=1, description="consecutive steps the trigger must hold, >= 1")
+    expand_factor: float = Field(2.0, gt=1, description="d_L multiplier for expansion, > 1")
+    shrink_factor: float = Field(0.5, gt=0, lt=1, description="d_L multiplier for shrinking, 0 < f < 1")
+    hold_s: float = Field(20.0, gt=0, description="seconds before the radius returns to nominal, > 0")
+    rule: ScalingRule = "connected"
+
+
+def neighbour_clusters(adjacent: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Connected-component labels of the graph ``adjacent`` restricted to ``members``.
+
+    Label propagation: each member repeatedly takes the smallest label among
+    itself and its member neighbours; at most N rounds.
+
+    Parameters
+    ----------
+    adjacent : ndarray of bool, shape (B, N, N)
+        Symmetric adjacency.
+    members : ndarray of bool, shape (B, N)
+
+    Returns
+    -------
+    ndarray of int, shape (B, N)
+        Equal labels for members of one component; ``N`` for non-members.
+    """
+    B, N = members.shape
+    link = adjacent & members[:, :, None] & members[:, None, :]
+    labels = np.where(members, np.arange(N)[None, :], N)
+    for _ in range(N):
+        spread = np.where(link, labels[:, None, :], N).min(axis=2)
+        new = np.where(members, np.minimum(labels, spread), N)
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    return labels
+
+
+def scaling_choice(adjacent: np.ndarray, members: np.ndarray, rule: ScalingRule = "connected") -> np.ndarray:
+    """Whether the agents in obstacle range call for expansion (True) or shrinking (False).
+
+    Parameters
+    ----------
+    adjacent : ndarray of bool, shape (B, N, N)
+        α adjacency ``a_ij > 0`` (no self-loops).
+    members : ndarray of bool, shape (B, N)
+        The set S of agents in some obstacle's range.
+    rule : {"connected", "paired"}
+        See the module docstring.
+
+    Returns
+    -------
+    ndarray of bool, shape (B,)
+    """
+    if rule == "connected":
+        labels = neighbour_clusters(adjacent, members)
+        first = labels.min(axis=1, keepdims=True)
+        return np.all(~members | (labels == first), axis=1)
+    if rule == "paired":
+        has_partner = np.any(adjacent & members[:, None, :], axis=2)
+        return np.all(~members | has_partner, axis=1)
+    raise ValueError(f"rule must be one of {SCALING_RULES}; got {rule!r}")
+
+
+class ScalingSupervisor:
+    """The Sec. II-D size-scaling rule as an engine supervisor (module docstring).
+
+    It keeps per-member state between calls (mode, time of the last change,
+    confirmation count); the state is reset whenever it is called at
+    ``t = 0``, so one instance can serve several runs.
+
+    Parameters
+    ----------
+    field : ObstacleField
+    beta : BetaSettings
+        The β interaction whose ``b_{i,k} > 0`` defines "in range".
+    params : BatchParams
+        ε and κ per member, shape (B,).
+    config : ScalingConfig
+    """
+
+    def __init__(self, field: ObstacleField, beta: BetaSettings, params: BatchParams, config: ScalingConfig) -> None:
+        self.field = field
+        self.beta = beta
+        self.params = params
+        self.config = config
+        self._reset(params.batch_size)
+
+    def _reset(self, batch: int) -> None:
+        self._mode = np.full(batch, _NOMINAL)
+        self._since = np.zeros(batch)
+        self._count = np.zeros(batch, dtype=int)
+        self._nominal: np.ndarray | None = None
+
+    def in_range(self, state: State, formation: Formation) -> np.ndarray:
+        """Agents with ``b_{i,k} > 0`` for some obstacle k, shape (B, N)."""
+        B, _, D = state.q.shape
+        ctx = StepContext(
+            q=state.q,
+            p=state.p,
+            sensed=state.alive,
+            active=state.alive,
+            t=state.t,
+            q_r=np.zeros((B, D)),
+            p_r=np.zeros((B, D)),
+            params=self.params,
+            formation=formation,
+        )
+        return np.any(beta_interaction(self.field, self.beta, ctx).b > 0.0, axis=2)
+
+    def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
+        cfg = self.config
+        if t == 0.0 or self._nominal is None:
+            self._reset(state.batch_size)
+            self._nominal = formation.d_L.copy()
+        d_L = formation.d_L.copy()
+        events: list[dict] = []
+
+        held = (self._mode != _NOMINAL) & (t - self._since >= cfg.hold_s - 1e-9)
+        for b in np.flatnonzero(held):
+            d_L[b] = self._nominal[b]
+            events.append({"time_s": float(t), "batch": int(b), "kind": "restore", "d_L": float(d_L[b])})
+        self._mode[held] = _NOMINAL
+        self._count[held] = 0
+
+        nominal = self._mode == _NOMINAL
+        if nominal.any():
+            members = self.in_range(state, formation) & state.alive & nominal[:, None]
+            n_in = members.sum(axis=1)
+            triggered = nominal & (n_in >= cfg.trigger_fraction * formation.n_agents)
+            self._count = np.where(triggered, self._count + 1, 0)
+            fire = self._count >= cfg.confirm_steps
+            if fire.any():
+                diff = state.q[:, None, :, :] - state.q[:, :, None, :]
+                dist = np.sqrt(np.einsum("bijd,bijd->bij", diff, diff))
+                r = interaction_range(formation.spacing, self.params.kappa)
+                adjacent = (dist < r[:, None, None]) & ~np.eye(state.n_agents, dtype=bool)[None]
+                expand = scaling_choice(adjacent, members, cfg.rule)
+                for b in np.flatnonzero(fire):
+                    grow = bool(expand[b])
+                    d_L[b] = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
+                    self._mode[b] = _EXPANDED if grow else _SHRUNK
+                    self._since[b] = t
+                    self._count[b] = 0
+                    events.append(
+                        {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(d_L[b]), "n_in_range": int(n_in[b])}
+                    )
+        if events:
+            formation = formation.with_changes(d_L=d_L)
+            events.sort(key=lambda e: e["batch"])
+        return state, formation, events
