@@ -89,6 +89,8 @@ class BetaInteraction:
         ``φ_β(‖q̂_{i,k} − q_i‖_σ)``, zero outside ``N_i^β`` and for inactive agents.
     b : ndarray, shape (B, N, K)
         ``b_{i,k}(q)``, zero outside ``N_i^β`` and for inactive agents.
+    neighbour : ndarray of bool, shape (B, N, K)
+        ``k ∈ N_i^β``: ``‖q̂_{i,k} − q_i‖ < r′`` for an active agent i.
     """
 
     rel: np.ndarray
@@ -96,6 +98,7 @@ class BetaInteraction:
     s: np.ndarray
     phi: np.ndarray
     b: np.ndarray
+    neighbour: np.ndarray
 
 
 def beta_interaction(field: ObstacleField, settings: BetaSettings, ctx: StepContext) -> BetaInteraction:
@@ -123,7 +126,7 @@ def beta_interaction(field: ObstacleField, settings: BetaSettings, ctx: StepCont
     neighbour = (sq < (r_prime**2)[:, None, None]) & ctx.active[:, :, None]
     bump = np.where(neighbour, rho_h(z / d_beta, settings.h_beta), 0.0)
     phi = bump * (sigma1(z - d_beta) - 1.0)
-    return BetaInteraction(rel=rel, p_hat=p_hat, s=s, phi=phi, b=bump)
+    return BetaInteraction(rel=rel, p_hat=p_hat, s=s, phi=phi, b=bump, neighbour=neighbour)
 
 
 @dataclass(frozen=True)

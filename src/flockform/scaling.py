@@ -4,7 +4,13 @@ The rule, evaluated before every step for each batch member at its nominal
 radius:
 
 1. **Trigger.** Let S be the alive agents in the interaction range of some
-   obstacle, ``b_{i,k} > 0`` (eq. 5). The trigger holds when
+   obstacle. The paper names r′ "the interaction range between agent–obstacle"
+   (text below eq. 7), so by default (``trigger_range = "r_prime"``) S holds
+   the agents with a β-neighbour, ``‖q̂_{i,k} − q_i‖ < r′``; with
+   ``trigger_range = "b_positive"`` it holds those with ``b_{i,k} > 0``
+   (within d′, DESIGN §7). Agents held off an obstacle by the β term hover
+   near ``d′``, where ``b_{i,k}`` is small or zero, so the d′ test fires late.
+   The trigger holds when
    ``|S| ≥ trigger_fraction · N`` (N of eq. 8). It must hold for
    ``confirm_steps`` consecutive steps (the authors' code uses 3).
 2. **Choice.** If the agents of S are "in each other's neighbourhood", the
@@ -62,6 +68,7 @@ class ScalingConfig(BaseModel):
     shrink_factor: float = Field(0.5, gt=0, lt=1, description="d_L multiplier for shrinking, 0 < f < 1")
     hold_s: float = Field(20.0, gt=0, description="seconds before the radius returns to nominal, > 0")
     rule: ScalingRule = "connected"
+    trigger_range: Literal["r_prime", "b_positive"] = "r_prime"
 
 
 def neighbour_clusters(adjacent: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -150,7 +157,7 @@ class ScalingSupervisor:
         self._nominal: np.ndarray | None = None
 
     def in_range(self, state: State, formation: Formation) -> np.ndarray:
-        """Agents with ``b_{i,k} > 0`` for some obstacle k, shape (B, N)."""
+        """Agents within the trigger range of some obstacle k, shape (B, N)."""
         B, _, D = state.q.shape
         ctx = StepContext(
             q=state.q,
@@ -163,7 +170,10 @@ class ScalingSupervisor:
             params=self.params,
             formation=formation,
         )
-        return np.any(beta_interaction(self.field, self.beta, ctx).b > 0.0, axis=2)
+        inter = beta_interaction(self.field, self.beta, ctx)
+        if self.config.trigger_range == "b_positive":
+            return np.any(inter.b > 0.0, axis=2)
+        return np.any(inter.neighbour, axis=2)
 
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
         cfg = self.config

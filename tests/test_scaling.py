@@ -1,0 +1,122 @@
+"""The Sec. II-D size-scaling rule and supervisor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flockform.beta import BetaSettings
+from flockform.formation import Formation
+from flockform.leader import Stationary
+from flockform.obstacles import ObstacleField
+from flockform.params import BatchParams, ControllerParams
+from flockform.runner import run_scenario
+from flockform.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice
+from flockform.state import State
+
+N = 12
+D_L = 5.0
+SPACING = 2 * np.sin(np.pi / N) * D_L  # eq. 8: 2.5882 (Sec. III-C)
+
+
+def _ring(centre_x=0.0):
+    ang = 2 * np.pi * np.arange(N) / N
+    return np.stack([centre_x + D_L * np.cos(ang), D_L * np.sin(ang)], axis=1)
+
+
+def _field(centres, radii):
+    return ObstacleField(tuple(Stationary(np.array(c, dtype=float)) for c in centres), np.array(radii, dtype=float), (), np.zeros((0, 2)))
+
+
+def _supervisor(field, **cfg):
+    params = BatchParams.from_params(ControllerParams(), batch=1)
+    beta = BetaSettings(nominal_spacing=np.array([SPACING]))
+    return ScalingSupervisor(field, beta, params, ScalingConfig(**cfg))
+
+
+def _run(sup, q, steps, dt=0.1):
+    state = State.at_rest(q[None])
+    formation = Formation.uniform(1, D_L, N)
+    events = []
+    for k in range(steps):
+        state = State(q=state.q, p=state.p, alive=state.alive, t=k * dt)
+        state, formation, ev = sup(k * dt, state, formation)
+        events.extend(ev)
+    return formation, events
+
+
+# The ring is centred at the origin with agent 0 at (5, 0); r' = 1.2 * 0.6 d = 1.86.
+# The big obstacle (radius 5, the formation's radius) stands 0.3 ahead of agent 0,
+# so agents 11, 0, 1 (adjacent on the ring) are within r' of it. The side
+# obstacles (radius 2) stand 0.2 beside agents 3 and 9, so agents 2-4 and 8-10
+# are within r' of them: two groups far apart.
+BIG = _field([(5.0 + 0.3 + 5.0, 0.0)], [5.0])
+GAP = _field([(0.0, 5.0 + 0.2 + 2.0), (0.0, -(5.0 + 0.2 + 2.0))], [2.0, 2.0])
+
+
+def test_big_obstacle_gives_expand_and_gap_gives_shrink():
+    for field, kind, d_L in ((BIG, "expand", 10.0), (GAP, "shrink", 2.5)):
+        formation, events = _run(_supervisor(field), _ring(), steps=5)
+        assert [e["kind"] for e in events] == [kind]
+        assert events[0]["d_L"] == pytest.approx(d_L)
+        assert events[0]["n_in_range"] >= 3  # a quarter of N = 12
+        assert formation.d_L[0] == pytest.approx(d_L)
+        assert formation.spacing[0] == pytest.approx(2 * np.sin(np.pi / N) * d_L)  # eq. 8 updated
+
+
+def test_trigger_needs_the_confirmation_steps():
+    _, events = _run(_supervisor(BIG, confirm_steps=3), _ring(), steps=2)
+    assert events == []
+    _, events = _run(_supervisor(BIG, confirm_steps=3), _ring(), steps=3)
+    assert [e["time_s"] for e in events] == [pytest.approx(0.2)]
+
+
+def test_restore_after_the_hold_time():
+    _, events = _run(_supervisor(BIG, hold_s=1.0, confirm_steps=1), _ring(), steps=13)
+    kinds = [(e["kind"], round(e["time_s"], 6)) for e in events]
+    assert kinds[:2] == [("expand", 0.0), ("restore", 1.0)]
+    assert events[1]["d_L"] == pytest.approx(D_L)
+
+
+def test_no_event_far_from_obstacles():
+    _, events = _run(_supervisor(_field([(40.0, 0.0)], [5.0])), _ring(), steps=10)
+    assert events == []
+
+
+def test_connected_and_paired_rules_differ_on_two_separate_pairs():
+    """Two pairs of neighbours far apart: 'connected' shrinks, 'paired' (DESIGN §7 as written) expands."""
+    q = np.array([[0.0, 0.0], [1.0, 0.0], [10.0, 0.0], [11.0, 0.0], [20.0, 20.0]])
+    dist = np.linalg.norm(q[:, None] - q[None], axis=-1)
+    adjacent = ((dist < 2.0) & ~np.eye(5, dtype=bool))[None]
+    members = np.array([[True, True, True, True, False]])
+    assert not scaling_choice(adjacent, members, "connected")[0]
+    assert scaling_choice(adjacent, members, "paired")[0]
+    labels = neighbour_clusters(adjacent, members)[0]
+    assert labels[0] == labels[1] != labels[2] == labels[3]
+    assert labels[4] == 5
+
+
+def test_chain_is_one_cluster():
+    k = 6
+    adjacent = np.zeros((1, k, k), dtype=bool)
+    idx = np.arange(k - 1)
+    adjacent[0, idx, idx + 1] = adjacent[0, idx + 1, idx] = True
+    assert scaling_choice(adjacent, np.ones((1, k), bool), "connected")[0]
+
+
+def test_bad_scaling_settings_name_the_field():
+    with pytest.raises(ValueError, match="shrink_factor"):
+        ScalingConfig(shrink_factor=1.5)
+    with pytest.raises(ValueError, match="trigger_fraction"):
+        ScalingConfig(trigger_fraction=0.0)
+
+
+def test_size_scaling_scenario_scales_and_switching_off_removes_events():
+    """The scenario's supervisor records events; with scaling.enabled = false there are none (docs/obstacles.md)."""
+    on = run_scenario("size-scaling", seeds=[0], overrides={"simulation.t_final": 110.0})
+    off = run_scenario("size-scaling", seeds=[0], overrides={"simulation.t_final": 110.0, "scaling.enabled": False})
+    ev = on.metrics[0]["scaling_events"]
+    assert ev and ev[0]["kind"] in ("expand", "shrink")
+    assert all(set(e) == {"time_s", "kind", "d_L"} for e in ev)
+    assert off.metrics[0]["scaling_events"] == []
+    assert np.all(off.trajectory.d_L == D_L)
