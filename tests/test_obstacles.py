@@ -190,9 +190,9 @@ def test_stationary_leader_scenario_never_enters_an_obstacle():
     assert all(m["min_obstacle_clearance"] > 0 for m in res.metrics)
 
 
-@pytest.mark.xfail(strict=True, reason="the ring is pushed into the radius-5 obstacle before 3 agents are in range (docs/obstacles.md)")
+@pytest.mark.xfail(strict=True, reason="some seeds still push an agent into the radius-5 obstacle (docs/obstacles.md)")
 def test_size_scaling_scenario_never_enters_an_obstacle():
-    res = run_scenario("size-scaling", seeds=[0, 1], overrides={"simulation.t_final": 110.0})
+    res = run_scenario("size-scaling", seeds=[0, 1, 2, 3], overrides={"simulation.t_final": 140.0})
     assert all(m["min_obstacle_clearance"] > 0 for m in res.metrics)
 
 

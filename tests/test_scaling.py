@@ -111,12 +111,33 @@ def test_bad_scaling_settings_name_the_field():
         ScalingConfig(trigger_fraction=0.0)
 
 
-def test_size_scaling_scenario_scales_and_switching_off_removes_events():
-    """The scenario's supervisor records events; with scaling.enabled = false there are none (docs/obstacles.md)."""
-    on = run_scenario("size-scaling", seeds=[0], overrides={"simulation.t_final": 110.0})
-    off = run_scenario("size-scaling", seeds=[0], overrides={"simulation.t_final": 110.0, "scaling.enabled": False})
-    ev = on.metrics[0]["scaling_events"]
-    assert ev and ev[0]["kind"] in ("expand", "shrink")
-    assert all(set(e) == {"time_s", "kind", "d_L"} for e in ev)
-    assert off.metrics[0]["scaling_events"] == []
+SEEDS = list(range(8))
+
+
+def test_size_scaling_expands_at_the_large_obstacle_and_keeps_more_seeds_out_of_it():
+    """Up to the large obstacle (140 s): every seed expands first, and fewer seeds collide than with scaling off."""
+    on = run_scenario("size-scaling", seeds=SEEDS, overrides={"simulation.t_final": 140.0})
+    off = run_scenario("size-scaling", seeds=SEEDS, overrides={"simulation.t_final": 140.0, "scaling.enabled": False})
+    for m in on.metrics:
+        ev = m["scaling_events"]
+        assert ev[0]["kind"] == "expand" and ev[0]["d_L"] == pytest.approx(2 * D_L)
+        assert ev[1]["kind"] == "restore" and ev[1]["time_s"] == pytest.approx(ev[0]["time_s"] + 20.0)
+        assert all(set(e) == {"time_s", "kind", "d_L"} for e in ev)
+    assert all(m["scaling_events"] == [] for m in off.metrics)
     assert np.all(off.trajectory.d_L == D_L)
+    hits_on = sum(m["min_obstacle_clearance"] < 0 for m in on.metrics)
+    hits_off = sum(m["min_obstacle_clearance"] < 0 for m in off.metrics)
+    assert hits_on < hits_off
+
+
+def test_size_scaling_shrinks_between_the_side_obstacles():
+    """Starting next to the gap (leader moved ahead): the first event is a shrink to d_L / 2."""
+    res = run_scenario(
+        "size-scaling",
+        seeds=[0, 1],
+        overrides={"simulation.t_final": 120.0, "obstacles.circles": [{"center": [40.0, 6.0], "radius": 2.0}, {"center": [40.0, -6.0], "radius": 2.0}]},
+    )
+    for m in res.metrics:
+        assert m["scaling_events"][0]["kind"] == "shrink"
+        assert m["scaling_events"][0]["d_L"] == pytest.approx(D_L / 2)
+        assert m["min_obstacle_clearance"] > 0

@@ -25,6 +25,12 @@ radius:
    * ``"paired"``: every agent of S has at least one α-neighbour in S
      (DESIGN §7 as written). Two arcs of two agents each pass this test,
      so a gap between two obstacles can be read as "expand".
+   * ``"obstacle"``: every agent of S is in range of one and the same
+     obstacle (the intent stated in Sec. II-D: one large obstacle → expand,
+     two side obstacles → shrink), without the α test. A large obstacle on
+     the path splits the ring's front into two arcs that are not
+     α-neighbours, so the two α readings can answer "shrink" there
+     (docs/obstacles.md).
 3. **Update** eq. 8 (the spacing follows d_L through
    :attr:`~flockform.formation.Formation.spacing`), hold for ``hold_s``
    seconds, then return to the nominal radius and check again.
@@ -48,10 +54,10 @@ from .obstacles import ObstacleField
 from .params import BatchParams
 from .state import State
 
-__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "neighbour_clusters", "scaling_choice"]
+__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "neighbour_clusters", "scaling_choice", "single_obstacle"]
 
-ScalingRule = Literal["connected", "paired"]
-SCALING_RULES: tuple[str, ...] = ("connected", "paired")
+ScalingRule = Literal["connected", "paired", "obstacle"]
+SCALING_RULES: tuple[str, ...] = ("connected", "paired", "obstacle")
 
 _NOMINAL, _EXPANDED, _SHRUNK = 0, 1, 2
 
@@ -110,7 +116,8 @@ def scaling_choice(adjacent: np.ndarray, members: np.ndarray, rule: ScalingRule 
     members : ndarray of bool, shape (B, N)
         The set S of agents in some obstacle's range.
     rule : {"connected", "paired"}
-        See the module docstring.
+        See the module docstring (the ``"obstacle"`` rule is
+        :func:`single_obstacle`).
 
     Returns
     -------
@@ -123,7 +130,24 @@ def scaling_choice(adjacent: np.ndarray, members: np.ndarray, rule: ScalingRule 
     if rule == "paired":
         has_partner = np.any(adjacent & members[:, None, :], axis=2)
         return np.all(~members | has_partner, axis=1)
-    raise ValueError(f"rule must be one of {SCALING_RULES}; got {rule!r}")
+    raise ValueError(f"rule must be one of ('connected', 'paired'); got {rule!r}")
+
+
+def single_obstacle(in_range: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Whether all agents of S are in range of one common obstacle (the ``"obstacle"`` rule).
+
+    Parameters
+    ----------
+    in_range : ndarray of bool, shape (B, N, K)
+        Agent i within the trigger range of obstacle k.
+    members : ndarray of bool, shape (B, N)
+
+    Returns
+    -------
+    ndarray of bool, shape (B,)
+    """
+    common = np.all(in_range | ~members[:, :, None], axis=1)
+    return np.any(common, axis=1)
 
 
 class ScalingSupervisor:
@@ -157,7 +181,7 @@ class ScalingSupervisor:
         self._nominal: np.ndarray | None = None
 
     def in_range(self, state: State, formation: Formation) -> np.ndarray:
-        """Agents within the trigger range of some obstacle k, shape (B, N)."""
+        """Agents within the trigger range of each obstacle k, shape (B, N, K)."""
         B, _, D = state.q.shape
         ctx = StepContext(
             q=state.q,
@@ -172,8 +196,18 @@ class ScalingSupervisor:
         )
         inter = beta_interaction(self.field, self.beta, ctx)
         if self.config.trigger_range == "b_positive":
-            return np.any(inter.b > 0.0, axis=2)
-        return np.any(inter.neighbour, axis=2)
+            return inter.b > 0.0
+        return inter.neighbour
+
+    def _choose(self, state: State, formation: Formation, near: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """Expand (True) or shrink (False) per member, shape (B,), by the configured rule."""
+        if self.config.rule == "obstacle":
+            return single_obstacle(near, members)
+        diff = state.q[:, None, :, :] - state.q[:, :, None, :]
+        dist = np.sqrt(np.einsum("bijd,bijd->bij", diff, diff))
+        r = interaction_range(formation.spacing, self.params.kappa)
+        adjacent = (dist < r[:, None, None]) & ~np.eye(state.n_agents, dtype=bool)[None]
+        return scaling_choice(adjacent, members, self.config.rule)
 
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
         cfg = self.config
@@ -192,17 +226,14 @@ class ScalingSupervisor:
 
         nominal = self._mode == _NOMINAL
         if nominal.any():
-            members = self.in_range(state, formation) & state.alive & nominal[:, None]
+            near = self.in_range(state, formation)
+            members = np.any(near, axis=2) & state.alive & nominal[:, None]
             n_in = members.sum(axis=1)
             triggered = nominal & (n_in >= cfg.trigger_fraction * formation.n_agents)
             self._count = np.where(triggered, self._count + 1, 0)
             fire = self._count >= cfg.confirm_steps
             if fire.any():
-                diff = state.q[:, None, :, :] - state.q[:, :, None, :]
-                dist = np.sqrt(np.einsum("bijd,bijd->bij", diff, diff))
-                r = interaction_range(formation.spacing, self.params.kappa)
-                adjacent = (dist < r[:, None, None]) & ~np.eye(state.n_agents, dtype=bool)[None]
-                expand = scaling_choice(adjacent, members, cfg.rule)
+                expand = self._choose(state, formation, near, members)
                 for b in np.flatnonzero(fire):
                     grow = bool(expand[b])
                     d_L[b] = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
