@@ -23,7 +23,9 @@ def main() -> None:
         worst = min(m["min_clearance_per_obstacle"], key=m["min_clearance_per_obstacle"].get)
         events = " ".join(f"{e['kind']}@{e['time_s']:.1f}s->{e['d_L']:g}" for e in m["scaling_events"])
         collisions += m["min_obstacle_clearance"] < 0
-        print(f"seed {m['seed']:2d}  min_clearance {m['min_obstacle_clearance']:7.3f} ({worst})  min_inter_agent {m['min_inter_agent_distance']:.3f}  events: {events or '-'}")
+        after = m["min_inter_agent_distance_after_forming"]
+        after = "never formed" if after is None else f"{after:.3f}"
+        print(f"seed {m['seed']:2d}  min_clearance {m['min_obstacle_clearance']:7.3f} ({worst})  min_inter_agent {m['min_inter_agent_distance']:.3f} (after forming: {after})  events: {events or '-'}")
     print(f"{collisions} of {len(seed_list)} seeds enter an obstacle")
 
 

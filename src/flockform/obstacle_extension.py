@@ -8,6 +8,10 @@ metrics (per batch member, merged into ``metrics.json``):
   obstacle surface over the recorded frames (negative means a collision);
 * ``min_clearance_per_obstacle``: the same per obstacle, keyed by config name;
 * ``min_inter_agent_distance``: smallest distance between two alive agents;
+* ``min_inter_agent_distance_after_forming``: the same over the frames from the
+  first time the polygon is formed (:func:`~flockform.metrics.time_to_form`),
+  ``None`` if it never forms; the random initial positions do not count
+  (the paper's "smallest distance between agents is 2", Sec. III-C);
 * ``scaling_events``: ``[{time_s, kind, d_L}]`` with kind expand | shrink | restore;
 * ``formation_radius``: desired d_L and the measured mean agent–leader distance,
   sampled once per second.
@@ -21,7 +25,7 @@ import numpy as np
 
 from .beta import BetaSettings, BetaTerm
 from .config import ConfigError, ScenarioConfig
-from .metrics import leader_distances, min_inter_agent_distance
+from .metrics import leader_distances, min_inter_agent_distance, pairwise_distances, time_to_form
 from .obstacles import ObstacleField
 from .params import BatchParams
 from .runner import EXTENSIONS, SimulationParts
@@ -29,7 +33,7 @@ from .scaling import ScalingSupervisor
 from .state import State
 from .trajectory import Trajectory
 
-__all__ = ["ObstacleExtension", "SCALING_KINDS", "check_initial_clearance", "formation_radius", "scaling_events", "obstacle_clearance"]
+__all__ = ["ObstacleExtension", "SCALING_KINDS", "check_initial_clearance", "formation_radius", "min_distance_after_forming", "scaling_events", "obstacle_clearance"]
 
 SCALING_KINDS: tuple[str, ...] = ("expand", "shrink", "restore")
 
@@ -72,6 +76,13 @@ def formation_radius(traj: Trajectory) -> np.ndarray:
     return np.nanmean(leader_distances(traj.q, q_r, traj.alive), axis=-1)
 
 
+def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
+    """Smallest inter-agent distance from the first formed frame on, per member (None if never formed)."""
+    formed_at = time_to_form(traj)
+    dist = pairwise_distances(traj.q, traj.alive).min(axis=(2, 3))  # (T, B)
+    return [None if np.isnan(t0) else float(dist[traj.t >= t0 - 1e-9, b].min()) for b, t0 in enumerate(formed_at)]
+
+
 def scaling_events(traj: Trajectory, b: int) -> list[dict]:
     """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order."""
     return [
@@ -108,11 +119,13 @@ class ObstacleExtension:
         every = max(1, int(round(1.0 / (traj.dt * traj.stride))))
         sample = slice(None, None, every)
         min_dist = min_inter_agent_distance(traj)
+        after = min_distance_after_forming(traj)
         return [
             {
                 "min_obstacle_clearance": float(np.nanmin(per_obstacle[b])),
                 "min_clearance_per_obstacle": {n: float(v) for n, v in zip(names, per_obstacle[b])},
                 "min_inter_agent_distance": float(min_dist[b]),
+                "min_inter_agent_distance_after_forming": after[b],
                 "scaling_events": scaling_events(traj, b),
                 "formation_radius": {
                     "time_s": [float(x) for x in traj.t[sample]],
