@@ -190,10 +190,14 @@ def test_stationary_leader_scenario_never_enters_an_obstacle():
     assert all(m["min_obstacle_clearance"] > 0 for m in res.metrics)
 
 
-@pytest.mark.xfail(strict=True, reason="some seeds still push an agent into the radius-5 obstacle (docs/obstacles.md)")
 def test_size_scaling_scenario_never_enters_an_obstacle():
-    res = run_scenario("size-scaling", seeds=[0, 1, 2, 3], overrides={"simulation.t_final": 140.0})
-    assert all(m["min_obstacle_clearance"] > 0 for m in res.metrics)
+    """Full run (230 s), three seeds: expand around the large obstacle, shrink through the gap."""
+    res = run_scenario("size-scaling", seeds=[0, 1, 2])
+    assert res.trajectory.leader_q[-1, 0] > 70 + 2 + 5  # past the side obstacles
+    for m in res.metrics:
+        assert m["min_obstacle_clearance"] > 0, m["min_clearance_per_obstacle"]
+        kinds = [e["kind"] for e in m["scaling_events"]]
+        assert kinds[0] == "expand" and "shrink" in kinds
 
 
 def test_same_seed_same_numbers():

@@ -33,7 +33,10 @@ radius:
      (docs/obstacles.md).
 3. **Update** eq. 8 (the spacing follows d_L through
    :attr:`~flockform.formation.Formation.spacing`), hold for ``hold_s``
-   seconds, then return to the nominal radius and check again.
+   seconds, then return to the nominal radius and check again. The paper
+   changes d_L in one step (``ramp_s = 0``, the default); ``ramp_s > 0`` moves
+   it linearly over that many seconds instead (the hold counts from the start
+   of the change).
 
 Each change is recorded as an event ``{time_s, batch, kind, d_L, n_in_range}``
 with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
@@ -44,7 +47,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .beta import BetaSettings, beta_interaction
 from .control import StepContext
@@ -75,6 +78,13 @@ class ScalingConfig(BaseModel):
     hold_s: float = Field(20.0, gt=0, description="seconds before the radius returns to nominal, > 0")
     rule: ScalingRule = "connected"
     trigger_range: Literal["r_prime", "b_positive"] = "r_prime"
+    ramp_s: float = Field(0.0, ge=0, description="seconds over which d_L moves linearly to its new value, >= 0 (0: a jump)")
+
+    @model_validator(mode="after")
+    def _ramp_within_hold(self) -> "ScalingConfig":
+        if self.ramp_s > self.hold_s:
+            raise ValueError(f"scaling.ramp_s must be <= scaling.hold_s = {self.hold_s}; got {self.ramp_s}")
+        return self
 
 
 def neighbour_clusters(adjacent: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -174,11 +184,26 @@ class ScalingSupervisor:
         self.config = config
         self._reset(params.batch_size)
 
-    def _reset(self, batch: int) -> None:
+    def _reset(self, batch: int, nominal: np.ndarray | None = None) -> None:
         self._mode = np.full(batch, _NOMINAL)
         self._since = np.zeros(batch)
         self._count = np.zeros(batch, dtype=int)
-        self._nominal: np.ndarray | None = None
+        self._nominal = None if nominal is None else nominal.copy()
+        self._from = None if nominal is None else nominal.copy()
+        self._to = None if nominal is None else nominal.copy()
+
+    def _begin(self, b: int, t: float, current: float, target: float) -> None:
+        """Start moving member b's d_L from ``current`` to ``target`` at time t."""
+        self._from[b] = current
+        self._to[b] = target
+        self._since[b] = t
+
+    def _ramped(self, t: float) -> np.ndarray:
+        """d_L of every member at time t, shape (B,)."""
+        if self.config.ramp_s == 0.0:
+            return self._to.copy()
+        frac = np.clip((t - self._since) / self.config.ramp_s, 0.0, 1.0)
+        return self._from + (self._to - self._from) * frac
 
     def in_range(self, state: State, formation: Formation) -> np.ndarray:
         """Agents within the trigger range of each obstacle k, shape (B, N, K)."""
@@ -212,15 +237,14 @@ class ScalingSupervisor:
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
         cfg = self.config
         if t == 0.0 or self._nominal is None:
-            self._reset(state.batch_size)
-            self._nominal = formation.d_L.copy()
-        d_L = formation.d_L.copy()
+            self._reset(state.batch_size, formation.d_L)
+        current = formation.d_L
         events: list[dict] = []
 
         held = (self._mode != _NOMINAL) & (t - self._since >= cfg.hold_s - 1e-9)
         for b in np.flatnonzero(held):
-            d_L[b] = self._nominal[b]
-            events.append({"time_s": float(t), "batch": int(b), "kind": "restore", "d_L": float(d_L[b])})
+            self._begin(b, t, current[b], self._nominal[b])
+            events.append({"time_s": float(t), "batch": int(b), "kind": "restore", "d_L": float(self._nominal[b])})
         self._mode[held] = _NOMINAL
         self._count[held] = 0
 
@@ -236,14 +260,15 @@ class ScalingSupervisor:
                 expand = self._choose(state, formation, near, members)
                 for b in np.flatnonzero(fire):
                     grow = bool(expand[b])
-                    d_L[b] = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
+                    target = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
+                    self._begin(b, t, current[b], target)
                     self._mode[b] = _EXPANDED if grow else _SHRUNK
-                    self._since[b] = t
                     self._count[b] = 0
                     events.append(
-                        {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(d_L[b]), "n_in_range": int(n_in[b])}
+                        {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(target), "n_in_range": int(n_in[b])}
                     )
-        if events:
+        d_L = self._ramped(t)
+        if not np.array_equal(d_L, current):
             formation = formation.with_changes(d_L=d_L)
-            events.sort(key=lambda e: e["batch"])
+        events.sort(key=lambda e: e["batch"])
         return state, formation, events
