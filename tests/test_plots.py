@@ -32,7 +32,8 @@ def result():
 
 def test_every_figure_is_a_valid_png_and_pdf(tmp_path, result):
     paths = write_figures(tmp_path, result.trajectory, result.config, result.seeds)
-    assert {p.name for p in paths} == {f"{n}.{ext}" for n in FIGURES for ext in ("png", "pdf")}
+    applicable = [n for n, spec in FIGURES.items() if spec.applies is None or spec.applies(result.config)]
+    assert {p.name for p in paths} == {f"{n}.{ext}" for n in applicable for ext in ("png", "pdf")}
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == PNG if p.suffix == ".png" else data[:5] == b"%PDF-"

@@ -119,3 +119,5 @@ def write_figures(
             spec.draw(ax, scene)
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
+
+from . import obstacles as _obstacles  # noqa: E402,F401  (registers the obstacle layer and figures)
