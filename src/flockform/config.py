@@ -14,7 +14,8 @@ A scenario file has these tables (every key optional unless noted)::
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
     [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
-    [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s, rule
+    [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
+                   rule, trigger_range, ramp_s
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.

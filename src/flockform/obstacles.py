@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import combinations
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -72,47 +72,54 @@ class PathConfig(BaseModel):
         return Waypoints(np.array(self.times), np.array(self.points))
 
 
-def _one_of(point: list[float] | None, path: PathConfig | None, name: str) -> None:
-    if (point is None) == (path is None):
-        raise ValueError(f"give exactly one of {name} (at rest) or path (moving)")
-    if point is not None and len(point) not in (2, 3):
-        raise ValueError(f"{name} must have length 2 or 3; got {len(point)}")
-
-
-class CircleConfig(BaseModel):
-    """A circular (2-D) or spherical (3-D) obstacle, at rest at ``center`` or moving along ``path``."""
+class _Placed(BaseModel):
+    """An obstacle anchored at a fixed point or moving along ``path``; subclasses name the anchor field."""
 
     model_config = _STRICT
 
-    radius: float = Field(gt=0, description="obstacle radius R_k > 0")
-    center: list[float] | None = Field(None, description="centre y_k of an obstacle at rest")
-    path: PathConfig | None = Field(None, description="path of the centre of a moving obstacle")
+    _anchor_name: ClassVar[str]
+    path: PathConfig | None = Field(None, description="path of the anchor point of a moving obstacle")
+
+    @property
+    def _anchor(self) -> list[float] | None:
+        return getattr(self, self._anchor_name)
 
     @model_validator(mode="after")
-    def _placed(self) -> "CircleConfig":
-        _one_of(self.center, self.path, "center")
+    def _placed(self):
+        anchor, name = self._anchor, self._anchor_name
+        if (anchor is None) == (self.path is None):
+            raise ValueError(f"give exactly one of {name} (at rest) or path (moving)")
+        if anchor is not None and len(anchor) not in (2, 3):
+            raise ValueError(f"{name} must have length 2 or 3; got {len(anchor)}")
         return self
 
     @property
     def dim(self) -> int:
-        return len(self.center) if self.center is not None else len(self.path.points[0])
+        """Space dimension D (2 or 3)."""
+        return len(self._anchor) if self._anchor is not None else len(self.path.points[0])
 
     def reference(self) -> Reference:
-        return Stationary(np.array(self.center)) if self.center is not None else self.path.reference()
+        """The anchor's trajectory: at rest or along the path."""
+        return Stationary(np.array(self._anchor)) if self._anchor is not None else self.path.reference()
 
 
-class WallConfig(BaseModel):
+class CircleConfig(_Placed):
+    """A circular (2-D) or spherical (3-D) obstacle, at rest at ``center`` or moving along ``path``."""
+
+    _anchor_name: ClassVar[str] = "center"
+    radius: float = Field(gt=0, description="obstacle radius R_k > 0")
+    center: list[float] | None = Field(None, description="centre y_k of an obstacle at rest")
+
+
+class WallConfig(_Placed):
     """A wall: the hyperplane through ``point`` with normal ``normal`` (pointing to the free side)."""
 
-    model_config = _STRICT
-
+    _anchor_name: ClassVar[str] = "point"
     normal: list[float] = Field(min_length=2, max_length=3, description="normal a_k pointing to the free side, non-zero")
     point: list[float] | None = Field(None, description="a point y_k of a wall at rest")
-    path: PathConfig | None = Field(None, description="path of the wall point of a moving wall")
 
     @model_validator(mode="after")
-    def _placed(self) -> "WallConfig":
-        _one_of(self.point, self.path, "point")
+    def _valid_normal(self) -> "WallConfig":
         if float(np.linalg.norm(self.normal)) <= 1e-12:
             raise ValueError(f"normal must be a non-zero vector; got {self.normal}")
         if len(self.normal) != self.dim:
@@ -120,14 +127,8 @@ class WallConfig(BaseModel):
         return self
 
     @property
-    def dim(self) -> int:
-        return len(self.point) if self.point is not None else len(self.path.points[0])
-
-    def reference(self) -> Reference:
-        return Stationary(np.array(self.point)) if self.point is not None else self.path.reference()
-
-    @property
     def unit_normal(self) -> np.ndarray:
+        """The normal scaled to length 1, shape (D,)."""
         n = np.asarray(self.normal, dtype=float)
         return n / np.linalg.norm(n)
 
