@@ -25,7 +25,7 @@ def main() -> None:
         collisions += m["min_obstacle_clearance"] < 0
         after = m["min_inter_agent_distance_after_forming"]
         after = "never formed" if after is None else f"{after:.3f}"
-        print(f"seed {m['seed']:2d}  min_clearance {m['min_obstacle_clearance']:7.3f} ({worst})  min_inter_agent {m['min_inter_agent_distance']:.3f} (after forming: {after})  events: {events or '-'}")
+        print(f"seed {m['seed']:2d}  min_clearance {m['min_obstacle_clearance']:7.3f} ({worst})  min_inter_agent {m['min_inter_agent_distance']:.3f} (after forming: {after})  formed at end: {m['formed']}  events: {events or '-'}")
     print(f"{collisions} of {len(seed_list)} seeds enter an obstacle")
 
 

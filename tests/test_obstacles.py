@@ -184,10 +184,20 @@ def test_moving_leader_scenario_never_enters_an_obstacle():
         assert len(m["formation_radius"]["time_s"]) == len(m["formation_radius"]["measured"])
 
 
-@pytest.mark.xfail(strict=True, reason="with Table 2's gains agents rushing at the far leader are pushed through the obstacles (docs/obstacles.md)")
 def test_stationary_leader_scenario_never_enters_an_obstacle():
+    """Three seeds, 40 s: every agent has passed the obstacle field without entering an obstacle."""
     res = run_scenario("obstacles-stationary-leader", seeds=[0, 1, 2], overrides={"simulation.t_final": 40.0})
-    assert all(m["min_obstacle_clearance"] > 0 for m in res.metrics)
+    far_side = max(c.center[0] + c.radius for c in res.config.obstacles.circles)
+    assert np.all(res.trajectory.q[-1, ..., 0] > far_side)
+    for m in res.metrics:
+        assert m["min_obstacle_clearance"] > 0, m["min_clearance_per_obstacle"]
+        assert min(m["min_clearance_per_obstacle"].values()) < res.config.obstacles.d_prime_ratio * 3.0902  # the β term acted
+
+
+def test_stationary_leader_at_the_paper_step_size_enters_obstacles():
+    """dt = 0.1 (the paper's) instead of 0.05: the damping instability lets agents in (docs/obstacles.md, "Step size")."""
+    res = run_scenario("obstacles-stationary-leader", seeds=[0, 1], overrides={"simulation.t_final": 40.0, "simulation.dt": 0.1})
+    assert all(m["min_obstacle_clearance"] < 0 for m in res.metrics)
 
 
 def test_size_scaling_scenario_never_enters_an_obstacle():
