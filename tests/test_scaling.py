@@ -11,7 +11,7 @@ from flockform.leader import Stationary
 from flockform.obstacles import ObstacleField
 from flockform.params import BatchParams, ControllerParams
 from flockform.runner import run_scenario
-from flockform.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice
+from flockform.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice, single_obstacle
 from flockform.state import State
 
 N = 12
@@ -104,11 +104,37 @@ def test_chain_is_one_cluster():
     assert scaling_choice(adjacent, np.ones((1, k), bool), "connected")[0]
 
 
+def test_single_obstacle_rule():
+    near = np.zeros((2, 4, 2), dtype=bool)
+    near[0, :3, 0] = True  # member 0: agents 0-2 all near obstacle 0
+    near[1, :2, 0] = near[1, 2:, 1] = True  # member 1: two agents near each obstacle
+    members = np.any(near, axis=2)
+    assert single_obstacle(near, members).tolist() == [True, False]
+
+
+def test_ramp_moves_d_L_linearly_and_restores_after_the_hold():
+    sup = _supervisor(BIG, confirm_steps=1, ramp_s=1.0, hold_s=2.0)
+    near, away = _ring()[None], _ring()[None] + np.array([0.0, 100.0])  # the ring leaves the obstacle at 1.5 s
+    formation = Formation.uniform(1, D_L, N)
+    radii, kinds = [], []
+    for k in range(31):
+        state = State.at_rest(near if k < 15 else away)
+        state, formation, ev = sup(k * 0.1, state, formation)
+        radii.append(float(formation.d_L[0]))
+        kinds += [(e["kind"], round(e["time_s"], 6), e["d_L"]) for e in ev]
+    assert kinds == [("expand", 0.0, 10.0), ("restore", 2.0, 5.0)]
+    assert radii[5] == pytest.approx(7.5)  # half way through the 1 s ramp
+    assert radii[10] == pytest.approx(10.0)
+    assert radii[25] == pytest.approx(7.5)  # half way back
+
+
 def test_bad_scaling_settings_name_the_field():
     with pytest.raises(ValueError, match="shrink_factor"):
         ScalingConfig(shrink_factor=1.5)
     with pytest.raises(ValueError, match="trigger_fraction"):
         ScalingConfig(trigger_fraction=0.0)
+    with pytest.raises(ValueError, match="scaling.ramp_s must be <= scaling.hold_s"):
+        ScalingConfig(ramp_s=30.0, hold_s=20.0)
 
 
 SEEDS = list(range(8))

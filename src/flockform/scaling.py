@@ -9,15 +9,15 @@ radius:
    the agents with a β-neighbour, ``‖q̂_{i,k} − q_i‖ < r′``; with
    ``trigger_range = "b_positive"`` it holds those with ``b_{i,k} > 0``
    (within d′, DESIGN §7). Agents held off an obstacle by the β term hover
-   near ``d′``, where ``b_{i,k}`` is small or zero, so the d′ test fires late.
+   near ``d′``, where ``b_{i,k}`` is small or zero, so fewer of them count.
    The trigger holds when
    ``|S| ≥ trigger_fraction · N`` (N of eq. 8). It must hold for
    ``confirm_steps`` consecutive steps (the authors' code uses 3).
 2. **Choice.** If the agents of S are "in each other's neighbourhood", the
    formation expands (``d_L ← expand_factor · d_L``); otherwise it shrinks
    (``d_L ← shrink_factor · d_L``). Neighbourhood is the α adjacency
-   ``a_ij > 0``, i.e. ``‖q_j − q_i‖ < r = κ d`` (eq. 5). Two readings are
-   offered by ``rule``:
+   ``a_ij > 0``, i.e. ``‖q_j − q_i‖ < r = κ d`` (eq. 5). ``rule`` offers two
+   readings of it and one without it:
 
    * ``"connected"`` (default): S is one connected cluster of the α graph
      restricted to S. Agents pressed against one big obstacle form one arc
@@ -104,7 +104,7 @@ def neighbour_clusters(adjacent: np.ndarray, members: np.ndarray) -> np.ndarray:
     ndarray of int, shape (B, N)
         Equal labels for members of one component; ``N`` for non-members.
     """
-    B, N = members.shape
+    N = members.shape[1]
     link = adjacent & members[:, :, None] & members[:, None, :]
     labels = np.where(members, np.arange(N)[None, :], N)
     for _ in range(N):
@@ -171,7 +171,7 @@ class ScalingSupervisor:
     ----------
     field : ObstacleField
     beta : BetaSettings
-        The β interaction whose ``b_{i,k} > 0`` defines "in range".
+        The β interaction whose r′ (or d′, see ``trigger_range``) defines "in range".
     params : BatchParams
         ε and κ per member, shape (B,).
     config : ScalingConfig
