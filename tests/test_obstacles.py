@@ -215,3 +215,21 @@ def test_same_seed_same_numbers():
     b = run_scenario("obstacles-moving-leader", seeds=[4], overrides={"simulation.t_final": 30.0})
     assert np.array_equal(a.trajectory.q, b.trajectory.q)
     assert a.metrics[0]["min_obstacle_clearance"] == b.metrics[0]["min_obstacle_clearance"]
+
+
+def test_beta_term_matches_eq4_built_from_the_potentials():
+    """The β term for one agent equals c1β φ_β(‖q̂ − q‖_σ) n̂ + c2β b (p̂ − p) built from flockform.potentials."""
+    from flockform.potentials import phi_beta, rho_h, sigma_gradient, sigma_norm, sigma_norm_scalar
+
+    q, p = np.array([2.9, 0.6]), np.array([-0.3, 0.2])
+    field = _one_circle(radius=2.0)
+    ctx = _context(np.array([[q, [40.0, 40.0]]]), np.array([[p, [0.0, 0.0]]]))
+    u = BetaTerm(field, BetaSettings())(ctx)[0, 0]
+    a = q / np.linalg.norm(q)
+    q_hat = 2.0 * a
+    p_hat = (2.0 / np.linalg.norm(q)) * (p - (p @ a) * a)
+    d_beta = sigma_norm_scalar(0.6 * 2 * np.sin(np.pi / 10) * 5.0, 0.1)
+    z = sigma_norm(q_hat - q, 0.1)
+    expected = 15.0 * phi_beta(z, d_beta, 0.9) * sigma_gradient(q_hat - q, 0.1) + 7.0 * rho_h(z / d_beta, 0.9) * (p_hat - p)
+    assert np.linalg.norm(q) - 2.0 < 0.6 * 3.0902  # inside the β range, so the check is not trivially zero
+    assert np.allclose(u, expected, rtol=1e-12, atol=1e-12)
