@@ -13,6 +13,7 @@ A scenario file has these tables (every key optional unless noted)::
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
+    [rings]        multi-circle formation (flockform.ring_config)
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.
@@ -27,6 +28,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .params import ControllerParams, Gains, ShapeParams
+from .ring_config import RingsConfig
 
 __all__ = [
     "SimulationConfig",
@@ -131,6 +133,7 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
+    rings: RingsConfig | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":
@@ -142,6 +145,8 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if self.rings is not None:
+            self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
         return self
 
     @property

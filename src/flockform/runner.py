@@ -70,11 +70,14 @@ class SimulationParts:
         Discrete logic run after the failure supervisor at every step.
     formation : Formation
         The initial desired geometry.
+    initial : State, optional
+        Replaces the initial state drawn from ``[agents]`` when set.
     """
 
     terms: list
     supervisors: list
     formation: Formation
+    initial: State | None = None
 
 
 class Extension(Protocol):
@@ -193,7 +196,7 @@ def run_scenario(
     for ext in active:
         ext.contribute(cfg, seeds, parts, state)
     traj = simulate(
-        state,
+        state if parts.initial is None else parts.initial,
         params,
         build_leader(cfg.leader),
         t_final=sim.t_final,
@@ -211,3 +214,5 @@ def run_scenario(
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
             m.update(extra)
     return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)
+
+from . import ring_scenario  # noqa: E402,F401  (registers the multi-circle extension)

@@ -1,5 +1,6 @@
 """Command-line interface of flockform (typer). Each command group is a module."""
 
 from .app import app, entry, main
+from . import rings  # noqa: F401  (registers plan-rings)
 
 __all__ = ["app", "entry", "main"]

@@ -21,6 +21,11 @@ app = typer.Typer(
 )
 
 
+@app.callback()
+def _root() -> None:
+    """Flocking-based circular formation control (Seyed Sajadi & Atrianfar)."""
+
+
 class BadInput(Exception):
     """Raised by commands for invalid user input; reported with exit code 2."""
 

@@ -1,0 +1,63 @@
+"""``flockform plan-rings``: the ring planner of the multi-circle formation (eqs. 8, 11–13)."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+from ..rings import RingPlan, plan_rings
+from .app import BadInput, app
+
+__all__ = ["plan_rings_command", "format_plan"]
+
+
+def _numbers(text: str, name: str, kind: type) -> list:
+    try:
+        return [kind(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise BadInput(f"--{name} must be a comma-separated list of {'integers' if kind is int else 'numbers'}; got {text!r}") from None
+
+
+def format_plan(plan: RingPlan) -> str:
+    """The plan as a plain-text table, one ring per line, and a summary line."""
+    head = f"{'ring':>4} {'N_i':>4} {'d_Li':>9} {'spacing':>8} {'d_Le_i':>9} {'r_Li':>9} {'gap':>8}"
+    fmt = lambda v: "-" if v is None else f"{v:.4f}"  # noqa: E731
+    lines = [head]
+    for row in plan.table():
+        lines.append(
+            f"{row['ring']:>4} {row['count']:>4} {row['radius']:>9.4f} {row['spacing']:>8.4f} "
+            f"{fmt(row['extra_distance']):>9} {fmt(row['cutoff']):>9} {fmt(row['gap']):>8}"
+        )
+    lines.append(
+        f"d = {plan.spacing:.4f} (eq. 8), r = κd = {plan.kappa} × {plan.spacing:.4f} = {plan.interaction_range:.4f}, "
+        f"d_eps = {plan.d_eps}, N = {plan.total}; Assumption 4 (eq. 13) holds: r < min gap {plan.gaps.min():.4f}"
+    )
+    return "\n".join(lines)
+
+
+@app.command("plan-rings")
+def plan_rings_command(
+    first: int = typer.Option(..., "--first", help="agents on the first ring N_1 (>= 2)"),
+    radius: float = typer.Option(..., "--radius", help="radius of the first ring d_L1 (> 0)"),
+    counts: str = typer.Option(None, "--counts", help="agents on rings 2 … n, comma-separated, e.g. 11,18,26"),
+    radii: str = typer.Option(None, "--radii", help="radii of rings 2 … n instead of --counts, comma-separated"),
+    kappa: float = typer.Option(1.2, "--kappa", help="κ of the interaction range r = κd, 1 < κ < 2"),
+    d_eps: float = typer.Option(1.5, "--d-eps", help="d_ε of eq. 12 (> 0)"),
+    as_json: bool = typer.Option(False, "--json", help="print the table as JSON"),
+) -> None:
+    """Plan a multi-circle formation: spacing d, ring radii and counts, cut-offs r_Li, total N."""
+    if (counts is None) == (radii is None):
+        raise BadInput("give exactly one of --counts or --radii")
+    plan = plan_rings(
+        first,
+        radius,
+        counts=_numbers(counts, "counts", int) if counts is not None else None,
+        radii=_numbers(radii, "radii", float) if radii is not None else None,
+        kappa=kappa,
+        d_eps=d_eps,
+    )
+    if as_json:
+        typer.echo(json.dumps({"spacing": plan.spacing, "kappa": plan.kappa, "d_eps": plan.d_eps, "total": plan.total, "rings": plan.table()}, indent=2))
+    else:
+        typer.echo(format_plan(plan))

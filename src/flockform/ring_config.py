@@ -1,0 +1,90 @@
+"""The ``[rings]`` table of a scenario: a multi-circle formation (Sec. II-E, Table 3).
+
+::
+
+    [rings]
+    first_count = 3            # N_1; the first radius is shape.d_L, κ is shape.kappa
+    counts = [11, 18, 26]      # N_2 … N_n  (or radii = [d_L2, …, d_Ln])
+    d_eps = 1.5                # d_ε of eq. 12
+    amplitudes = [1.0, 1.5, 3.0]   # a_1 … a_(n−1) of eqs. 9–10
+    action = "switching"       # eq. 10, or "piecewise" (eq. 9)
+    switch_steps = 110         # ts = switch_steps × simulation.dt (Table 3's SW, DESIGN §8)
+    h_L = 0.2                  # bump parameter of the ring cut-offs
+    sigmoid = "phi_L"          # eq. 9's φ: φ_L with Assumption 2's slope, or "phi" (eq. 5's φ)
+    init = "normal"            # or "annulus": each agent starts inside its planned ring's annulus
+    radius_tol = 0.1           # metrics: on-ring tolerance, relative to d
+    spacing_tol = 0.1          # metrics: adjacent-distance tolerance, relative to d
+
+This module holds the model only (it imports nothing from the rest of the
+package's scenario machinery, so :mod:`flockform.config` can import it).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .rings import RingPlan, plan_rings
+
+__all__ = ["RingsConfig"]
+
+
+class RingsConfig(BaseModel):
+    """Multi-circle formation settings; see the module docstring for the keys."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    first_count: int = Field(3, ge=2, description="agents on the first ring N_1, >= 2")
+    counts: list[int] | None = Field(None, description="agents on rings 2 … n, each >= 2")
+    radii: list[float] | None = Field(None, description="radii of rings 2 … n, increasing, > shape.d_L")
+    d_eps: float = Field(1.5, gt=0, description="d_ε of eq. 12, > 0")
+    amplitudes: list[float] = Field(default_factory=lambda: [1.0, 1.5, 3.0], description="a_1 … a_(n−1), each > 0")
+    action: Literal["switching", "piecewise"] = "switching"
+    switch_steps: int = Field(110, ge=1, description="switching period ts in steps of simulation.dt, >= 1")
+    h_L: float = Field(0.2, gt=0, lt=1, description="bump parameter of the ring cut-offs, 0 < h_L < 1")
+    sigmoid: Literal["phi_L", "phi"] = "phi_L"
+    init: Literal["normal", "annulus"] = "normal"
+    annulus_half_width: float | None = Field(None, gt=0, description="half width of each ring's start annulus, > 0 (default: the ring's basin between cut-offs)")
+    radius_tol: float = Field(0.1, gt=0, lt=1, description="on-ring tolerance relative to d, 0 < radius_tol < 1")
+    spacing_tol: float = Field(0.1, gt=0, lt=1, description="adjacent-distance tolerance relative to d, 0 < spacing_tol < 1")
+
+    @model_validator(mode="after")
+    def _one_of(self) -> "RingsConfig":
+        if (self.counts is None) == (self.radii is None):
+            raise ValueError("rings: give exactly one of rings.counts or rings.radii")
+        others = self.counts if self.counts is not None else self.radii
+        if len(others) < 1:
+            raise ValueError("rings.counts / rings.radii must list at least one ring beyond the first")
+        if self.counts is not None and any(c < 2 for c in self.counts):
+            raise ValueError(f"rings.counts must all be >= 2; got {self.counts}")
+        if len(self.amplitudes) != len(others):
+            raise ValueError(f"rings.amplitudes must hold n − 1 = {len(others)} values a_1 … a_(n−1); got {len(self.amplitudes)}")
+        if any(a <= 0 for a in self.amplitudes):
+            raise ValueError(f"rings.amplitudes must all be > 0; got {self.amplitudes}")
+        return self
+
+    @property
+    def n_rings(self) -> int:
+        return 1 + len(self.counts if self.counts is not None else self.radii)
+
+    def plan(self, first_radius: float, kappa: float) -> RingPlan:
+        """The :class:`~flockform.rings.RingPlan` of this table with d_L1 = ``first_radius`` and κ = ``kappa``."""
+        return plan_rings(self.first_count, first_radius, counts=self.counts, radii=self.radii, kappa=kappa, d_eps=self.d_eps)
+
+    def check(self, n_agents: int, dim: int, first_radius: float, kappa: float) -> RingPlan:
+        """Plan the rings; check that ``agents.n`` equals the planned total and that ``agents.dim`` is 2.
+
+        Raises
+        ------
+        ValueError
+            Naming ``rings``/``agents.n`` and the numbers (a
+            :class:`~flockform.rings.RingPlanError` for an infeasible plan).
+        """
+        if dim != 2:
+            raise ValueError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
+        plan = self.plan(first_radius, kappa)
+        if plan.total != n_agents:
+            counts = " + ".join(str(c) for c in plan.counts)
+            raise ValueError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")
+        return plan
