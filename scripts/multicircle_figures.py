@@ -26,7 +26,7 @@ from flockform import __version__, run_scenario  # noqa: E402
 from flockform.ring_plots import plot_action_functions, plot_ring_adjacent_distances, plot_ring_formation, plot_ring_leader_distances  # noqa: E402
 
 #: The seed shown per scenario: one for which every ring ends complete (docs/multicircle.md).
-SHOWN_SEED = {"multi-circle-triangle": 8, "multi-circle-pentagon": 13, "multi-circle-hexagon": 3}
+SHOWN_SEED = {"multi-circle-triangle": 8, "multi-circle-pentagon": 13, "multi-circle-hexagon": 52}
 
 
 def _save(fig, path: Path, meta: dict) -> None:

@@ -27,7 +27,7 @@ import numpy as np
 from flockform import __version__, run_scenario
 
 SCENARIOS = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
-KEYS = ("seed", "final_ring_counts", "rings_complete", "time_rings_complete_s", "formed", "min_adjacent_distance_ratio", "final_min_adjacent_distance_ratio", "final_ring_radius_max_error")
+KEYS = ("seed", "final_ring_counts", "rings_complete", "time_rings_complete_s", "formed", "min_adjacent_distance_ratio", "min_adjacent_distance_ratio_all_frames", "final_min_adjacent_distance_ratio", "final_ring_radius_max_error")
 
 
 def _value(text: str):
@@ -69,8 +69,10 @@ def main() -> None:
         wall = time.perf_counter() - t0
         ok = [m["seed"] for m in res.metrics if m["rings_complete"]]
         worst = float(np.min([m["min_adjacent_distance_ratio"] for m in res.metrics]))
+        worst_all = float(np.min([m["min_adjacent_distance_ratio_all_frames"] for m in res.metrics]))
         print(f"{name}: rings complete for {len(ok)}/{len(seeds)} seeds ({100 * len(ok) / len(seeds):.0f} %), seeds {ok}; "
-              f"planned {res.metrics[0]['planned_ring_counts']}; worst min adjacent/d {worst:.3f}; batch wall time {wall:.1f} s")
+              f"planned {res.metrics[0]['planned_ring_counts']}; worst min adjacent/d {worst:.3f} for t >= {res.config.rings.settled_after_s:g} s, "
+              f"{worst_all:.3f} over all frames; batch wall time {wall:.1f} s")
         report["scenarios"][name] = {
             "config": res.config.model_dump(mode="json"),
             "success_rate": len(ok) / len(seeds),

@@ -73,7 +73,8 @@ def test_agents_on_their_planned_rings_read_complete_and_formed():
         assert m["final_ring_counts"] == [3, 11, 18, 26] == m["planned_ring_counts"]
         assert m["rings_complete"] and m["formed"]
         assert m["time_rings_complete_s"] == 0.0
-        assert m["min_adjacent_distance_ratio"] == pytest.approx(1.0, abs=1e-9)
+        assert m["min_adjacent_distance_ratio_all_frames"] == pytest.approx(1.0, abs=1e-9)
+        assert m["min_adjacent_distance_ratio"] is None  # no frame at t >= 80 s
         assert max(m["final_ring_radius_max_error"]) < 1e-12
         assert m["fitness_eq15"] < 1e-9
 
@@ -85,11 +86,14 @@ def test_an_agent_on_the_wrong_ring_is_counted_there():
     moved = q.copy()
     moved[k] *= PLAN.radii[1] / PLAN.radii[0]  # now on ring 2's circle
     traj = _trajectory([[q], [moved]], (0.0, 0.0))
-    (m,) = ring_metrics(traj, PLAN)
+    (m,) = ring_metrics(traj, PLAN, settled_after_s=1.0)
     assert m["final_ring_counts"] == [2, 12, 18, 26]
     assert not m["rings_complete"] and not m["formed"]
     assert m["time_rings_complete_s"] is None  # complete at t = 0 but not at the end
     assert m["time_to_form_s"] == 0.0
+    # the moved agent's ring-2 neighbours are now closer than d; only frame t = 1 s is "settled"
+    assert m["min_adjacent_distance_ratio"] < 1.0 - 1e-3
+    assert m["min_adjacent_distance_ratio"] == pytest.approx(m["min_adjacent_distance_ratio_all_frames"])
 
 
 def test_ring_radius_error_is_relative_to_the_ring():

@@ -13,7 +13,7 @@ from flockform.scenarios import get_config, scenario_names
 SCENARIOS = ["multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon"]
 # Seeds documented in docs/multicircle.md for which the full 200 s run ends
 # with every ring holding exactly its planned count.
-DOCUMENTED_SEED = {"multi-circle-triangle": 8, "multi-circle-pentagon": None, "multi-circle-hexagon": None}
+DOCUMENTED_SEED = {"multi-circle-triangle": 8, "multi-circle-pentagon": 13, "multi-circle-hexagon": 52}
 PLANNED = {"multi-circle-triangle": [3, 11, 18, 26], "multi-circle-pentagon": [5, 14, 22, 31], "multi-circle-hexagon": [6, 14, 22, 30]}
 
 

@@ -14,6 +14,7 @@
     init = "normal"            # or "annulus": each agent starts inside its planned ring's annulus
     radius_tol = 0.1           # metrics: on-ring tolerance, relative to d
     spacing_tol = 0.1          # metrics: adjacent-distance tolerance, relative to d
+    settled_after_s = 80.0     # metrics: min adjacent distance over t >= this
 
 This module holds the model only (it imports nothing from the rest of the
 package's scenario machinery, so :mod:`flockform.config` can import it).
@@ -48,6 +49,7 @@ class RingsConfig(BaseModel):
     annulus_half_width: float | None = Field(None, gt=0, description="half width of each ring's start annulus, > 0 (default: the ring's basin between cut-offs)")
     radius_tol: float = Field(0.1, gt=0, lt=1, description="on-ring tolerance relative to d, 0 < radius_tol < 1")
     spacing_tol: float = Field(0.1, gt=0, lt=1, description="adjacent-distance tolerance relative to d, 0 < spacing_tol < 1")
+    settled_after_s: float = Field(80.0, ge=0, description="metrics: start of the settled window in s, >= 0 (80 s: the paper's leader waits for the rings)")
 
     @model_validator(mode="after")
     def _one_of(self) -> "RingsConfig":

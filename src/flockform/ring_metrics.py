@@ -148,7 +148,7 @@ def _settled_time(t: np.ndarray, mask: np.ndarray) -> list[float | None]:
     return _first_time(t, tail)
 
 
-def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spacing_tol: float = 0.1) -> list[dict]:
+def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spacing_tol: float = 0.1, settled_after_s: float = 80.0) -> list[dict]:
     """Multi-circle metrics of every batch member (keys of ``metrics.json``).
 
     Keys
@@ -176,8 +176,11 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
         Eq. 15 at the final frame with per-ring adjacent distances and each
         agent's own ring radius (replaces the single-circle value).
     min_adjacent_distance_ratio : float
-        Smallest per-ring adjacent distance over all frames, divided by d
-        (the paper reports about 0.7 at worst).
+        Smallest per-ring adjacent distance over the frames with
+        ``t >= settled_after_s``, divided by d (the paper reports about 0.7 at
+        worst); None if no frame is that late.
+    min_adjacent_distance_ratio_all_frames : float
+        The same over every frame, including the random start.
     final_min_adjacent_distance_ratio : float
         The same at the final frame.
     ring_spacing_d : float
@@ -190,8 +193,11 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
     formed = fr.formed(plan, radius_tol, spacing_tol)
     t_complete = _settled_time(traj.t, complete)
     t_formed = _first_time(traj.t, formed)
-    adj_min = np.nanmin(np.where(np.isnan(fr.adjacent), np.inf, fr.adjacent), axis=(0, 2)) / d
-    adj_final = np.nanmin(np.where(np.isnan(fr.adjacent[-1]), np.inf, fr.adjacent[-1]), axis=-1) / d
+    adj = np.where(np.isnan(fr.adjacent), np.inf, fr.adjacent)
+    adj_all = adj.min(axis=(0, 2)) / d
+    late = traj.t >= settled_after_s - 1e-9
+    adj_late = adj[late].min(axis=(0, 2)) / d if late.any() else None
+    adj_final = adj[-1].min(axis=-1) / d
     out = []
     for b in range(traj.batch_size):
         ring = fr.ring[-1, b]
@@ -217,10 +223,11 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
                 "final_spacing_max_error": float(np.nanmax(rel_s)) if np.isfinite(rel_s).any() else None,
                 "fitness_eq15": float(fit),
                 "fitness_rule": "final-time, per-ring angular adjacency, own ring radius",
-                "min_adjacent_distance_ratio": float(adj_min[b]),
+                "min_adjacent_distance_ratio": None if adj_late is None else float(adj_late[b]),
+                "min_adjacent_distance_ratio_all_frames": float(adj_all[b]),
                 "final_min_adjacent_distance_ratio": float(adj_final[b]),
                 "ring_spacing_d": d,
-                "ring_tolerances": {"radius_tol": radius_tol, "spacing_tol": spacing_tol, "relative_to": "d"},
+                "ring_tolerances": {"radius_tol": radius_tol, "spacing_tol": spacing_tol, "relative_to": "d", "settled_after_s": settled_after_s},
             }
         )
     return out

@@ -92,8 +92,12 @@ def plot_action_functions(
     return ax_action
 
 
-def _member(traj: Trajectory, member: int) -> Trajectory:
-    return traj if traj.batch_size == 1 and member == 0 else traj.member(member)
+def _member_rings(traj: Trajectory, cfg: ScenarioConfig, member: int):
+    """Member ``member`` of ``traj``, its ring plan, ring frames and final ring of each agent (N,)."""
+    tr = traj if traj.batch_size == 1 and member == 0 else traj.member(member)
+    plan = ring_plan(cfg)
+    fr = ring_frames(tr, plan)
+    return tr, plan, fr, fr.ring[-1, 0]
 
 
 def plot_ring_formation(traj: Trajectory, cfg: ScenarioConfig, ax, member: int = 0):
@@ -103,10 +107,8 @@ def plot_ring_formation(traj: Trajectory, cfg: ScenarioConfig, ax, member: int =
     -------
     matplotlib Axes
     """
-    tr = _member(traj, member)
-    plan = ring_plan(cfg)
-    fr = ring_frames(tr, plan)
-    q, ring, lead = tr.q[-1, 0], fr.ring[-1, 0], tr.leader_q[-1]
+    tr, plan, fr, ring = _member_rings(traj, cfg, member)
+    q, lead = tr.q[-1, 0], tr.leader_q[-1]
     ang = np.linspace(0, 2 * np.pi, 361)
     for i, r in enumerate(plan.radii):
         colour = f"C{i}"
@@ -128,10 +130,7 @@ def plot_ring_leader_distances(traj: Trajectory, cfg: ScenarioConfig, ax, member
     -------
     matplotlib Axes
     """
-    tr = _member(traj, member)
-    plan = ring_plan(cfg)
-    fr = ring_frames(tr, plan)
-    final_ring = fr.ring[-1, 0]
+    tr, plan, fr, final_ring = _member_rings(traj, cfg, member)
     for i in range(plan.n_rings):
         ax.plot(tr.t, fr.dist[:, 0, final_ring == i], color=f"C{i}", lw=0.5)
         ax.axhline(plan.radii[i], color="k", ls="--", lw=0.6)
@@ -150,10 +149,7 @@ def plot_ring_adjacent_distances(traj: Trajectory, cfg: ScenarioConfig, ax, memb
     -------
     matplotlib Axes
     """
-    tr = _member(traj, member)
-    plan = ring_plan(cfg)
-    fr = ring_frames(tr, plan)
-    final_ring = fr.ring[-1, 0]
+    tr, plan, fr, final_ring = _member_rings(traj, cfg, member)
     for i in range(plan.n_rings):
         ax.plot(tr.t, fr.adjacent[:, 0, final_ring == i], color=f"C{i}", lw=0.5)
     ax.axhline(plan.spacing, color="k", ls="--", lw=0.7, label=f"d = {plan.spacing:.4f}")

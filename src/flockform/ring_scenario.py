@@ -135,7 +135,7 @@ class RingsExtension:
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         r = cfg.rings
-        return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol)
+        return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s)
 
 
 EXTENSIONS.append(RingsExtension())
