@@ -220,7 +220,7 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
                 "final_ring_mean_radius": mean_r,
                 "final_ring_radius_max_error": max_r,
                 "final_leader_distance_max_error": float(np.nanmax(rel_r)),
-                "final_spacing_max_error": float(np.nanmax(rel_s)) if np.isfinite(rel_s).any() else None,
+                "final_spacing_max_error": float(np.nanmax(rel_s)) if np.isfinite(rel_s).any() else float("nan"),
                 "fitness_eq15": float(fit),
                 "fitness_rule": "final-time, per-ring angular adjacency, own ring radius",
                 "min_adjacent_distance_ratio": None if adj_late is None else float(adj_late[b]),

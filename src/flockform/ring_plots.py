@@ -1,8 +1,10 @@
 """Figures of the multi-circle formation: Fig. 4 (action and potential) and Fig. 11.
 
 Every function draws on the Matplotlib ``Axes`` it is given and returns it;
-nothing here creates figures or writes files (``scripts/multicircle_figures.py``
-does). Matplotlib is imported by the caller; this module only uses the Axes.
+nothing here creates figures or writes files. :mod:`flockform.plots.rings`
+registers the Fig. 11 panels as run figures (``flockform run`` draws them for
+every run with a ``[rings]`` table) and writes Fig. 4
+(``flockform plot-ring-functions``).
 """
 
 from __future__ import annotations

@@ -1,15 +1,16 @@
-"""``flockform plan-rings``: the ring planner of the multi-circle formation (eqs. 8, 11–13)."""
+"""``flockform plan-rings`` (the ring planner, eqs. 8, 11–13) and ``flockform plot-ring-functions`` (Fig. 4)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import typer
 
 from ..rings import RingPlan, plan_rings
 from .app import BadInput, app
 
-__all__ = ["plan_rings_command", "format_plan"]
+__all__ = ["plan_rings_command", "plot_ring_functions_command", "format_plan"]
 
 
 def _numbers(text: str, name: str, kind: type) -> list:
@@ -61,3 +62,23 @@ def plan_rings_command(
         typer.echo(json.dumps({"spacing": plan.spacing, "kappa": plan.kappa, "d_eps": plan.d_eps, "total": plan.total, "rings": plan.table()}, indent=2))
     else:
         typer.echo(format_plan(plan))
+
+
+@app.command("plot-ring-functions")
+def plot_ring_functions_command(
+    out: Path = typer.Option(Path("runs/functions"), "--out", "-o", help="Folder for fig4_multicircle (PNG and PDF)."),
+    radii: str = typer.Option("5,10,15,20,25", "--radii", help="ring radii, comma-separated, increasing (Fig. 4: 5 … 25)"),
+    kappa: float = typer.Option(1.2, "--kappa", help="cut-offs r_Li = κ d_Li of the first n − 1 rings, 1 < κ < 2"),
+) -> None:
+    """Draw the piecewise leader action and potential of eq. 9 (the paper's Fig. 4)."""
+    from ..plots.rings import write_ring_function_figure
+
+    values = _numbers(radii, "radii", float)
+    if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])) or values[0] <= 0:
+        raise BadInput(f"--radii must list at least two increasing positive radii; got {radii!r}")
+    if not 1.0 < kappa < 2.0:
+        raise BadInput(f"--kappa must lie in (1, 2); got {kappa}")
+    if any(kappa * a >= b for a, b in zip(values, values[1:])):
+        raise BadInput(f"--kappa {kappa}: each cut-off κ d_Li must stay below the next radius; radii {values}")
+    for p in write_ring_function_figure(out, radii=values, kappa=kappa):
+        typer.echo(str(p))
