@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from flockform.multicircle import (
@@ -50,8 +50,7 @@ def test_each_inner_piece_vanishes_at_its_cutoff_and_jumps_to_repulsion_after(si
 @given(st.floats(0.0, 200.0), st.sampled_from(["phi_L", "phi"]))
 def test_continuous_inside_every_piece(z, sigmoid):
     # away from the cut-offs a step of 1e-7 changes φ_αL by at most L·1e-7
-    if np.min(np.abs(z - R_AL)) < 1e-5:
-        return
+    assume(np.min(np.abs(z - R_AL)) >= 1e-5)
     h = 1e-7
     assert abs(f(z + h, sigmoid=sigmoid) - f(z, sigmoid=sigmoid)) < 20 * h
 
