@@ -119,3 +119,5 @@ def write_figures(
             spec.draw(ax, scene)
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
+
+from . import rings as _rings  # noqa: E402,F401  (multi-circle figures and layer)
