@@ -16,6 +16,7 @@ A scenario file has these tables (every key optional unless noted)::
     [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
+    [rings]        multi-circle formation (flockform.ring_config)
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.
@@ -32,6 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from .obstacles import ObstaclesConfig
 from .params import ControllerParams, Gains, ShapeParams
 from .scaling import ScalingConfig
+from .ring_config import RingsConfig
 
 __all__ = [
     "SimulationConfig",
@@ -138,6 +140,7 @@ class ScenarioConfig(BaseModel):
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
     obstacles: ObstaclesConfig | None = None
     scaling: ScalingConfig | None = None
+    rings: RingsConfig | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":
@@ -149,6 +152,8 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if self.rings is not None:
+            self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
         return self
 
     @property

@@ -121,3 +121,4 @@ def write_figures(
     return paths
 
 from . import obstacles as _obstacles  # noqa: E402,F401  (registers the obstacle layer and figures)
+from . import rings as _rings  # noqa: E402,F401  (multi-circle figures and layer)
