@@ -8,7 +8,7 @@
 * ``radius_events``: desired d_L(t), the measured radius and the scaling events;
 * :func:`plot_layout`: a scenario's layout from its config alone (docs figure).
 
-``python docs/obstacle_figures.py OUT_DIR`` writes the layout figure and, for
+``python scripts/obstacle_figures.py OUT_DIR`` writes the layout figure and, for
 seed 0 of each obstacle scenario, all registered figures.
 """
 

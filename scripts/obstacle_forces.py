@@ -1,6 +1,6 @@
 """Force balance behind docs/obstacles.md, "Why agents can still enter an obstacle".
 
-Usage: python docs/obstacle_forces.py
+Usage: python scripts/obstacle_forces.py
 Prints the peak of the β gradient force |c1β φ_β(z) n̂| over the clearance
 (0, d′] for the scenarios' spacings, its value at clearance 0.1, and the
 supremum of the γ gradient force c1γ φ_αL |n_{i,r}| -> c1γ b_L / sqrt(ε_L).

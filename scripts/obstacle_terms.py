@@ -1,7 +1,7 @@
 """The α, γ and β accelerations of eq. 4 acting on one agent at recorded times.
 
-Usage: python docs/obstacle_terms.py SCENARIO SEED AGENT TIMES [OVERRIDES_JSON]
-e.g.   python docs/obstacle_terms.py obstacles-stationary-leader 0 7 3.0,3.4,3.7 '{"simulation.dt": 0.02, "obstacles.d_prime_ratio": 1.0}'
+Usage: python scripts/obstacle_terms.py SCENARIO SEED AGENT TIMES [OVERRIDES_JSON]
+e.g.   python scripts/obstacle_terms.py obstacles-stationary-leader 0 7 3.0,3.4,3.7 '{"simulation.dt": 0.02, "obstacles.d_prime_ratio": 1.0}'
 Re-evaluates the terms on the recorded states (the default α backend), prints the
 agent's position, velocity, clearance to each obstacle and the three terms.
 """

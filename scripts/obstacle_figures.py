@@ -1,6 +1,6 @@
 """Figures of docs/obstacles.md.
 
-Usage: python docs/obstacle_figures.py OUT_DIR
+Usage: python scripts/obstacle_figures.py OUT_DIR
 Writes OUT_DIR/layouts.png (the three obstacle scenarios' layouts, from their
 configs) and OUT_DIR/<scenario>/<figure>.png: every registered figure of seed 0
 (trajectories with the obstacles, clearance, radius and scaling events, the

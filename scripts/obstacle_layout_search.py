@@ -1,6 +1,6 @@
 """Random layouts for obstacles-stationary-leader, to see whether any keeps the agents out.
 
-Usage: python docs/obstacle_layout_search.py RNG_SEED N_LAYOUTS [OVERRIDES_JSON]
+Usage: python scripts/obstacle_layout_search.py RNG_SEED N_LAYOUTS [OVERRIDES_JSON]
 Draws N_LAYOUTS layouts (one obstacle of radius 3 and three of radius 1.5 between
 x = 16 and 30, |y| <= 8, at least 15 from the origin minus radius, 9 from the
 leader at (40, 0) and 1 from each other), runs seeds 0-7 for each and prints how

@@ -1,7 +1,7 @@
 """Measured outcomes of the obstacle scenarios quoted in docs/obstacles.md.
 
-Usage: python docs/obstacle_outcomes.py SCENARIO SEEDS [OVERRIDES_JSON]
-e.g.   python docs/obstacle_outcomes.py obstacles-moving-leader 0-15 '{"leader.velocity": [0.3, 0.0]}'
+Usage: python scripts/obstacle_outcomes.py SCENARIO SEEDS [OVERRIDES_JSON]
+e.g.   python scripts/obstacle_outcomes.py obstacles-moving-leader 0-15 '{"leader.velocity": [0.3, 0.0]}'
 Prints one line per seed: min obstacle clearance (negative = collision), the
 obstacle where it occurred, min inter-agent distance, and the scaling events.
 """
