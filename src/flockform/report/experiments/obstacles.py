@@ -26,14 +26,25 @@ PAPER_TABLE2 = {
 _GAINS = ("c1_alpha", "c2_alpha", "c1_beta", "c2_beta", "c1_gamma", "c2_gamma")
 
 _READINGS = (
-    Reading("β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: d′ = 0.6 d, "
-            "r′ = 1.2 d′, h_β = 0.9 (Olfati-Saber's values).", "docs/report.md#beta-agents"),
-    Reading("The paper gives no obstacle positions; the layouts are designed so that each behaviour happens.", "docs/report.md#obstacle-layouts"),
+    Reading("The paper gives no obstacle positions; the layouts are designed so that each behaviour happens.",
+            "docs/report.md#obstacle-layouts"),
     Reading("b_{i,k} of eq. 5 uses d_β (Olfati-Saber), not d_α as printed.", "docs/report.md#b-ik"),
 )
 
-_SCALING_RULE = Reading("Size-scaling rule: trigger when ≥ N/4 agents have b_ik > 0 for 3 steps; expand if each is an "
-                        "α-neighbour of another, else shrink; hold 20 s.", "docs/report.md#size-scaling-rule")
+
+def _beta_reading(cfg) -> Reading:
+    """The β-agent settings this scenario runs with (the paper gives no d′ or r′)."""
+    o = cfg.obstacles
+    return Reading(f"β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: this scenario "
+                   f"uses d′ = {o.d_prime_ratio:g} d, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}.", "docs/report.md#beta-agents")
+
+
+def _scaling_reading(cfg) -> Reading:
+    """The size-scaling rule as configured (Sec. II-D leaves trigger, choice and timing open)."""
+    sc = cfg.scaling
+    return Reading(f"Size scaling: trigger when ≥ {sc.trigger_fraction:g}·N agents are in an obstacle's range "
+                   f"({sc.trigger_range}) for {sc.confirm_steps} steps; choice rule '{sc.rule}'; d_L × {sc.expand_factor:g} or "
+                   f"× {sc.shrink_factor:g}, held {sc.hold_s:g} s, changed over a {sc.ramp_s:g} s ramp.", "docs/report.md#size-scaling-rule")
 
 
 def static_circles(cfg) -> list[dict]:
@@ -80,8 +91,9 @@ def _run(name: str, budget: Budget):
     return res, static_circles(res.config), res.trajectory.member(0)
 
 
-def _result(res, circles, fig, claims, readings=_READINGS) -> ExperimentResult:
-    """Figure, claims, the Table 2 row, one viewer (first seed) and the run's provenance."""
+def _result(res, circles, fig, claims, readings=()) -> ExperimentResult:
+    """Figure, claims, the Table 2 row, one viewer (first seed), the readings and the run's provenance."""
+    readings = (_beta_reading(res.config), *_READINGS, *readings)
     viewer = Viewer(f"{res.config.name}, seed {res.seeds[0]}", viewer_payload(res.trajectory, 0, obstacles=circles))
     return ExperimentResult(figures=(fig,), claims=tuple(claims), tables=(_table2(res.config),), viewers=(viewer,),
                             readings=readings, records=run_record(res))
@@ -185,5 +197,4 @@ def size_scaling(budget: Budget) -> ExperimentResult:
                         ("distances to the leader", lambda ax: leader_distance_panel(ax, member, res.config))],
                        "fig10-size-scaling", "Fig. 10: size scaling, N = 12, d = 2.5882.", obstacles=circles, config=res.config)
     claims = [_clearance_claim(res.metrics)] + _scaling_claims(res.metrics, cfg.shape.d_L, cfg.scaling.hold_s)
-    return _result(res, circles, fig, claims,
-                   readings=_READINGS + (_SCALING_RULE,))
+    return _result(res, circles, fig, claims, readings=(_scaling_reading(cfg),))
