@@ -43,6 +43,7 @@ __all__ = [
     "ScenarioConfig",
     "ConfigError",
     "load_config",
+    "read_toml",
     "parse_config",
     "format_validation_error",
     "apply_overrides",
@@ -200,16 +201,20 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
         raise ConfigError(format_validation_error(err, source)) from None
 
 
-def load_config(path: str | Path) -> ScenarioConfig:
-    """Read and validate a scenario TOML file."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The raw table of a TOML file, raising :class:`ConfigError` naming the file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
-    return parse_config(data, source=str(path))
+
+
+def load_config(path: str | Path) -> ScenarioConfig:
+    """Read and validate a scenario TOML file."""
+    return parse_config(read_toml(path), source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:

@@ -15,7 +15,7 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = ["Supervisor", "check_run_arguments", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -53,6 +53,29 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
 
         return (NumbaAlphaTerm(), GammaTerm())
     return (AlphaTerm(make_backend(backend)), GammaTerm())
+
+
+def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
+    """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
+    if not isinstance(initial, State):
+        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+    B, N, D = initial.q.shape
+    if not isinstance(params, BatchParams):
+        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
+    if params.batch_size != B:
+        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
+    if leader.dim != D:
+        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0; got {dt!r}")
+    if not (np.isfinite(t_final) and t_final >= 0):
+        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+    if int(record_every) != record_every or record_every < 1:
+        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
+    if N < 2:
+        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
 
 
 def simulate(
@@ -105,23 +128,8 @@ def simulate(
     -------
     Trajectory
     """
+    check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
-    if not isinstance(params, BatchParams):
-        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
-    if params.batch_size != B:
-        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
-    if leader.dim != D:
-        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0; got {dt!r}")
-    if not (np.isfinite(t_final) and t_final >= 0):
-        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
-    if int(record_every) != record_every or record_every < 1:
-        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
-    if N < 2:
-        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
 
     formation = formation if formation is not None else Formation(d_L=params.d_L.copy(), n_agents=np.full(B, N))
     if formation.d_L.shape != (B,):

@@ -14,7 +14,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import INTEGRATORS, Integrator
+from ..engine import Integrator, check_run_arguments
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
@@ -127,25 +127,8 @@ def simulate_fused(
     Trajectory
         With ``alive`` all True and no events.
     """
-    if not isinstance(initial, State):
-        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+    check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
-    if not isinstance(params, BatchParams):
-        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
-    if params.batch_size != B:
-        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
-    if leader.dim != D:
-        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0; got {dt!r}")
-    if not (np.isfinite(t_final) and t_final >= 0):
-        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
-    if int(record_every) != record_every or record_every < 1:
-        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
-    if N < 2:
-        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
     if not np.all(initial.alive):
         raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = formation if formation is not None else Formation(d_L=params.d_L.copy(), n_agents=np.full(B, N))

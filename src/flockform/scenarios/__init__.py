@@ -7,7 +7,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..config import ConfigError, ScenarioConfig, apply_overrides, load_config, parse_config
+from ..config import ConfigError, ScenarioConfig, apply_overrides, parse_config, read_toml
 
 __all__ = ["scenario_names", "scenario_data", "get_config", "resolve_config"]
 
@@ -44,13 +44,5 @@ def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, A
         return parse_config(apply_overrides(scenario.model_dump(mode="json"), overrides))
     path = Path(scenario)
     if path.suffix == ".toml" or path.exists():
-        if not overrides:
-            return load_config(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such file") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"{path}: invalid TOML: {err}") from None
-        return parse_config(apply_overrides(data, overrides), source=str(path))
+        return parse_config(apply_overrides(read_toml(path), overrides or {}), source=str(path))
     return get_config(str(scenario), overrides)
