@@ -139,6 +139,7 @@ def test_report_is_self_contained(small_report):
 
 def test_report_lists_every_registered_experiment_and_writes_figures(small_report):
     summary, out = small_report
+    assert summary.failed == [], [o.reason for o in summary.outcomes if o.status == "error"]
     html = summary.report.read_text(encoding="utf-8")
     results = json.loads((out / "results.json").read_text())
     assert [e["name"] for e in results["experiments"]] == experiment_names()

@@ -1,6 +1,6 @@
 """Table 1: the gains optimised by GWO, PSO and GA in the four scenarios (Sec. II-F, III-A).
 
-Needs the optimiser (``flockform.optimize.table1`` and the built-in ``optimize-1`` …
+Needs the optimiser (``flockform.optimize.table1``, ``flockform.optimize.tasks`` and the built-in ``optimize-1`` …
 ``optimize-4`` scenarios); listed as not available without it. The budget's
 ``optimiser_iterations`` replaces the paper's 500 iterations (``--quick``: 20).
 """
@@ -40,10 +40,11 @@ def _convergence(results: list[dict]):
 
 
 @experiment("table-1", "Optimisation of the flocking parameters", "Table 1",
-            scenarios=("optimize-1", "optimize-2", "optimize-3", "optimize-4"), modules=("flockform.optimize.table1",), order=5)
+            scenarios=("optimize-1", "optimize-2", "optimize-3", "optimize-4"), modules=("flockform.optimize.table1", "flockform.optimize.tasks"), order=5)
 def table_1(budget: Budget) -> ExperimentResult:
     """The twelve optimiser runs (GWO, PSO, GA × scenarios 1–4), optimiser seed 0, beside the paper's Table 1."""
-    from ...optimize.table1 import PAPER_TABLE1, run_tasks, table1_specs
+    from ...optimize.table1 import PAPER_TABLE1, table1_specs
+    from ...optimize.tasks import run_tasks
     from ...scenarios import get_config
 
     overrides = None
