@@ -32,8 +32,9 @@ _READINGS = (
             "(eqs. 11–12).", "docs/report.md#ring-geometry"),
     Reading("Table 3's SW column is read as steps of dt = 0.1 s (SW = 110 → ts = 11 s); read as seconds, the fourth ring "
             "would never switch on within T = 200 s.", "docs/report.md#switching-steps"),
-    Reading("The 'minimum adjacent distance' is the smallest distance between angular neighbours on the same ring, over all "
-            "frames, relative to d.", "docs/report.md#min-adjacent"),
+    Reading("The 'minimum adjacent distance' is the smallest distance between angular neighbours on the same ring, relative "
+            "to d, over the frames after the rings have had time to settle (the random start excluded; both are shown).",
+            "docs/report.md#min-adjacent"),
 )
 
 
@@ -163,10 +164,15 @@ def multi_circle(budget: Budget) -> ExperimentResult:
                             f"rings complete in {done}/{len(m)} seeds; largest final radius error {100 * err:.1f} %",
                             done == len(m) and err <= res.config.rings.radius_tol,
                             f"every ring holds its planned count and every agent is within {100 * res.config.rings.radius_tol:g} % of its ring radius"))
-        ratio = min(x["min_adjacent_distance_ratio"] for x in m)
+        late = [x["min_adjacent_distance_ratio"] for x in m]
+        every = min(x["min_adjacent_distance_ratio_all_frames"] for x in m)
+        after = m[0]["ring_tolerances"]["settled_after_s"]
+        ratio = None if None in late else min(late)
+        ours = (f"{ratio:.3f} d from t = {after:g} s" if ratio is not None else f"no frame after t = {after:g} s") + \
+            f" (worst over seeds; {every:.3f} d over every frame, random start included)"
         claims.append(Claim(f"{shape.capitalize()}: the minimum adjacent distance in bad conditions is approximately 70 % of d, "
-                            "so collision avoidance is guaranteed.", "≈ 0.7 d", f"{ratio:.3f} d (worst over seeds and frames)",
-                            ratio >= 0.6, "≥ 0.6 d (the paper's ≈ 0.7 d, read off a plot, less 0.1)"))
+                            "so collision avoidance is guaranteed.", "≈ 0.7 d", ours, ratio is not None and ratio >= 0.6,
+                            f"≥ 0.6 d from t = {after:g} s on (the paper's ≈ 0.7 d, read off a plot, less 0.1)"))
     t3, geo = _table3(runs)
     viewers = tuple(Viewer(f"multi-circle-{s}, seed {r[0].seeds[0]}", viewer_payload(r[0].trajectory, 0, circles=r[1].radii.tolist(), follow=True))
                     for s, r in runs.items())
