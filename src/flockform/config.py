@@ -13,6 +13,8 @@ A scenario file has these tables (every key optional unless noted)::
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
+    [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
+                   starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.
@@ -26,6 +28,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
 
 __all__ = [
@@ -131,6 +134,7 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
+    optimize: OptimizeConfig | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":

@@ -1,0 +1,180 @@
+"""The optimisation problem of Sec. II-F: eq. 15 of a batched simulation, as a pymoo Problem.
+
+One call of :meth:`FormationProblem.fitness` simulates the whole population —
+``P`` candidates times ``K`` starts — as one batch of ``B = P·K`` members and
+scores every member with eq. 15 (:func:`flockform.metrics.fitness_eq15`).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from ..config import ScenarioConfig
+from ..engine import simulate
+from ..metrics import fitness_eq15, formed_mask
+from ..params import BatchParams, ControllerParams
+from ..runner import build_leader, initial_state
+from ..state import State
+from ..trajectory import Trajectory
+from .settings import OptimizeConfig
+
+__all__ = ["Kernel", "KERNELS", "FormationProblem", "decode", "resolve_kernel", "simulate_batch"]
+
+Kernel = Literal["auto", "numpy", "fused"]
+KERNELS: tuple[str, ...] = ("auto", "numpy", "fused")
+
+
+def resolve_kernel(kernel: str) -> str:
+    """``"numpy"`` or ``"fused"``: ``"auto"`` picks the compiled kernel when it is installed."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}; got {kernel!r}")
+    if kernel != "auto":
+        return kernel
+    try:
+        from ..fast import simulate_fused  # noqa: F401
+    except ImportError:
+        return "numpy"
+    return "fused"
+
+
+def decode(X: np.ndarray, names: list[str], base: ControllerParams) -> list[ControllerParams]:
+    """Candidate rows to validated parameter objects.
+
+    The ordered pairs of eq. 5 (``a <= b``, ``a_L <= b_L``) are searched as
+    unordered pairs and decoded by sorting, so every point of the box is valid.
+
+    Parameters
+    ----------
+    X : ndarray, shape (P, len(names))
+    names : list of str
+    base : ControllerParams
+        Values of the parameters that are not free.
+
+    Returns
+    -------
+    list of ControllerParams, length P
+    """
+    X = np.array(X, dtype=float, ndmin=2)
+    col = {n: i for i, n in enumerate(names)}
+    for first, second in (("a", "b"), ("a_L", "b_L")):
+        if first in col:
+            lo = np.minimum(X[:, col[first]], X[:, col[second]])
+            hi = np.maximum(X[:, col[first]], X[:, col[second]])
+            X[:, col[first]], X[:, col[second]] = lo, hi
+    return [base.with_vector(row, names) for row in X]
+
+
+def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, record_every: int, kernel: str) -> Trajectory:
+    """Simulate a batch of the single-circle α + γ law with the chosen kernel.
+
+    ``kernel="numpy"`` is the reference engine :func:`flockform.engine.simulate`;
+    ``"fused"`` the compiled whole-run kernel, equal to it to round-off.
+    """
+    sim = cfg.simulation
+    leader = build_leader(cfg.leader)
+    with np.errstate(all="ignore"):  # diverging candidates are penalised, not reported
+        if resolve_kernel(kernel) == "fused":
+            from ..fast import simulate_fused
+
+            return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
+        return simulate(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
+
+
+class FormationProblem(Problem):
+    """Minimise eq. 15 over the free parameters of a scenario's ``[optimize]`` table.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        A scenario with an ``optimize`` table (e.g. built-in ``optimize-1``).
+    kernel : {"auto", "numpy", "fused"}
+        Simulation kernel; ``auto`` uses the compiled one when available.
+
+    Notes
+    -----
+    The tuning starts are the scenario's initial states for seeds
+    ``cfg.seed + k``, ``k < starts`` (:func:`flockform.runner.initial_state`),
+    so ``flockform run`` of the written snippet with seed ``cfg.seed``
+    reproduces the reported fitness (single-start mode).
+    """
+
+    def __init__(self, cfg: ScenarioConfig, kernel: Kernel = "auto") -> None:
+        if cfg.optimize is None:
+            raise ValueError(f"scenario {cfg.name!r} has no [optimize] table")
+        opt: OptimizeConfig = cfg.optimize
+        if cfg.failures.count or cfg.failures.events:
+            raise ValueError("optimisation scenarios must not have failures (Sec. II-F: single circle, all agents)")
+        self.cfg = cfg
+        self.names = list(opt.free)
+        self.kernel = resolve_kernel(kernel)
+        self.tuning_seeds = [cfg.seed + k for k in range(opt.starts)]
+        heldout = [opt.heldout_seed + k for k in range(opt.heldout)]
+        if set(heldout) & set(self.tuning_seeds):
+            raise ValueError(f"optimize.heldout_seed={opt.heldout_seed} overlaps the tuning seeds {self.tuning_seeds}")
+        self.heldout_seeds = heldout
+        self._starts = initial_state(cfg, self.tuning_seeds)
+        lo = np.array([opt.bounds[n][0] for n in self.names])
+        hi = np.array([opt.bounds[n][1] for n in self.names])
+        super().__init__(n_var=len(self.names), n_obj=1, xl=lo, xu=hi)
+
+    @property
+    def n_steps(self) -> int:
+        """Steps per simulation, ``round(t_final / dt)``."""
+        return int(round(self.cfg.simulation.t_final / self.cfg.simulation.dt))
+
+    def decode(self, X: np.ndarray) -> list[ControllerParams]:
+        """Rows of ``X`` (shape (P, n_var)) as parameter objects; see :func:`decode`."""
+        return decode(X, self.names, self.cfg.controller_params)
+
+    def _scores(self, candidates: list[ControllerParams], start: State) -> np.ndarray:
+        """Eq. 15 of every (candidate, start) pair, shape (P, K)."""
+        P, K = len(candidates), start.batch_size
+        params = BatchParams.from_params([c for c in candidates for _ in range(K)])
+        state = State.at_rest(np.tile(start.q, (P, 1, 1)))
+        opt = self.cfg.optimize
+        record_every = 1 if opt.fitness_window is not None else max(self.n_steps, 1)
+        traj = simulate_batch(state, params, self.cfg, record_every=record_every, kernel=self.kernel)
+        with np.errstate(all="ignore"):
+            cost = fitness_eq15(traj, window=opt.fitness_window, rule=opt.adjacency)
+        cost = np.where(np.isfinite(cost), cost, opt.penalty)
+        return cost.reshape(P, K)
+
+    def fitness(self, X: np.ndarray) -> np.ndarray:
+        """Fitness of each candidate, shape (P,): eq. 15, averaged over the K tuning starts."""
+        return self._scores(self.decode(X), self._starts).mean(axis=1)
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        out["F"] = self.fitness(X)[:, None]
+
+    def heldout_report(self, x: np.ndarray) -> dict:
+        """Success rate of one candidate (shape (n_var,)) on the held-out starts.
+
+        Success means the polygon is formed at the final time
+        (:func:`flockform.metrics.formed_mask`: every radius within 2 % of d_L,
+        every angular gap within 5 % of d).
+
+        Returns
+        -------
+        dict
+            ``seeds`` (first, count), ``success_rate``, ``fitness_median`` and
+            ``fitness_max`` of eq. 15 over the held-out starts (None if none).
+        """
+        seeds = self.heldout_seeds
+        if not seeds:
+            return {"seeds": [], "success_rate": None, "fitness_median": None, "fitness_max": None}
+        cand = self.decode(np.asarray(x)[None, :])
+        params = BatchParams.from_params(cand[0], batch=len(seeds))
+        traj = simulate_batch(initial_state(self.cfg, seeds), params, self.cfg, record_every=max(self.n_steps, 1), kernel=self.kernel)
+        with np.errstate(all="ignore"):
+            cost = fitness_eq15(traj, rule=self.cfg.optimize.adjacency)
+            formed = formed_mask(traj)[-1] & np.isfinite(cost)
+        cost = np.where(np.isfinite(cost), cost, self.cfg.optimize.penalty)
+        return {
+            "seeds": [seeds[0], len(seeds)],
+            "success_rate": float(formed.mean()),
+            "fitness_median": float(np.median(cost)),
+            "fitness_max": float(np.max(cost)),
+        }

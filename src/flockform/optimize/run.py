@@ -1,0 +1,239 @@
+"""One optimisation run with a checkpoint after every generation, resumable after ``kill -9``.
+
+A run directory holds:
+
+``checkpoint.pkl``
+    the pymoo algorithm object (population, optimum, its ``numpy`` Generator
+    and the problem) and the convergence history, pickled after every
+    generation and written atomically (temp file in the same folder,
+    ``fsync``, ``os.replace``). Resuming restores the generator state with the
+    rest, so the resumed run draws the same numbers as an uninterrupted one
+    and ends with the same result (``tests/test_optimize_run.py``).
+``result.json``
+    ``best_fitness``, ``best_params`` (name → value), ``algorithm``,
+    ``scenario``, ``seed``, ``iterations_done``, the fitness rule, the kernel,
+    the held-out success rate, the full configuration and the version.
+``convergence.csv``
+    best fitness so far after every generation.
+``best.toml``
+    the scenario with the best gains, a file ``flockform run`` accepts.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import pickle
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import tomli_w
+
+from .. import __version__
+from ..config import parse_config
+from ..scenarios import resolve_config
+from .algorithms import ALGORITHMS, make_algorithm
+from .problem import KERNELS, FormationProblem
+
+__all__ = ["RunSpec", "make_spec", "run_optimization", "load_checkpoint", "atomic_write", "CHECKPOINT", "RESULT"]
+
+CHECKPOINT = "checkpoint.pkl"
+RESULT = "result.json"
+
+#: ``progress(iterations_done, iterations, best_fitness)`` after every generation.
+Progress = Callable[[int, int, float], None]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that determines a run; a plain, picklable task description.
+
+    Attributes
+    ----------
+    algorithm : {"ga", "pso", "gwo"}
+    config : dict
+        The fully resolved scenario (``ScenarioConfig.model_dump(mode="json")``)
+        with its ``optimize`` table; carried whole so that remote workers need
+        no scenario files.
+    seed : int
+        Seed of the optimiser's random generator.
+    kernel : {"auto", "numpy", "fused"}
+    label : str
+        Name used for the run directory and in tables.
+    """
+
+    algorithm: str
+    config: dict = field(repr=False)
+    seed: int = 0
+    kernel: str = "auto"
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}; got {self.algorithm!r}")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}; got {self.kernel!r}")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+        if parse_config(self.config).optimize is None:
+            raise ValueError("the scenario has no [optimize] table")
+
+    @property
+    def scenario(self):
+        """The validated :class:`~flockform.config.ScenarioConfig`."""
+        return parse_config(self.config)
+
+
+def make_spec(
+    algorithm: str,
+    scenario: str | Path,
+    *,
+    seed: int = 0,
+    population: int | None = None,
+    iterations: int | None = None,
+    overrides: dict[str, Any] | None = None,
+    kernel: str = "auto",
+    label: str | None = None,
+) -> RunSpec:
+    """Build a :class:`RunSpec` from a scenario name or TOML path.
+
+    ``population`` and ``iterations`` override the scenario's ``[optimize]``
+    values; ``overrides`` are further dotted keys (``"agents.n": 8``).
+    """
+    extra = dict(overrides or {})
+    if population is not None:
+        extra["optimize.population"] = int(population)
+    if iterations is not None:
+        extra["optimize.iterations"] = int(iterations)
+    cfg = resolve_config(scenario, extra)
+    if cfg.optimize is None:
+        raise ValueError(f"scenario {cfg.name!r} has no [optimize] table; built-in ones are optimize-1 … optimize-4")
+    return RunSpec(algorithm, cfg.model_dump(mode="json"), int(seed), kernel, label or f"{algorithm}-{cfg.name}-seed{seed}")
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, ``os.replace``."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(run_dir: str | Path) -> dict:
+    """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``."""
+    path = Path(run_dir) / CHECKPOINT
+    if not path.is_file():
+        raise ValueError(f"--resume: no checkpoint {path}")
+    with open(path, "rb") as fh:
+        return pickle.load(fh)
+
+
+def _fresh(spec: RunSpec) -> dict:
+    cfg = spec.scenario
+    problem = FormationProblem(cfg, kernel=spec.kernel)
+    algorithm = make_algorithm(spec.algorithm, cfg.optimize.population, cfg.optimize.iterations)
+    algorithm.setup(problem, termination=("n_gen", cfg.optimize.iterations), seed=spec.seed, verbose=False)
+    return {"spec": asdict(spec), "algorithm": algorithm, "history": [], "elapsed_s": 0.0, "version": __version__}
+
+
+def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool = False, progress: Progress | None = None) -> dict:
+    """Run (or resume) one optimisation and write its run directory.
+
+    Parameters
+    ----------
+    spec : RunSpec or None
+        What to run; ``None`` with ``resume=True`` takes it from the checkpoint.
+    out_dir : path
+        Run directory (created).
+    resume : bool
+        Continue from ``out_dir/checkpoint.pkl``. A run that finished is
+        re-finalised, with the same result.
+    progress : callable, optional
+        ``progress(iterations_done, iterations, best_fitness)``.
+
+    Returns
+    -------
+    dict
+        The content of ``result.json`` plus ``history`` (best fitness per generation).
+    """
+    out = Path(out_dir)
+    if resume:
+        state = load_checkpoint(out)
+        if spec is not None and asdict(spec) != state["spec"]:
+            raise ValueError(f"--resume: {out} holds a different run ({state['spec']['label']})")
+        spec = RunSpec(**state["spec"])
+    else:
+        if spec is None:
+            raise ValueError("a RunSpec is needed unless resuming")
+        if (out / CHECKPOINT).exists():
+            raise ValueError(f"{out} already holds a run; pass --resume {out} to continue it or choose another --out")
+        out.mkdir(parents=True, exist_ok=True)
+        state = _fresh(spec)
+    algorithm, history = state["algorithm"], state["history"]
+    total = spec.scenario.optimize.iterations
+    while algorithm.has_next():
+        t0 = time.perf_counter()
+        algorithm.next()
+        state["elapsed_s"] += time.perf_counter() - t0
+        history.append(float(algorithm.opt[0].F[0]))
+        atomic_write(out / CHECKPOINT, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+        if progress is not None:
+            progress(len(history), total, history[-1])
+    return _finalise(spec, algorithm, history, state["elapsed_s"], out)
+
+
+def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, out: Path) -> dict:
+    problem: FormationProblem = algorithm.problem
+    cfg = spec.scenario
+    x_best = np.asarray(algorithm.opt[0].X, dtype=float)
+    best = problem.decode(x_best[None, :])[0]
+    flat = {**best.gains.model_dump(), **best.shape.model_dump()}
+    result = {
+        "best_fitness": float(algorithm.opt[0].F[0]),
+        "best_params": {n: flat[n] for n in problem.names},
+        "algorithm": spec.algorithm,
+        "scenario": cfg.name,
+        "seed": spec.seed,
+        "iterations_done": len(history),
+        "iterations": cfg.optimize.iterations,
+        "population": cfg.optimize.population,
+        "n_parameters": len(problem.names),
+        "fitness_rule": cfg.optimize.fitness_rule,
+        "integrator": cfg.simulation.integrator,
+        "tuning_seeds": problem.tuning_seeds,
+        "heldout": problem.heldout_report(x_best),
+        "kernel": problem.kernel,
+        "elapsed_s": round(elapsed, 3),
+        "label": spec.label,
+        "version": __version__,
+        "config": spec.config,
+    }
+    atomic_write(out / RESULT, (json.dumps(result, indent=2) + "\n").encode())
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["iteration", "best_fitness"])
+    writer.writerows((i + 1, repr(f)) for i, f in enumerate(history))
+    atomic_write(out / "convergence.csv", buf.getvalue().encode())
+    atomic_write(out / "best.toml", best_scenario_toml(spec, best, result["best_fitness"]).encode())
+    return result | {"history": list(history)}
+
+
+def best_scenario_toml(spec: RunSpec, best, fitness: float) -> str:
+    """The tuned scenario as TOML for ``flockform run``: the run's config with the best gains and shape."""
+    data = {k: v for k, v in spec.config.items() if k != "optimize" and v is not None}
+    data["name"] = f"{spec.config['name']}-{spec.algorithm}-seed{spec.seed}"
+    data["description"] = (
+        f"Gains tuned by {spec.algorithm.upper()} (seed {spec.seed}) on scenario {spec.config['name']}: "
+        f"cost {fitness:.6g} ({spec.scenario.optimize.fitness_rule}); flockform {__version__}"
+    )
+    data["gains"] = best.gains.model_dump()
+    data["shape"] = best.shape.model_dump()
+    header = "# Written by `flockform optimize`; run it with `flockform run <this file>`.\n"
+    return header + tomli_w.dumps(data)
