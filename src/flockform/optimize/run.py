@@ -22,11 +22,14 @@ A run directory holds:
 from __future__ import annotations
 
 import csv
+import importlib
 import io
 import json
 import os
 import pickle
+import sys
 import time
+import types
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -126,6 +129,36 @@ def atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+def _module_attribute(module: str, name: str) -> Any:
+    return getattr(importlib.import_module(module), name)
+
+
+class _CheckpointPickler(pickle.Pickler):
+    """Pickler that also stores decorated module-level functions by reference.
+
+    pymoo wraps some module functions (e.g. the GA's tournament comparison) in a
+    closure without ``functools.wraps``; plain pickle cannot name them. They are
+    stored as ``(module, name)`` of the function they wrap when the module
+    attribute of that name is the wrapper itself.
+    """
+
+    def reducer_override(self, obj):
+        if isinstance(obj, types.FunctionType) and "<locals>" in obj.__qualname__ and obj.__closure__:
+            for cell in obj.__closure__:
+                inner = cell.cell_contents
+                module = getattr(inner, "__module__", None)
+                name = getattr(inner, "__name__", None)
+                if module and name and getattr(sys.modules.get(module), name, None) is obj:
+                    return _module_attribute, (module, name)
+        return NotImplemented
+
+
+def _dumps(obj: Any) -> bytes:
+    buf = io.BytesIO()
+    _CheckpointPickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
+
+
 def load_checkpoint(run_dir: str | Path) -> dict:
     """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``."""
     path = Path(run_dir) / CHECKPOINT
@@ -183,7 +216,7 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
         algorithm.next()
         state["elapsed_s"] += time.perf_counter() - t0
         history.append(float(algorithm.opt[0].F[0]))
-        atomic_write(out / CHECKPOINT, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+        atomic_write(out / CHECKPOINT, _dumps(state))
         if progress is not None:
             progress(len(history), total, history[-1])
     return _finalise(spec, algorithm, history, state["elapsed_s"], out)

@@ -1,0 +1,165 @@
+"""``flockform optimize``: tune the gains with GA, PSO or GWO (Sec. II-F, Table 1)."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from .app import BadInput, app
+
+__all__ = ["optimize"]
+
+_ALGORITHMS = ("ga", "pso", "gwo")
+
+
+def _scenario(value: str) -> str:
+    from ..optimize.table1 import SCENARIOS
+
+    if value in {str(k) for k in SCENARIOS}:
+        return SCENARIOS[int(value)]
+    if value.endswith(".toml"):
+        if not Path(value).is_file():
+            raise BadInput(f"--scenario: no such file {value}")
+        return value
+    raise BadInput(f"--scenario must be 1, 2, 3, 4 or a scenario TOML file with an [optimize] table; got {value!r}")
+
+
+@contextmanager
+def _bars(enabled: bool) -> Iterator[Progress | None]:
+    if not enabled:
+        yield None
+        return
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("best {task.fields[best]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=Console(stderr=True), transient=False) as bars:
+        yield bars
+
+
+def _tracker(bars: Progress | None, label: str, total: int):
+    if bars is None:
+        return None
+    task = bars.add_task(label, total=total, best="–")
+    return lambda done, total_, best: bars.update(task, completed=done, best=f"{best:.6g}")
+
+
+@app.command("optimize")
+def optimize(
+    algorithm: Optional[str] = typer.Option(None, "--algorithm", help="ga, pso or gwo"),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Table 1 scenario 1-4 (DESIGN §10), or a TOML file with an [optimize] table"),
+    population: Optional[int] = typer.Option(None, "--population", help="population size (default: the scenario's, 30)"),
+    iterations: Optional[int] = typer.Option(None, "--iterations", help="generations (default: the scenario's, 500)"),
+    seed: int = typer.Option(0, "--seed", help="seed of the optimiser's random generator, >= 0"),
+    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default runs/optimize/<label> or runs/table1)"),
+    resume: Optional[Path] = typer.Option(None, "--resume", help="continue the run (or table) in this directory from its checkpoint"),
+    table1: bool = typer.Option(False, "--table1", help="run all twelve Table 1 runs and write table1.md/.csv and convergence.png"),
+    jobs: int = typer.Option(1, "--jobs", help="with --table1: local joblib processes (1 = in-process, -1 = all cores)"),
+    workers: Optional[int] = typer.Option(None, "--workers", help="with --table1: start a local Dask cluster of N workers"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="with --table1: address of an existing Dask scheduler"),
+    kernel: str = typer.Option("auto", "--kernel", help="simulation kernel: auto, numpy or fused"),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="show a progress bar with the best fitness so far"),
+) -> None:
+    """Minimise eq. 15 over a scenario's free parameters; write result.json and best.toml."""
+    from ..optimize.problem import KERNELS
+
+    if kernel not in KERNELS:
+        raise BadInput(f"--kernel must be one of {', '.join(KERNELS)}; got {kernel!r}")
+    if seed < 0:
+        raise BadInput(f"--seed must be >= 0; got {seed}")
+    if population is not None and population < 4:
+        raise BadInput(f"--population must be >= 4; got {population}")
+    if iterations is not None and iterations < 1:
+        raise BadInput(f"--iterations must be >= 1; got {iterations}")
+    if not table1 and (workers is not None or scheduler is not None or jobs != 1):
+        raise BadInput("--jobs, --workers and --scheduler distribute the runs of --table1; add --table1")
+    if resume is not None and out is not None and Path(out) != Path(resume):
+        raise BadInput("--resume DIR continues in DIR; do not give a different --out")
+    command = "flockform " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
+    if table1:
+        if algorithm is not None or scenario is not None:
+            raise BadInput("--table1 runs every algorithm and scenario; drop --algorithm/--scenario")
+        _table1(resume or out or Path("runs/table1"), resume is not None, seed, population, iterations, kernel, jobs, workers, scheduler, progress, command)
+        return
+    _single(algorithm, scenario, population, iterations, seed, out, resume, kernel, progress)
+
+
+def _single(algorithm, scenario, population, iterations, seed, out, resume, kernel, progress) -> None:
+    from ..optimize.run import load_checkpoint, make_spec, run_optimization
+
+    if resume is not None:
+        if algorithm is not None or scenario is not None:
+            raise BadInput("--resume DIR takes the run's settings from its checkpoint; drop --algorithm/--scenario")
+        spec, run_dir = None, Path(resume)
+        label, total = load_checkpoint(run_dir)["spec"]["label"], None
+    else:
+        if algorithm not in _ALGORITHMS:
+            raise BadInput(f"--algorithm must be one of {', '.join(_ALGORITHMS)}; got {algorithm!r}")
+        if scenario is None:
+            raise BadInput("--scenario is required (1, 2, 3, 4 or a TOML file)")
+        spec = make_spec(algorithm, _scenario(scenario), seed=seed, population=population, iterations=iterations, kernel=kernel)
+        label = spec.label
+        run_dir = Path(out) if out is not None else Path("runs/optimize") / label
+        total = spec.scenario.optimize.iterations
+    with _bars(progress) as bars:
+        tracker = _tracker(bars, label, total or 0)
+        if tracker is not None and total is None:
+            inner = tracker
+
+            def tracker(done, total_, best):  # the total is known from the first report
+                bars.update(bars.task_ids[0], total=total_)
+                inner(done, total_, best)
+
+        result = run_optimization(spec, run_dir, resume=resume is not None, progress=tracker)
+    summary = {k: result[k] for k in ("best_fitness", "best_params", "algorithm", "scenario", "seed", "iterations_done")}
+    typer.echo(json.dumps(summary | {"run_dir": str(run_dir), "heldout_success_rate": result["heldout"]["success_rate"]}, indent=2))
+
+
+def _table1(root: Path, resume: bool, seed, population, iterations, kernel, jobs, workers, scheduler, progress, command) -> None:
+    from ..optimize.table1 import run_task, table1_specs, write_table1
+    from ..optimize.run import CHECKPOINT
+
+    specs = table1_specs(seed=seed, population=population, iterations=iterations, kernel=kernel)
+    if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
+        raise BadInput(f"{root} already holds Table 1 runs; pass --resume {root} to continue them or choose another --out")
+    root.mkdir(parents=True, exist_ok=True)
+    if jobs == 1 and workers is None and scheduler is None:
+        results = []
+        with _bars(progress) as bars:
+            for spec in specs:
+                tracker = _tracker(bars, spec.label, spec.scenario.optimize.iterations)
+                results.append(_run_one(run_task, spec, root, resume, tracker))
+    else:
+        from ..optimize.table1 import run_tasks
+
+        with _bars(progress) as bars:
+            task = bars.add_task("Table 1 runs", total=len(specs), best="–") if bars is not None else None
+
+            def done(result):
+                if bars is not None:
+                    bars.update(task, advance=1, best=f"{result['label']} {result['best_fitness']:.6g}")
+
+            results = run_tasks(specs, root, resume=resume, jobs=jobs, workers=workers, scheduler=scheduler, on_done=done)
+    paths = write_table1(results, root, command=command)
+    typer.echo(json.dumps({k: str(v) for k, v in paths.items()}, indent=2))
+
+
+def _run_one(run_task, spec, root: Path, resume: bool, tracker) -> dict:
+    from ..optimize.run import CHECKPOINT, run_optimization
+
+    run_dir = root / spec.label
+    if resume and (run_dir / CHECKPOINT).is_file():
+        return run_optimization(None, run_dir, resume=True, progress=tracker)
+    return run_optimization(spec, run_dir, progress=tracker)

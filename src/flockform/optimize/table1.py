@@ -1,0 +1,231 @@
+"""The twelve runs of Table 1 (3 optimisers × 4 scenarios) as independent tasks.
+
+A task is a whole optimisation run (:func:`run_task`), never a single
+simulation. Tasks run in-process (default), on local cores through joblib
+(``jobs > 1``), on a local Dask cluster (``workers``) or on an existing Dask
+cluster (``scheduler``). Each task writes its own run directory, so a killed
+table resumes task by task.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .. import __version__
+from .run import RunSpec, atomic_write, make_spec, run_optimization
+
+__all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "run_task", "run_tasks", "write_table1"]
+
+#: Table 1 of the paper: (algorithm, scenario) -> (number of parameters as printed, cost).
+PAPER_TABLE1: dict[tuple[str, int], tuple[int, float]] = {
+    ("gwo", 1): (11, 2.4241),
+    ("gwo", 2): (8, 9.1389),
+    ("gwo", 3): (7, 6.3343),
+    ("gwo", 4): (4, 1.61788),
+    ("pso", 1): (11, 20.5801),
+    ("pso", 2): (8, 10.1402),
+    ("pso", 3): (7, 3.83659),
+    ("pso", 4): (4, 4.86521),
+    ("ga", 1): (11, 34.8627),
+    ("ga", 2): (8, 33.7109),
+    ("ga", 3): (7, 26.4257),
+    ("ga", 4): (4, 25.6392),
+}
+
+#: Table 1's scenario numbers and the built-in scenarios that implement them (DESIGN §10).
+SCENARIOS: dict[int, str] = {1: "optimize-1", 2: "optimize-2", 3: "optimize-3", 4: "optimize-4"}
+
+_ORDER = ("gwo", "pso", "ga")  # the paper's row order
+
+
+def table1_specs(*, seed: int = 0, population: int | None = None, iterations: int | None = None, overrides: dict[str, Any] | None = None, kernel: str = "auto") -> list[RunSpec]:
+    """The twelve run specifications, in the paper's row order (GWO, PSO, GA × scenarios 1–4)."""
+    return [
+        make_spec(alg, SCENARIOS[sc], seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel, label=f"{alg}-s{sc}")
+        for alg in _ORDER
+        for sc in SCENARIOS
+    ]
+
+
+def run_task(spec: RunSpec, run_dir: str, resume: bool = False) -> dict:
+    """One whole run as a task: resume it when ``resume`` and a checkpoint exists, else start it."""
+    resume = resume and (Path(run_dir) / "checkpoint.pkl").is_file()
+    return run_optimization(None if resume else spec, run_dir, resume=resume)
+
+
+def run_tasks(
+    specs: Sequence[RunSpec],
+    out_root: str | Path,
+    *,
+    resume: bool = False,
+    jobs: int = 1,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_done: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Run every spec as a task, each in ``out_root/<label>``; results in the order of ``specs``.
+
+    Parameters
+    ----------
+    jobs : int
+        Local processes through joblib; 1 (default) runs in this process.
+    workers : int, optional
+        Start a local Dask cluster of this many single-threaded worker processes.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``). Workers
+        must have flockform installed and see ``out_root``.
+    on_done : callable, optional
+        Called with each result as it finishes.
+    """
+    if workers is not None and scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {workers}")
+    if jobs == 0 or jobs < -1:
+        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
+    root = Path(out_root)
+    root.mkdir(parents=True, exist_ok=True)
+    dirs = [str(root / s.label) for s in specs]
+    if workers is not None or scheduler is not None:
+        return _run_dask(specs, dirs, resume, workers, scheduler, on_done)
+    if jobs == 1:
+        results = []
+        for spec, d in zip(specs, dirs):
+            results.append(run_task(spec, d, resume))
+            if on_done is not None:
+                on_done(results[-1])
+        return results
+    from joblib import Parallel, delayed
+
+    results = Parallel(n_jobs=jobs)(delayed(run_task)(s, d, resume) for s, d in zip(specs, dirs))
+    if on_done is not None:
+        for r in results:
+            on_done(r)
+    return list(results)
+
+
+def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+    cluster = None
+    if scheduler is not None:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = client.map(run_task, list(specs), dirs, [resume] * len(specs), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[dict | None] = [None] * len(specs)
+        for fut in as_completed(futures):
+            results[index[fut.key]] = fut.result()
+            if on_done is not None:
+                on_done(results[index[fut.key]])
+        return results  # type: ignore[return-value]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _rows(results: Sequence[dict]) -> list[dict]:
+    rows = []
+    for r in results:
+        sc = int(r["scenario"].rsplit("-", 1)[-1]) if r["scenario"] in SCENARIOS.values() else r["scenario"]
+        n_paper, cost_paper = PAPER_TABLE1.get((r["algorithm"], sc), (None, None))
+        rows.append(
+            {
+                "algorithm": r["algorithm"].upper(),
+                "scenario": sc,
+                "n_parameters_paper": n_paper,
+                "n_parameters": r["n_parameters"],
+                "cost_paper": cost_paper,
+                "cost": r["best_fitness"],
+                "heldout_success_rate": r["heldout"]["success_rate"],
+                "heldout_fitness_median": r["heldout"]["fitness_median"],
+                "population": r["population"],
+                "iterations_done": r["iterations_done"],
+                "seed": r["seed"],
+                "elapsed_s": r["elapsed_s"],
+                "kernel": r["kernel"],
+            }
+        )
+    return rows
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "") -> dict[str, Path]:
+    """Write ``table1.md``, ``table1.csv`` and ``convergence.png`` beside the paper's Table 1.
+
+    Returns
+    -------
+    dict of str to Path
+        ``markdown``, ``csv`` and ``figure``.
+    """
+    root = Path(out_root)
+    rows = _rows(results)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(root / "table1.csv", buf.getvalue().encode())
+
+    first = results[0]
+    lines = [
+        "# Table 1: comparison of optimisation algorithms",
+        "",
+        f"Fitness: {first['fitness_rule']}; integrator {first['integrator']}; population {first['population']}, "
+        f"{first['iterations']} iterations planned; optimiser seed {first['seed']}; tuning start seed(s) {first['tuning_seeds']}; "
+        f"flockform {__version__}." + (f" Command: `{command}`." if command else ""),
+        "",
+        "| Algorithm | Scenario | # params (paper) | # params | Cost (paper) | Cost | Held-out success | Iterations done | Time (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['algorithm']} | {r['scenario']} | {_fmt(r['n_parameters_paper'])} | {r['n_parameters']} | {_fmt(r['cost_paper'])} | "
+            f"{_fmt(r['cost'])} | {_fmt(r['heldout_success_rate'])} | {r['iterations_done']} | {r['elapsed_s']:.1f} |"
+        )
+    lines += ["", "Scenarios 2 and 3: the paper's parameter counts (8, 7) are swapped against its text (7, 8); DESIGN §10.", ""]
+    atomic_write(root / "table1.md", "\n".join(lines).encode())
+    figure = root / "convergence.png"
+    _plot_convergence(results, figure)
+    return {"markdown": root / "table1.md", "csv": root / "table1.csv", "figure": figure}
+
+
+def _plot_convergence(results: Sequence[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = sorted({r["scenario"] for r in results})
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(3.2 * len(scenarios), 3.0), squeeze=False, sharey=True)
+    for ax, sc in zip(axes[0], scenarios):
+        for r in results:
+            if r["scenario"] == sc:
+                ax.semilogy(range(1, len(r["history"]) + 1), r["history"], label=r["algorithm"].upper())
+        ax.set_title(sc)
+        ax.set_xlabel("iteration")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("best cost (eq. 15)")
+    axes[0][0].legend()
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    import os
+
+    os.replace(tmp, path)
