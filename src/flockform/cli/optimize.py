@@ -19,6 +19,12 @@ __all__ = ["optimize"]
 
 _ALGORITHMS = ("ga", "pso", "gwo")
 
+if app.registered_callback is None:  # keep ``flockform optimize`` a sub-command even if it is the only one
+
+    @app.callback()
+    def _commands() -> None:
+        """Flocking-based circular formation control (Seyed Sajadi & Atrianfar)."""
+
 
 def _scenario(value: str) -> str:
     from ..optimize.table1 import SCENARIOS

@@ -139,7 +139,7 @@ class FormationProblem(Problem):
         traj = simulate_batch(state, params, self.cfg, record_every=record_every, kernel=self.kernel)
         with np.errstate(all="ignore"):
             cost = fitness_eq15(traj, window=opt.fitness_window, rule=opt.adjacency)
-        cost = np.where(np.isfinite(cost), cost, opt.penalty)
+        cost = np.where(np.isfinite(cost), np.minimum(cost, opt.penalty), opt.penalty)
         return cost.reshape(P, K)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
@@ -171,7 +171,7 @@ class FormationProblem(Problem):
         with np.errstate(all="ignore"):
             cost = fitness_eq15(traj, rule=self.cfg.optimize.adjacency)
             formed = formed_mask(traj)[-1] & np.isfinite(cost)
-        cost = np.where(np.isfinite(cost), cost, self.cfg.optimize.penalty)
+        cost = np.where(np.isfinite(cost), np.minimum(cost, self.cfg.optimize.penalty), self.cfg.optimize.penalty)
         return {
             "seeds": [seeds[0], len(seeds)],
             "success_rate": float(formed.mean()),

@@ -49,7 +49,8 @@ class OptimizeConfig(BaseModel):
         overlap the tuning seeds.
     heldout_seed : int
     penalty : float
-        Fitness given to a candidate whose simulation diverges (non-finite cost).
+        Fitness given to a candidate whose simulation diverges: non-finite
+        costs, and costs above it, are set to it.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
