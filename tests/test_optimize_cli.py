@@ -1,0 +1,75 @@
+"""``flockform optimize``: a run writes result.json and best.toml; bad arguments exit 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from flockform.cli import main
+
+SCENARIO = """
+name = "cli-test"
+[simulation]
+t_final = 4.0
+[agents]
+n = 5
+[optimize]
+free = ["c1_gamma", "c2_gamma"]
+population = 5
+iterations = 2
+heldout = 2
+[optimize.bounds]
+c1_gamma = [0.1, 10.0]
+c2_gamma = [0.1, 10.0]
+"""
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO)
+    return str(path)
+
+
+def test_run_writes_result_and_snippet(tmp_path, scenario, capsys):
+    out = tmp_path / "run"
+    code = main(["optimize", "--algorithm", "gwo", "--scenario", scenario, "--seed", "3", "--iterations", "3", "--out", str(out), "--kernel", "numpy"])
+    assert code == 0
+    printed = json.loads(capsys.readouterr().out)
+    result = json.loads((out / "result.json").read_text())
+    assert printed["best_fitness"] == result["best_fitness"]
+    assert (result["algorithm"], result["scenario"], result["seed"], result["iterations_done"]) == ("gwo", "cli-test", 3, 3)
+    assert set(result["best_params"]) == {"c1_gamma", "c2_gamma"}
+    assert "[gains]" in (out / "best.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--algorithm", "de", "--scenario", "1"], "--algorithm must be one of"),
+        (["--algorithm", "ga", "--scenario", "5"], "--scenario must be 1, 2, 3, 4"),
+        (["--algorithm", "ga", "--scenario", "missing.toml"], "no such file"),
+        (["--algorithm", "ga"], "--scenario is required"),
+        (["--algorithm", "ga", "--scenario", "1", "--population", "3"], "--population must be >= 4"),
+        (["--algorithm", "ga", "--scenario", "1", "--iterations", "0"], "--iterations must be >= 1"),
+        (["--algorithm", "ga", "--scenario", "1", "--seed", "-1"], "--seed must be >= 0"),
+        (["--algorithm", "ga", "--scenario", "1", "--kernel", "gpu"], "--kernel must be one of"),
+        (["--algorithm", "ga", "--scenario", "1", "--workers", "2"], "add --table1"),
+        (["--table1", "--algorithm", "ga"], "drop --algorithm"),
+        (["--resume", "nowhere"], "no checkpoint"),
+        (["--algorithm", "ga", "--scenario", "1", "--population", "x"], "valid integer"),
+        (["--bogus"], "bogus"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args, message, capsys):
+    assert main(["optimize", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def test_bad_optimize_table_in_a_scenario_file_exits_2(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(SCENARIO.replace("c2_gamma = [0.1, 10.0]", "c2_gamma = [3.0, 1.0]"))
+    assert main(["optimize", "--algorithm", "ga", "--scenario", str(path)]) == 2
+    assert "optimize.bounds.c2_gamma" in capsys.readouterr().err
