@@ -103,39 +103,33 @@ def optimize(
 
 
 def _single(algorithm, scenario, population, iterations, seed, out, resume, kernel, progress) -> None:
-    from ..optimize.run import load_checkpoint, make_spec, run_optimization
+    from ..optimize.run import CHECKPOINT, RunSpec, load_checkpoint, make_spec, run_optimization
 
     if resume is not None:
         if algorithm is not None or scenario is not None:
             raise BadInput("--resume DIR takes the run's settings from its checkpoint; drop --algorithm/--scenario")
-        spec, run_dir = None, Path(resume)
-        label, total = load_checkpoint(run_dir)["spec"]["label"], None
+        run_dir = Path(resume)
+        saved = RunSpec(**load_checkpoint(run_dir)["spec"])
+        spec, label, total = None, saved.label, saved.scenario.optimize.iterations
     else:
         if algorithm not in _ALGORITHMS:
             raise BadInput(f"--algorithm must be one of {', '.join(_ALGORITHMS)}; got {algorithm!r}")
         if scenario is None:
             raise BadInput("--scenario is required (1, 2, 3, 4 or a TOML file)")
         spec = make_spec(algorithm, _scenario(scenario), seed=seed, population=population, iterations=iterations, kernel=kernel)
-        label = spec.label
+        label, total = spec.label, spec.scenario.optimize.iterations
         run_dir = Path(out) if out is not None else Path("runs/optimize") / label
-        total = spec.scenario.optimize.iterations
+        if (run_dir / CHECKPOINT).exists():
+            raise BadInput(f"{run_dir} already holds a run; pass --resume {run_dir} to continue it or choose another --out")
     with _bars(progress) as bars:
-        tracker = _tracker(bars, label, total or 0)
-        if tracker is not None and total is None:
-            inner = tracker
-
-            def tracker(done, total_, best):  # the total is known from the first report
-                bars.update(bars.task_ids[0], total=total_)
-                inner(done, total_, best)
-
-        result = run_optimization(spec, run_dir, resume=resume is not None, progress=tracker)
+        result = run_optimization(spec, run_dir, resume=resume is not None, progress=_tracker(bars, label, total))
     summary = {k: result[k] for k in ("best_fitness", "best_params", "algorithm", "scenario", "seed", "iterations_done")}
     typer.echo(json.dumps(summary | {"run_dir": str(run_dir), "heldout_success_rate": result["heldout"]["success_rate"]}, indent=2))
 
 
 def _table1(root: Path, resume: bool, seed, population, iterations, kernel, jobs, workers, scheduler, progress, command) -> None:
-    from ..optimize.table1 import run_task, table1_specs, write_table1
     from ..optimize.run import CHECKPOINT
+    from ..optimize.table1 import run_task, run_tasks, table1_specs, write_table1
 
     specs = table1_specs(seed=seed, population=population, iterations=iterations, kernel=kernel)
     if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
@@ -146,10 +140,8 @@ def _table1(root: Path, resume: bool, seed, population, iterations, kernel, jobs
         with _bars(progress) as bars:
             for spec in specs:
                 tracker = _tracker(bars, spec.label, spec.scenario.optimize.iterations)
-                results.append(_run_one(run_task, spec, root, resume, tracker))
+                results.append(run_task(spec, str(root / spec.label), resume, progress=tracker))
     else:
-        from ..optimize.table1 import run_tasks
-
         with _bars(progress) as bars:
             task = bars.add_task("Table 1 runs", total=len(specs), best="–") if bars is not None else None
 
@@ -160,12 +152,3 @@ def _table1(root: Path, resume: bool, seed, population, iterations, kernel, jobs
             results = run_tasks(specs, root, resume=resume, jobs=jobs, workers=workers, scheduler=scheduler, on_done=done)
     paths = write_table1(results, root, command=command)
     typer.echo(json.dumps({k: str(v) for k, v in paths.items()}, indent=2))
-
-
-def _run_one(run_task, spec, root: Path, resume: bool, tracker) -> dict:
-    from ..optimize.run import CHECKPOINT, run_optimization
-
-    run_dir = root / spec.label
-    if resume and (run_dir / CHECKPOINT).is_file():
-        return run_optimization(None, run_dir, resume=True, progress=tracker)
-    return run_optimization(spec, run_dir, progress=tracker)

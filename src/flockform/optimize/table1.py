@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .. import __version__
-from .run import RunSpec, atomic_write, make_spec, run_optimization
+from .run import CHECKPOINT, Progress, RunSpec, atomic_write, make_spec, run_optimization
 
 __all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "run_task", "run_tasks", "write_table1"]
 
@@ -50,10 +51,10 @@ def table1_specs(*, seed: int = 0, population: int | None = None, iterations: in
     ]
 
 
-def run_task(spec: RunSpec, run_dir: str, resume: bool = False) -> dict:
+def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progress | None = None) -> dict:
     """One whole run as a task: resume it when ``resume`` and a checkpoint exists, else start it."""
-    resume = resume and (Path(run_dir) / "checkpoint.pkl").is_file()
-    return run_optimization(None if resume else spec, run_dir, resume=resume)
+    resume = resume and (Path(run_dir) / CHECKPOINT).is_file()
+    return run_optimization(spec, run_dir, resume=resume, progress=progress)
 
 
 def run_tasks(
@@ -226,6 +227,4 @@ def _plot_convergence(results: Sequence[dict], path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
-    import os
-
     os.replace(tmp, path)
