@@ -34,13 +34,14 @@ def scenario(tmp_path):
 
 def test_run_writes_result_and_snippet(tmp_path, scenario, capsys):
     out = tmp_path / "run"
-    code = main(["optimize", "--algorithm", "gwo", "--scenario", scenario, "--seed", "3", "--iterations", "3", "--out", str(out), "--kernel", "numpy"])
+    code = main(["optimize", "--algorithm", "gwo", "--scenario", scenario, "--seed", "3", "--iterations", "3", "--starts", "2", "--out", str(out), "--kernel", "numpy"])
     assert code == 0
     printed = json.loads(capsys.readouterr().out)
     result = json.loads((out / "result.json").read_text())
     assert printed["best_fitness"] == result["best_fitness"]
     assert (result["algorithm"], result["scenario"], result["seed"], result["iterations_done"]) == ("gwo", "cli-test", 3, 3)
     assert set(result["best_params"]) == {"c1_gamma", "c2_gamma"}
+    assert result["tuning_seeds"] == [0, 1] and "mean over 2 starts" in result["fitness_rule"]
     assert "[gains]" in (out / "best.toml").read_text()
 
 
@@ -54,6 +55,7 @@ def test_run_writes_result_and_snippet(tmp_path, scenario, capsys):
         (["--algorithm", "ga", "--scenario", "1", "--population", "3"], "--population must be >= 4"),
         (["--algorithm", "ga", "--scenario", "1", "--iterations", "0"], "--iterations must be >= 1"),
         (["--algorithm", "ga", "--scenario", "1", "--seed", "-1"], "--seed must be >= 0"),
+        (["--algorithm", "ga", "--scenario", "1", "--starts", "0"], "--starts must be >= 1"),
         (["--algorithm", "ga", "--scenario", "1", "--kernel", "gpu"], "--kernel must be one of"),
         (["--algorithm", "ga", "--scenario", "1", "--workers", "2"], "add --table1"),
         (["--table1", "--algorithm", "ga"], "drop --algorithm"),

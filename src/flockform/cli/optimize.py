@@ -69,6 +69,7 @@ def optimize(
     population: Optional[int] = typer.Option(None, "--population", help="population size (default: the scenario's, 30)"),
     iterations: Optional[int] = typer.Option(None, "--iterations", help="generations (default: the scenario's, 500)"),
     seed: int = typer.Option(0, "--seed", help="seed of the optimiser's random generator, >= 0"),
+    starts: Optional[int] = typer.Option(None, "--starts", help="robust mode: average eq. 15 over K random starts (default: the scenario's, 1)"),
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default runs/optimize/<label> or runs/table1)"),
     resume: Optional[Path] = typer.Option(None, "--resume", help="continue the run (or table) in this directory from its checkpoint"),
     table1: bool = typer.Option(False, "--table1", help="run all twelve Table 1 runs and write table1.md/.csv and convergence.png"),
@@ -89,6 +90,9 @@ def optimize(
         raise BadInput(f"--population must be >= 4; got {population}")
     if iterations is not None and iterations < 1:
         raise BadInput(f"--iterations must be >= 1; got {iterations}")
+    if starts is not None and starts < 1:
+        raise BadInput(f"--starts must be >= 1; got {starts}")
+    overrides = {} if starts is None else {"optimize.starts": starts}
     if not table1 and (workers is not None or scheduler is not None or jobs != 1):
         raise BadInput("--jobs, --workers and --scheduler distribute the runs of --table1; add --table1")
     if resume is not None and out is not None and Path(out) != Path(resume):
@@ -97,12 +101,12 @@ def optimize(
     if table1:
         if algorithm is not None or scenario is not None:
             raise BadInput("--table1 runs every algorithm and scenario; drop --algorithm/--scenario")
-        _table1(resume or out or Path("runs/table1"), resume is not None, seed, population, iterations, kernel, jobs, workers, scheduler, progress, command)
+        _table1(resume or out or Path("runs/table1"), resume is not None, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command)
         return
-    _single(algorithm, scenario, population, iterations, seed, out, resume, kernel, progress)
+    _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress)
 
 
-def _single(algorithm, scenario, population, iterations, seed, out, resume, kernel, progress) -> None:
+def _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress) -> None:
     from ..optimize.run import CHECKPOINT, RunSpec, load_checkpoint, make_spec, run_optimization
 
     if resume is not None:
@@ -116,7 +120,7 @@ def _single(algorithm, scenario, population, iterations, seed, out, resume, kern
             raise BadInput(f"--algorithm must be one of {', '.join(_ALGORITHMS)}; got {algorithm!r}")
         if scenario is None:
             raise BadInput("--scenario is required (1, 2, 3, 4 or a TOML file)")
-        spec = make_spec(algorithm, _scenario(scenario), seed=seed, population=population, iterations=iterations, kernel=kernel)
+        spec = make_spec(algorithm, _scenario(scenario), seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
         label, total = spec.label, spec.scenario.optimize.iterations
         run_dir = Path(out) if out is not None else Path("runs/optimize") / label
         if (run_dir / CHECKPOINT).exists():
@@ -127,11 +131,11 @@ def _single(algorithm, scenario, population, iterations, seed, out, resume, kern
     typer.echo(json.dumps(summary | {"run_dir": str(run_dir), "heldout_success_rate": result["heldout"]["success_rate"]}, indent=2))
 
 
-def _table1(root: Path, resume: bool, seed, population, iterations, kernel, jobs, workers, scheduler, progress, command) -> None:
+def _table1(root: Path, resume: bool, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command) -> None:
     from ..optimize.run import CHECKPOINT
     from ..optimize.table1 import run_task, run_tasks, table1_specs, write_table1
 
-    specs = table1_specs(seed=seed, population=population, iterations=iterations, kernel=kernel)
+    specs = table1_specs(seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
     if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
         raise BadInput(f"{root} already holds Table 1 runs; pass --resume {root} to continue them or choose another --out")
     root.mkdir(parents=True, exist_ok=True)
