@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shlex
-import sys
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Optional
@@ -97,11 +96,13 @@ def optimize(
         raise BadInput("--jobs, --workers and --scheduler distribute the runs of --table1; add --table1")
     if resume is not None and out is not None and Path(out) != Path(resume):
         raise BadInput("--resume DIR continues in DIR; do not give a different --out")
-    command = "flockform " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
     if table1:
         if algorithm is not None or scenario is not None:
             raise BadInput("--table1 runs every algorithm and scenario; drop --algorithm/--scenario")
-        _table1(resume or out or Path("runs/table1"), resume is not None, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command)
+        root = Path(resume or out or Path("runs/table1"))
+        options = {"--population": population, "--iterations": iterations, "--starts": starts}
+        command = f"flockform optimize --table1 --out {shlex.quote(str(root))} --seed {seed}" + "".join(f" {k} {v}" for k, v in options.items() if v is not None)
+        _table1(root, resume is not None, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command)
         return
     _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress)
 
