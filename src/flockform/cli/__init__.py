@@ -1,6 +1,7 @@
 """Command-line interface of flockform (typer). Each command group is a module."""
 
 from .app import app, entry, main
+from . import run as _run  # noqa: F401  (registers run, scenarios, config, animate, plot-functions)
+from . import optimize as _optimize  # noqa: F401  (registers optimize)
 
 __all__ = ["app", "entry", "main"]
-from . import optimize as _optimize  # noqa: E402,F401  (registers `flockform optimize`)
