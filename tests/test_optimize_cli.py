@@ -57,7 +57,9 @@ def test_run_writes_result_and_snippet(tmp_path, scenario, capsys):
         (["--algorithm", "ga", "--scenario", "1", "--seed", "-1"], "--seed must be >= 0"),
         (["--algorithm", "ga", "--scenario", "1", "--starts", "0"], "--starts must be >= 1"),
         (["--algorithm", "ga", "--scenario", "1", "--kernel", "gpu"], "--kernel must be one of"),
-        (["--algorithm", "ga", "--scenario", "1", "--workers", "2"], "add --table1"),
+        (["--algorithm", "ga", "--scenario", "1", "--workers", "2"], "add one of them"),
+        (["--algorithm", "ga", "--scenario", "1", "--seeds", "0"], "--seeds must be >= 1"),
+        (["--seeds", "2", "--scenario", "1"], "--algorithm must be one of"),
         (["--table1", "--algorithm", "ga"], "drop --algorithm"),
         (["--resume", "nowhere"], "no checkpoint"),
         (["--algorithm", "ga", "--scenario", "1", "--population", "x"], "valid integer"),
@@ -75,3 +77,17 @@ def test_bad_optimize_table_in_a_scenario_file_exits_2(tmp_path, capsys):
     path.write_text(SCENARIO.replace("c2_gamma = [0.1, 10.0]", "c2_gamma = [3.0, 1.0]"))
     assert main(["optimize", "--algorithm", "ga", "--scenario", str(path)]) == 2
     assert "optimize.bounds.c2_gamma" in capsys.readouterr().err
+
+
+def test_seed_study_runs_each_seed_as_a_task_and_resumes(tmp_path, scenario, capsys):
+    out = tmp_path / "study"
+    args = ["optimize", "--algorithm", "pso", "--scenario", scenario, "--seeds", "2", "--seed", "4", "--kernel", "numpy", "--no-progress"]
+    assert main([*args, "--out", str(out)]) == 0
+    rows = (out / "seeds.csv").read_text().splitlines()
+    assert rows[0].startswith("seed,best_fitness") and [r.split(",")[0] for r in rows[1:]] == ["4", "5"]
+    costs = [json.loads((out / f"seed{s}" / "result.json").read_text())["best_fitness"] for s in (4, 5)]
+    assert "--seeds 2" in (out / "seeds.md").read_text() and (out / "convergence.png").is_file()
+    assert main([*args, "--out", str(out)]) == 2  # will not overwrite
+    assert "already holds" in capsys.readouterr().err
+    assert main([*args, "--resume", str(out)]) == 0  # finished runs are re-finalised, unchanged
+    assert [json.loads((out / f"seed{s}" / "result.json").read_text())["best_fitness"] for s in (4, 5)] == costs

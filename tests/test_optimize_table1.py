@@ -6,7 +6,8 @@ import csv
 
 import pytest
 
-from flockform.optimize.table1 import PAPER_TABLE1, run_tasks, table1_specs, write_table1
+from flockform.optimize.table1 import PAPER_TABLE1, table1_specs, write_table1
+from flockform.optimize.tasks import run_tasks
 
 TINY = {"agents.n": 5, "simulation.t_final": 3.0, "optimize.heldout": 2}
 

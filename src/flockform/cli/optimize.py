@@ -65,9 +65,10 @@ def optimize(
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default runs/optimize/<label> or runs/table1)"),
     resume: Optional[Path] = typer.Option(None, "--resume", help="continue the run (or table) in this directory from its checkpoint"),
     table1: bool = typer.Option(False, "--table1", help="run all twelve Table 1 runs and write table1.md/.csv and convergence.png"),
-    jobs: int = typer.Option(1, "--jobs", help="with --table1: local joblib processes (1 = in-process, -1 = all cores)"),
-    workers: Optional[int] = typer.Option(None, "--workers", help="with --table1: start a local Dask cluster of N workers"),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="with --table1: address of an existing Dask scheduler"),
+    seeds: Optional[int] = typer.Option(None, "--seeds", help="seed study: run optimiser seeds --seed … --seed+N-1 as tasks; writes seeds.md/.csv"),
+    jobs: int = typer.Option(1, "--jobs", help="with --table1/--seeds: local joblib processes (1 = in-process, -1 = all cores)"),
+    workers: Optional[int] = typer.Option(None, "--workers", help="with --table1/--seeds: start a local Dask cluster of N workers"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="with --table1/--seeds: address of an existing Dask scheduler"),
     kernel: str = typer.Option("auto", "--kernel", help="simulation kernel: auto, numpy or fused"),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="show a progress bar with the best fitness so far"),
 ) -> None:
@@ -85,19 +86,38 @@ def optimize(
     if starts is not None and starts < 1:
         raise BadInput(f"--starts must be >= 1; got {starts}")
     overrides = {} if starts is None else {"optimize.starts": starts}
-    if not table1 and (workers is not None or scheduler is not None or jobs != 1):
-        raise BadInput("--jobs, --workers and --scheduler distribute the runs of --table1; add --table1")
+    if seeds is not None and seeds < 1:
+        raise BadInput(f"--seeds must be >= 1; got {seeds}")
+    batch = table1 or seeds is not None
+    if not batch and (workers is not None or scheduler is not None or jobs != 1):
+        raise BadInput("--jobs, --workers and --scheduler distribute the runs of --table1 or --seeds; add one of them")
     if resume is not None and out is not None and Path(out) != Path(resume):
         raise BadInput("--resume DIR continues in DIR; do not give a different --out")
-    if table1:
-        if algorithm is not None or scenario is not None:
-            raise BadInput("--table1 runs every algorithm and scenario; drop --algorithm/--scenario")
-        root = Path(resume or out or Path("runs/table1"))
-        options = {"--population": population, "--iterations": iterations, "--starts": starts}
-        command = f"flockform optimize --table1 --out {shlex.quote(str(root))} --seed {seed}" + "".join(f" {k} {v}" for k, v in options.items() if v is not None)
-        _table1(root, resume is not None, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command)
+    if not batch:
+        _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress)
         return
-    _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress)
+    from ..optimize.study import seed_specs, write_seed_study
+    from ..optimize.table1 import table1_specs, write_table1
+
+    options = {"--population": population, "--iterations": iterations, "--starts": starts}
+    if table1:
+        if algorithm is not None or scenario is not None or seeds is not None:
+            raise BadInput("--table1 runs every algorithm and scenario; drop --algorithm/--scenario/--seeds")
+        root = Path(resume or out or Path("runs/table1"))
+        specs = table1_specs(seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
+        command, write = "flockform optimize --table1", write_table1
+    else:
+        if algorithm not in _ALGORITHMS:
+            raise BadInput(f"--algorithm must be one of {', '.join(_ALGORITHMS)}; got {algorithm!r}")
+        if scenario is None:
+            raise BadInput("--scenario is required (1, 2, 3, 4 or a TOML file)")
+        specs = seed_specs(algorithm, _scenario(scenario), seed=seed, n_seeds=seeds, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
+        root = Path(resume or out or Path("runs/optimize") / f"{algorithm}-{specs[0].scenario.name}-seeds")
+        command, write = f"flockform optimize --algorithm {algorithm} --scenario {shlex.quote(scenario)} --seeds {seeds}", write_seed_study
+    command += f" --out {shlex.quote(str(root))} --seed {seed}" + "".join(f" {k} {v}" for k, v in options.items() if v is not None)
+    results = _batch(specs, root, resume is not None, jobs, workers, scheduler, progress)
+    paths = write(results, root, command=command)
+    typer.echo(json.dumps({k: str(v) for k, v in paths.items()}, indent=2))
 
 
 def _single(algorithm, scenario, population, iterations, overrides, seed, out, resume, kernel, progress) -> None:
@@ -125,28 +145,21 @@ def _single(algorithm, scenario, population, iterations, overrides, seed, out, r
     typer.echo(json.dumps(summary | {"run_dir": str(run_dir), "heldout_success_rate": result["heldout"]["success_rate"]}, indent=2))
 
 
-def _table1(root: Path, resume: bool, seed, population, iterations, overrides, kernel, jobs, workers, scheduler, progress, command) -> None:
+def _batch(specs, root: Path, resume: bool, jobs, workers, scheduler, progress) -> list[dict]:
+    """Run independent specs as tasks, each in ``root/<label>``, with progress bars."""
     from ..optimize.run import CHECKPOINT
-    from ..optimize.table1 import run_task, run_tasks, table1_specs, write_table1
+    from ..optimize.tasks import run_task, run_tasks
 
-    specs = table1_specs(seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
     if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
-        raise BadInput(f"{root} already holds Table 1 runs; pass --resume {root} to continue them or choose another --out")
+        raise BadInput(f"{root} already holds these runs; pass --resume {root} to continue them or choose another --out")
     root.mkdir(parents=True, exist_ok=True)
-    if jobs == 1 and workers is None and scheduler is None:
-        results = []
-        with _bars(progress) as bars:
-            for spec in specs:
-                tracker = _tracker(bars, spec.label, spec.scenario.optimize.iterations)
-                results.append(run_task(spec, str(root / spec.label), resume, progress=tracker))
-    else:
-        with _bars(progress) as bars:
-            task = bars.add_task("Table 1 runs", total=len(specs), best="–") if bars is not None else None
+    with _bars(progress) as bars:
+        if jobs == 1 and workers is None and scheduler is None:
+            return [run_task(s, str(root / s.label), resume, progress=_tracker(bars, s.label, s.scenario.optimize.iterations)) for s in specs]
+        task = bars.add_task("runs", total=len(specs), best="–") if bars is not None else None
 
-            def done(result):
-                if bars is not None:
-                    bars.update(task, advance=1, best=f"{result['label']} {result['best_fitness']:.6g}")
+        def done(result):
+            if bars is not None:
+                bars.update(task, advance=1, best=f"{result['label']} {result['best_fitness']:.6g}")
 
-            results = run_tasks(specs, root, resume=resume, jobs=jobs, workers=workers, scheduler=scheduler, on_done=done)
-    paths = write_table1(results, root, command=command)
-    typer.echo(json.dumps({k: str(v) for k, v in paths.items()}, indent=2))
+        return run_tasks(specs, root, resume=resume, jobs=jobs, workers=workers, scheduler=scheduler, on_done=done)

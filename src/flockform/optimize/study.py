@@ -1,0 +1,58 @@
+"""A seed study: one algorithm on one scenario for several optimiser seeds, as independent tasks."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .. import __version__
+from .run import RunSpec, atomic_write, make_spec
+from .table1 import plot_convergence
+
+__all__ = ["seed_specs", "write_seed_study"]
+
+
+def seed_specs(algorithm: str, scenario: str | Path, *, seed: int = 0, n_seeds: int = 2, population: int | None = None, iterations: int | None = None, overrides: dict[str, Any] | None = None, kernel: str = "auto") -> list[RunSpec]:
+    """Specifications for optimiser seeds ``seed, seed + 1, …, seed + n_seeds − 1``."""
+    if n_seeds < 1:
+        raise ValueError(f"--seeds must be >= 1; got {n_seeds}")
+    specs = []
+    for s in range(seed, seed + n_seeds):
+        spec = make_spec(algorithm, scenario, seed=s, population=population, iterations=iterations, overrides=overrides, kernel=kernel)
+        specs.append(RunSpec(spec.algorithm, spec.config, spec.seed, spec.kernel, f"seed{s}"))
+    return specs
+
+
+def write_seed_study(results: Sequence[dict], out_root: str | Path, command: str = "") -> dict[str, Path]:
+    """Write ``seeds.md``, ``seeds.csv`` (one row per seed, then the median) and ``convergence.png``."""
+    root = Path(out_root)
+    keys = ("seed", "best_fitness", "iterations_done", "elapsed_s")
+    rows = [{k: r[k] for k in keys} | {"heldout_success_rate": r["heldout"]["success_rate"]} for r in results]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(root / "seeds.csv", buf.getvalue().encode())
+    first = results[0]
+    costs = np.array([r["best_fitness"] for r in results])
+    lines = [
+        f"# Seed study: {first['algorithm'].upper()} on {first['scenario']}",
+        "",
+        f"Fitness: {first['fitness_rule']}; population {first['population']}, {first['iterations']} iterations; flockform {__version__}."
+        + (f" Command: `{command}`." if command else ""),
+        "",
+        "| Seed | Cost | Held-out success | Iterations done |",
+        "|---|---|---|---|",
+        *(f"| {r['seed']} | {r['best_fitness']:.4g} | {r['heldout_success_rate']} | {r['iterations_done']} |" for r in rows),
+        "",
+        f"Median cost {np.median(costs):.4g}, min {costs.min():.4g}, max {costs.max():.4g} over {len(costs)} seeds.",
+        "",
+    ]
+    atomic_write(root / "seeds.md", "\n".join(lines).encode())
+    figure = root / "convergence.png"
+    plot_convergence(results, figure, label=lambda r: f"seed {r['seed']}")
+    return {"markdown": root / "seeds.md", "csv": root / "seeds.csv", "figure": figure}

@@ -1,0 +1,100 @@
+"""Independent optimisation runs as tasks: in-process, joblib, or Dask.
+
+A task is a whole optimisation run (:func:`run_task`), never a single
+simulation. Tasks run in-process (default), on local cores through joblib
+(``jobs > 1``), on a local Dask cluster (``workers``) or on an existing Dask
+cluster (``scheduler``). Each task writes its own run directory, so a killed
+batch of tasks resumes task by task.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Sequence
+
+from .run import CHECKPOINT, Progress, RunSpec, run_optimization
+
+__all__ = ["run_task", "run_tasks"]
+
+
+def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progress | None = None) -> dict:
+    """One whole run as a task: resume it when ``resume`` and a checkpoint exists, else start it."""
+    resume = resume and (Path(run_dir) / CHECKPOINT).is_file()
+    return run_optimization(spec, run_dir, resume=resume, progress=progress)
+
+
+def run_tasks(
+    specs: Sequence[RunSpec],
+    out_root: str | Path,
+    *,
+    resume: bool = False,
+    jobs: int = 1,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_done: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Run every spec as a task, each in ``out_root/<label>``; results in the order of ``specs``.
+
+    Parameters
+    ----------
+    jobs : int
+        Local processes through joblib; 1 (default) runs in this process.
+    workers : int, optional
+        Start a local Dask cluster of this many single-threaded worker processes.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``). Workers
+        must have flockform installed and see ``out_root``.
+    on_done : callable, optional
+        Called with each result as it finishes.
+    """
+    if workers is not None and scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {workers}")
+    if jobs == 0 or jobs < -1:
+        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
+    root = Path(out_root)
+    root.mkdir(parents=True, exist_ok=True)
+    dirs = [str(root / s.label) for s in specs]
+    if workers is not None or scheduler is not None:
+        return _run_dask(specs, dirs, resume, workers, scheduler, on_done)
+    if jobs == 1:
+        results = []
+        for spec, d in zip(specs, dirs):
+            results.append(run_task(spec, d, resume))
+            if on_done is not None:
+                on_done(results[-1])
+        return results
+    from joblib import Parallel, delayed
+
+    results = Parallel(n_jobs=jobs)(delayed(run_task)(s, d, resume) for s, d in zip(specs, dirs))
+    if on_done is not None:
+        for r in results:
+            on_done(r)
+    return list(results)
+
+
+def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+    cluster = None
+    if scheduler is not None:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = client.map(run_task, list(specs), dirs, [resume] * len(specs), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[dict | None] = [None] * len(specs)
+        for fut in as_completed(futures):
+            results[index[fut.key]] = fut.result()
+            if on_done is not None:
+                on_done(results[index[fut.key]])
+        return results  # type: ignore[return-value]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
