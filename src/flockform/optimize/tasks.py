@@ -9,6 +9,7 @@ batch of tasks resumes task by task.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -17,10 +18,22 @@ from .run import CHECKPOINT, Progress, RunSpec, run_optimization
 __all__ = ["run_task", "run_tasks"]
 
 
-def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progress | None = None) -> dict:
-    """One whole run as a task: resume it when ``resume`` and a checkpoint exists, else start it."""
+def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progress | None = None, kernel_threads: int | None = None) -> dict:
+    """One whole run as a task: resume it when ``resume`` and a checkpoint exists, else start it.
+
+    ``kernel_threads`` caps the threads of the compiled kernel in this
+    process, so that several tasks sharing a machine do not oversubscribe it.
+    """
+    if kernel_threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(kernel_threads), numba.config.NUMBA_NUM_THREADS)))
     resume = resume and (Path(run_dir) / CHECKPOINT).is_file()
     return run_optimization(spec, run_dir, resume=resume, progress=progress)
+
+
+def _threads_per_task(n_tasks_at_once: int) -> int:
+    return max(1, (os.cpu_count() or 1) // max(1, n_tasks_at_once))
 
 
 def run_tasks(
@@ -40,7 +53,8 @@ def run_tasks(
     jobs : int
         Local processes through joblib; 1 (default) runs in this process.
     workers : int, optional
-        Start a local Dask cluster of this many single-threaded worker processes.
+        Start a local Dask cluster of this many worker processes (one task at
+        a time each; the compiled kernel gets ``cpu_count // workers`` threads).
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``). Workers
         must have flockform installed and see ``out_root``.
@@ -67,7 +81,9 @@ def run_tasks(
         return results
     from joblib import Parallel, delayed
 
-    results = Parallel(n_jobs=jobs)(delayed(run_task)(s, d, resume) for s, d in zip(specs, dirs))
+    n_procs = (os.cpu_count() or 1) if jobs == -1 else jobs
+    threads = _threads_per_task(n_procs)
+    results = Parallel(n_jobs=jobs)(delayed(run_task)(s, d, resume, None, threads) for s, d in zip(specs, dirs))
     if on_done is not None:
         for r in results:
             on_done(r)
@@ -79,14 +95,16 @@ def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
-    cluster = None
+    cluster, threads = None, None
     if scheduler is not None:
         client = Client(scheduler)
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
+        threads = _threads_per_task(workers)
     try:
-        futures = client.map(run_task, list(specs), dirs, [resume] * len(specs), pure=False)
+        n = len(specs)
+        futures = client.map(run_task, list(specs), dirs, [resume] * n, [None] * n, [threads] * n, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[dict | None] = [None] * len(specs)
         for fut in as_completed(futures):
