@@ -43,7 +43,7 @@ from ..scenarios import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
 
-__all__ = ["RunSpec", "make_spec", "run_optimization", "load_checkpoint", "atomic_write", "CHECKPOINT", "RESULT"]
+__all__ = ["RunSpec", "make_spec", "run_optimization", "load_checkpoint", "atomic_write", "atomic_write_csv", "CHECKPOINT", "RESULT"]
 
 CHECKPOINT = "checkpoint.pkl"
 RESULT = "result.json"
@@ -127,6 +127,15 @@ def atomic_write(path: Path, data: bytes) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def atomic_write_csv(path: Path, rows: list[dict]) -> None:
+    """Write dict rows (keys of the first row as the header) as CSV, atomically."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, buf.getvalue().encode())
 
 
 def _module_attribute(module: str, name: str) -> Any:
@@ -249,11 +258,7 @@ def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, ou
         "config": spec.config,
     }
     atomic_write(out / RESULT, (json.dumps(result, indent=2) + "\n").encode())
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["iteration", "best_fitness"])
-    writer.writerows((i + 1, repr(f)) for i, f in enumerate(history))
-    atomic_write(out / "convergence.csv", buf.getvalue().encode())
+    atomic_write_csv(out / "convergence.csv", [{"iteration": i + 1, "best_fitness": repr(f)} for i, f in enumerate(history)])
     atomic_write(out / "best.toml", best_scenario_toml(spec, best, result["best_fitness"]).encode())
     return result | {"history": list(history)}
 

@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from .. import __version__
-from .run import RunSpec, atomic_write, make_spec
+from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 from .table1 import plot_convergence
 
 __all__ = ["seed_specs", "write_seed_study"]
@@ -32,11 +30,7 @@ def write_seed_study(results: Sequence[dict], out_root: str | Path, command: str
     root = Path(out_root)
     keys = ("seed", "best_fitness", "iterations_done", "elapsed_s")
     rows = [{k: r[k] for k in keys} | {"heldout_success_rate": r["heldout"]["success_rate"]} for r in results]
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write(root / "seeds.csv", buf.getvalue().encode())
+    atomic_write_csv(root / "seeds.csv", rows)
     first = results[0]
     costs = np.array([r["best_fitness"] for r in results])
     lines = [

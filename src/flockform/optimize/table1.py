@@ -7,14 +7,12 @@ builds their specifications and writes ``table1.md``, ``table1.csv`` and
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .. import __version__
-from .run import RunSpec, atomic_write, make_spec
+from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 
 __all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "write_table1", "plot_convergence"]
 
@@ -92,11 +90,7 @@ def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "
     """
     root = Path(out_root)
     rows = _rows(results)
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write(root / "table1.csv", buf.getvalue().encode())
+    atomic_write_csv(root / "table1.csv", rows)
 
     first = results[0]
     lines = [
