@@ -3,7 +3,8 @@
 Measures, in one process on this machine:
 
 1. the fitness of one generation (30 candidates × 500 steps, N = 31) with the
-   plain NumPy engine (baseline) and with the fused compiled kernel, and their ratio;
+   plain NumPy engine (baseline) and with the fused compiled kernel (all
+   threads, and one thread), and their ratio;
 2. one optimisation run of ``--iterations`` generations (default 500, the
    paper's full run) with the fused kernel, checkpoints included; when fewer
    than 500 are run, the 500-iteration time is extrapolated and labelled so;
@@ -25,6 +26,7 @@ import os
 import tempfile
 import time
 
+import numba
 import numpy as np
 
 from flockform import __version__
@@ -62,6 +64,10 @@ def main() -> None:
     compile_s = time.perf_counter() - t0
     numpy_gen = _time(lambda: FormationProblem(cfg, kernel="numpy").fitness(X), max(1, args.repeat - 2))
     fused_gen = _time(lambda: fused.fitness(X), args.repeat)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    fused_gen_1 = _time(lambda: fused.fitness(X), args.repeat)
+    numba.set_num_threads(threads)
 
     spec = make_spec(args.algorithm, scenario, seed=0, iterations=args.iterations, kernel="fused")
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,6 +89,8 @@ def main() -> None:
         "generation_numpy_s": round(numpy_gen, 4),
         "generation_fused_s": round(fused_gen, 4),
         "speedup_fused_vs_numpy": round(numpy_gen / fused_gen, 1),
+        "generation_fused_1_thread_s": round(fused_gen_1, 4),
+        "kernel_threads": threads,
         "run_iterations": args.iterations,
         "run_s": round(run_s, 2),
         "full_run_500_s": round(full_run, 1),
