@@ -62,7 +62,7 @@ def test_run_writes_result_and_snippet(tmp_path, scenario, capsys):
         (["--seeds", "2", "--scenario", "1"], "--algorithm must be one of"),
         (["--table1", "--algorithm", "ga"], "drop --algorithm"),
         (["--resume", "nowhere"], "no checkpoint"),
-        (["--algorithm", "ga", "--scenario", "1", "--population", "x"], "valid integer"),
+        (["--algorithm", "ga", "--scenario", "1", "--population", "x"], "--population"),
         (["--bogus"], "bogus"),
     ],
 )
