@@ -13,6 +13,10 @@ A scenario file has these tables (every key optional unless noted)::
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
+    [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
+    [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
+                   rule, trigger_range, ramp_s
+    [rings]        multi-circle formation (flockform.ring_config)
     [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
@@ -28,8 +32,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .obstacles import ObstaclesConfig
 from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
+from .scaling import ScalingConfig
+from .ring_config import RingsConfig
 
 __all__ = [
     "SimulationConfig",
@@ -39,6 +46,7 @@ __all__ = [
     "ScenarioConfig",
     "ConfigError",
     "load_config",
+    "read_toml",
     "parse_config",
     "format_validation_error",
     "apply_overrides",
@@ -134,6 +142,9 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
+    obstacles: ObstaclesConfig | None = None
+    scaling: ScalingConfig | None = None
+    rings: RingsConfig | None = None
     optimize: OptimizeConfig | None = None
 
     @model_validator(mode="after")
@@ -146,6 +157,8 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if self.rings is not None:
+            self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
         return self
 
     @property
@@ -192,16 +205,20 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
         raise ConfigError(format_validation_error(err, source)) from None
 
 
-def load_config(path: str | Path) -> ScenarioConfig:
-    """Read and validate a scenario TOML file."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The raw table of a TOML file, raising :class:`ConfigError` naming the file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
-    return parse_config(data, source=str(path))
+
+
+def load_config(path: str | Path) -> ScenarioConfig:
+    """Read and validate a scenario TOML file."""
+    return parse_config(read_toml(path), source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:

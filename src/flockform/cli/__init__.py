@@ -2,6 +2,7 @@
 
 from .app import app, entry, main
 from . import run as _run  # noqa: F401  (registers run, scenarios, config, animate, plot-functions)
+from . import rings  # noqa: F401  (registers plan-rings)
 from . import optimize as _optimize  # noqa: F401  (registers optimize)
 
 __all__ = ["app", "entry", "main"]

@@ -119,3 +119,6 @@ def write_figures(
             spec.draw(ax, scene)
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
+
+from . import obstacles as _obstacles  # noqa: E402,F401  (registers the obstacle layer and figures)
+from . import rings as _rings  # noqa: E402,F401  (multi-circle figures and layer)
