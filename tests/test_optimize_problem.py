@@ -138,5 +138,7 @@ def test_problem_needs_an_optimize_table_and_no_failures():
         FormationProblem(get_config("polygon-failures"))
     with pytest.raises(ValueError, match="must not have failures"):
         FormationProblem(small(**{"failures.count": 1}))
+    with pytest.raises(ValueError, match="single-circle"):
+        FormationProblem(small(obstacles=get_config("obstacles-stationary-leader").model_dump(mode="json")["obstacles"]))
     with pytest.raises(ValueError, match="kernel must be one of"):
         FormationProblem(small(), kernel="cuda")

@@ -107,6 +107,9 @@ class FormationProblem(Problem):
         opt: OptimizeConfig = cfg.optimize
         if cfg.failures.count or cfg.failures.events:
             raise ValueError("optimisation scenarios must not have failures (Sec. II-F: single circle, all agents)")
+        extra = [name for name in ("obstacles", "scaling", "rings") if getattr(cfg, name, None) is not None]
+        if extra:
+            raise ValueError(f"optimisation covers the single-circle α + γ law only (Sec. II-F); remove the table(s) {extra}")
         self.cfg = cfg
         self.names = list(opt.free)
         self.kernel = resolve_kernel(kernel)
