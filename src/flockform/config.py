@@ -17,6 +17,8 @@ A scenario file has these tables (every key optional unless noted)::
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.ring_config)
+    [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
+                   starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
 with the dotted key and the allowed range in the message.
@@ -31,6 +33,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .obstacles import ObstaclesConfig
+from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
 from .scaling import ScalingConfig
 from .ring_config import RingsConfig
@@ -142,6 +145,7 @@ class ScenarioConfig(BaseModel):
     obstacles: ObstaclesConfig | None = None
     scaling: ScalingConfig | None = None
     rings: RingsConfig | None = None
+    optimize: OptimizeConfig | None = None
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":
