@@ -189,6 +189,30 @@ def test_animate_bad_inputs(tmp_path, capsys):
     assert code == 2 and "Invalid value for '--fps'" in err
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "polygon-failures", *FAST, "--no-figures"],
+        ["plot-functions"],
+        ["optimize", "--algorithm", "ga", "--scenario", "4", "--population", "4", "--iterations", "1", "--no-progress"],
+        ["optimize", "--algorithm", "ga", "--scenario", "4", "--seeds", "2", "--population", "4", "--iterations", "1", "--no-progress"],
+        ["reproduce", "--only", "action-functions"],
+    ],
+    ids=lambda a: " ".join(a[:1] + [x for x in a if x == "--seeds"]),
+)
+def test_uncreatable_out_exits_2_with_one_line(argv, tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    out = blocker / "sub"
+    code, _, err = run_main([*argv, "--out", str(out)], capsys)
+    assert code == 2, err
+    assert f"--out {out}: cannot create the directory" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    code, _, err = run_main([*argv, "--out", str(blocker)], capsys)
+    assert code == 2 and f"--out {blocker}: exists and is not a directory" in err
+    assert blocker.read_text() == "not a folder"
+
+
 def test_parse_set_reads_toml_literals():
     got = parse_set(["gains.c1_alpha=7", "leader.velocity=[1, 0]", "simulation.integrator=euler", 'name="x y"', "flag=true", "x.y=1.5e-3"])
     assert got == {"gains.c1_alpha": 7, "leader.velocity": [1, 0], "simulation.integrator": "euler", "name": "x y", "flag": True, "x.y": 1.5e-3}

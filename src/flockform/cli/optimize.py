@@ -12,6 +12,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from ..io.atomic import ensure_dir
 from .app import BadInput, app
 
 __all__ = ["optimize"]
@@ -139,6 +140,7 @@ def _single(algorithm, scenario, population, iterations, overrides, seed, out, r
         run_dir = Path(out) if out is not None else Path("runs/optimize") / label
         if (run_dir / CHECKPOINT).exists():
             raise BadInput(f"{run_dir} already holds a run; pass --resume {run_dir} to continue it or choose another --out")
+        ensure_dir(run_dir, "--out")
     with _bars(progress) as bars:
         result = run_optimization(spec, run_dir, resume=resume is not None, progress=_tracker(bars, label, total))
     summary = {k: result[k] for k in ("best_fitness", "best_params", "algorithm", "scenario", "seed", "iterations_done")}
@@ -152,7 +154,7 @@ def _batch(specs, root: Path, resume: bool, jobs, workers, scheduler, progress) 
 
     if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
         raise BadInput(f"{root} already holds these runs; pass --resume {root} to continue them or choose another --out")
-    root.mkdir(parents=True, exist_ok=True)
+    ensure_dir(root, "--out")
     with _bars(progress) as bars:
         if jobs == 1 and workers is None and scheduler is None:
             return [run_task(s, str(root / s.label), resume, progress=_tracker(bars, s.label, s.scenario.optimize.iterations)) for s in specs]

@@ -9,6 +9,7 @@ from typing import Optional
 
 import typer
 
+from ..io.atomic import ensure_dir
 from .app import BadInput, app
 
 
@@ -32,8 +33,7 @@ def reproduce(
     unknown = [n for n in only or [] if n not in experiment_names()]
     if unknown:
         raise BadInput(f"--only: unknown experiment(s) {', '.join(unknown)}; choose from: {', '.join(experiment_names())}")
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out: {out} exists and is not a directory")
+    ensure_dir(out, "--out")
     summary = run_reproduce(
         out,
         quick=quick,

@@ -11,6 +11,7 @@ from typing import Any, Optional
 import typer
 
 from ..config import ScenarioConfig
+from ..io.atomic import ensure_dir
 from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
 from ..scenarios import resolve_config, scenario_data, scenario_names
 from ..trajectory import Trajectory
@@ -209,5 +210,6 @@ def plot_functions(
     if not d > 0:
         raise BadInput(f"--d must be > 0; got {d}")
     cfg = resolve_config(scenario if scenario else ScenarioConfig(), parse_set(set_))
+    ensure_dir(out, "--out")
     for p in write_function_figures(out, cfg.shape, d=d, d_L=cfg.shape.d_L):
         typer.echo(str(p))

@@ -13,10 +13,38 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "TMP_MARKER"]
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "ensure_dir", "TMP_MARKER"]
 
 #: Every temporary file name contains this marker.
 TMP_MARKER = ".tmp-"
+
+
+def ensure_dir(path: str | Path, option: str = "--out") -> Path:
+    """Create the output folder ``path`` (and its parents); bad paths raise one-line ``ValueError``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder to create; an existing folder is reused.
+    option : str
+        The command-line option that named it, quoted in the error.
+
+    Raises
+    ------
+    ValueError
+        When ``path`` exists and is not a folder, or cannot be created
+        (read-only or missing file system, no permission).
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} {path}: exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"{option} {path}: cannot create the directory ({err.strerror or err})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: the directory is not writable")
+    return path
 
 
 def _umask() -> int:

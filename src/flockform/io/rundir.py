@@ -32,7 +32,7 @@ import tomli_w
 
 from ..config import ScenarioConfig, load_config
 from ..trajectory import Trajectory
-from .atomic import atomic_write_text
+from .atomic import atomic_write_text, ensure_dir
 from .netcdf import load_trajectory, save_trajectory
 
 __all__ = [
@@ -174,10 +174,7 @@ def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str,
 
 def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Create ``out`` and write ``config.toml`` and a ``running`` ``meta.json``; return the metadata."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(out, "--out")
     meta = run_metadata(seeds, argv)
     atomic_write_text(out / RUN_FILES["config"], config_to_toml(cfg))
     _write_json(Path(out) / RUN_FILES["meta"], meta)
