@@ -91,3 +91,10 @@ def test_seed_study_runs_each_seed_as_a_task_and_resumes(tmp_path, scenario, cap
     assert "already holds" in capsys.readouterr().err
     assert main([*args, "--resume", str(out)]) == 0  # finished runs are re-finalised, unchanged
     assert [json.loads((out / f"seed{s}" / "result.json").read_text())["best_fitness"] for s in (4, 5)] == costs
+
+
+def test_help_shows_the_optimize_table_name(capsys):
+    """Rich markup must not swallow ``[optimize]`` in the --scenario help."""
+    assert main(["optimize", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "[optimize]" in out
