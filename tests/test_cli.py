@@ -155,6 +155,8 @@ BAD_CONFIGS = [
     (["--set", "gains.c1_alpha"], "--set 'gains.c1_alpha': expected key=value"),
     (["--seeds", "5:2"], "--seeds '5:2': expected A:B with 0 <= A < B"),
     (["--seed", "1", "--seed", "1"], "seeds must be distinct"),
+    (["--seed", str(2**63)], f"seed must be in [0, 2**63 - 1] (stored as a 64-bit integer); got {2**63}"),
+    (["--set", f"seed={2**63}"], f"seed must be in [0, 2**63 - 1] (stored as a 64-bit integer); got {2**63}"),
 ]
 
 

@@ -22,6 +22,9 @@ __all__ = ["parse_set", "parse_seeds", "resolve_run"]
 
 _ANIMATION_FORMATS = ("mp4", "gif")
 
+#: Largest seed a run directory can store (``trajectory.nc`` keeps seeds as int64).
+MAX_SEED = 2**63 - 1
+
 
 def _toml_value(text: str) -> Any:
     """``text`` read as a TOML value (``7``, ``[1, 0]``, ``"euler"``), or as a bare string."""
@@ -70,7 +73,11 @@ def resolve_run(scenario: str, sets: list[str] | None, seed: list[int] | None = 
     if chosen:
         overrides["seed"] = chosen[0]
     cfg = resolve_config(scenario, overrides)
-    return cfg, chosen or [cfg.seed]
+    seed_list = chosen or [cfg.seed]
+    too_large = [s for s in seed_list if s > MAX_SEED]
+    if too_large:
+        raise BadInput(f"seed must be in [0, 2**63 - 1] (stored as a 64-bit integer); got {too_large[0]}")
+    return cfg, seed_list
 
 
 def _default_out(cfg: ScenarioConfig) -> Path:
