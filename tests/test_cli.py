@@ -137,6 +137,8 @@ def test_plot_functions_bad_inputs(tmp_path, capsys):
     assert code == 2 and "shape.kappa: Input should be less than 2" in err
     code, _, err = run_main(["plot-functions", "--out", str(tmp_path), "--d", "0"], capsys)
     assert code == 2 and "--d must be > 0" in err
+    code, _, err = run_main(["plot-functions", "--out", str(tmp_path), "--d", "inf"], capsys)
+    assert code == 2 and "--d must be > 0 and finite; got inf" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import tomllib
 from datetime import datetime, timezone
@@ -214,8 +215,8 @@ def plot_functions(
     """Draw the action and potential functions (the paper's Figs. 1 and 2), with and without cut-off."""
     from ..plots.functions import write_function_figures
 
-    if not d > 0:
-        raise BadInput(f"--d must be > 0; got {d}")
+    if not (d > 0 and math.isfinite(d)):
+        raise BadInput(f"--d must be > 0 and finite; got {d}")
     cfg = resolve_config(scenario if scenario else ScenarioConfig(), parse_set(set_))
     ensure_dir(out, "--out")
     for p in write_function_figures(out, cfg.shape, d=d, d_L=cfg.shape.d_L):
