@@ -149,3 +149,31 @@ def test_metrics_document_shapes():
 def test_load_run_missing_directory(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such run directory"):
         load_run(tmp_path / "nope")
+
+
+@pytest.mark.parametrize(
+    "name, content, message",
+    [
+        ("trajectory.nc", "not netcdf", "trajectory.nc: not a readable NetCDF-4 file"),
+        ("meta.json", "{bad", "meta.json: invalid JSON"),
+        ("metrics.json", "[1", "metrics.json: invalid JSON"),
+    ],
+)
+def test_load_run_corrupt_file_names_it(name, content, message, tmp_path, two_seed_result):
+    r = two_seed_result
+    write_run(tmp_path, r.config, r.trajectory, r.seeds, r.metrics)
+    (tmp_path / name).write_text(content)
+    with pytest.raises(ValueError, match=message):
+        load_run(tmp_path)
+
+
+def test_animate_corrupt_trajectory_exits_2(tmp_path, two_seed_result, capsys):
+    from flockform.cli import main
+
+    r = two_seed_result
+    write_run(tmp_path, r.config, r.trajectory, r.seeds, r.metrics)
+    (tmp_path / "trajectory.nc").write_bytes(b"\x00" * 64)
+    assert main(["animate", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'trajectory.nc'}: not a readable NetCDF-4 file" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

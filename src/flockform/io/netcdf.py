@@ -135,11 +135,26 @@ def save_trajectory(path: str | Path, traj: Trajectory, seeds: Sequence[int] | N
 
 
 def load_trajectory(path: str | Path) -> tuple[Trajectory, list[int], dict[str, Any]]:
-    """Read a trajectory file; return ``(trajectory, seeds, attributes)``."""
+    """Read a trajectory file; return ``(trajectory, seeds, attributes)``.
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``path`` is missing.
+    ValueError
+        When it is not a NetCDF-4 file or not a flockform trajectory (the message names ``path``).
+    """
     import xarray as xr
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such trajectory file")
-    ds = xr.load_dataset(path, engine=_ENGINE)
-    return dataset_to_trajectory(ds), [int(s) for s in ds["seed"].values], dict(ds.attrs)
+    try:
+        ds = xr.load_dataset(path, engine=_ENGINE)
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable NetCDF-4 file ({err})") from None
+    try:
+        traj = dataset_to_trajectory(ds)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+    return traj, [int(s) for s in ds["seed"].values], dict(ds.attrs)

@@ -163,6 +163,13 @@ def _write_json(path: Path, obj: Any) -> None:
     atomic_write_text(path, json.dumps(_finite_or_none(obj), indent=2, allow_nan=False) + "\n")
 
 
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except ValueError as err:
+        raise ValueError(f"{path}: invalid JSON ({err})") from None
+
+
 def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str, Any]:
     """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several."""
     if len(metrics) != len(seeds):
@@ -223,6 +230,8 @@ def load_run(path: str | Path) -> Run:
     ------
     FileNotFoundError
         When the directory, its ``config.toml`` or its ``trajectory.nc`` is missing.
+    ValueError
+        When ``trajectory.nc``, ``meta.json`` or ``metrics.json`` cannot be read (the message names the file).
     """
     path = Path(path)
     if not path.is_dir():
@@ -233,9 +242,9 @@ def load_run(path: str | Path) -> Run:
     cfg = load_config(path / RUN_FILES["config"])
     traj, seeds, _ = load_trajectory(path / RUN_FILES["trajectory"])
     meta_file = path / RUN_FILES["meta"]
-    meta = json.loads(meta_file.read_text(encoding="utf-8")) if meta_file.is_file() else {}
+    meta = _read_json(meta_file) if meta_file.is_file() else {}
     metrics_file = path / RUN_FILES["metrics"]
-    doc = json.loads(metrics_file.read_text(encoding="utf-8")) if metrics_file.is_file() else None
+    doc = _read_json(metrics_file) if metrics_file.is_file() else None
     metrics = [] if doc is None else doc["members"] if "members" in doc else [doc]
     return Run(path=path, config=cfg, meta=meta, metrics=metrics, trajectory=traj, seeds=seeds)
 
