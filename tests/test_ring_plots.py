@@ -70,3 +70,19 @@ def test_plot_ring_functions_cli(tmp_path, capsys):
     assert (tmp_path / "fig4_multicircle.png").stat().st_size > 0
     assert main(["plot-ring-functions", "--out", str(tmp_path), "--radii", "5,5.5", "--kappa", "1.2"]) == 2
     assert "cut-off" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("radii", ["5,inf", "5,nan", "nan,5"])
+def test_plot_ring_functions_rejects_non_finite_radii(radii, tmp_path, capsys):
+    assert main(["plot-ring-functions", "--out", str(tmp_path), "--radii", radii]) == 2
+    err = capsys.readouterr().err
+    assert f"--radii must list at least two increasing positive finite radii; got {radii!r}" in err
+    assert len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_ring_functions_uncreatable_out_exits_2(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    assert main(["plot-ring-functions", "--out", str(blocker / "sub")]) == 2
+    assert f"--out {blocker / 'sub'}: cannot create the directory" in capsys.readouterr().err

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import typer
 
+from ..io.atomic import ensure_dir
 from ..rings import RingPlan, plan_rings
 from .app import BadInput, app
 
@@ -74,11 +76,12 @@ def plot_ring_functions_command(
     from ..plots.rings import write_ring_function_figure
 
     values = _numbers(radii, "radii", float)
-    if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])) or values[0] <= 0:
-        raise BadInput(f"--radii must list at least two increasing positive radii; got {radii!r}")
+    if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])) or not values[0] > 0 or not all(map(math.isfinite, values)):
+        raise BadInput(f"--radii must list at least two increasing positive finite radii; got {radii!r}")
     if not 1.0 < kappa < 2.0:
         raise BadInput(f"--kappa must lie in (1, 2); got {kappa}")
     if any(kappa * a >= b for a, b in zip(values, values[1:])):
         raise BadInput(f"--kappa {kappa}: each cut-off κ d_Li must stay below the next radius; radii {values}")
+    ensure_dir(out, "--out")
     for p in write_ring_function_figure(out, radii=values, kappa=kappa):
         typer.echo(str(p))
