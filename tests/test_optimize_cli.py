@@ -98,3 +98,19 @@ def test_help_shows_the_optimize_table_name(capsys):
     assert main(["optimize", "--help"]) == 0
     out = capsys.readouterr().out
     assert "[optimize]" in out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--table1", "--jobs", "0"], "--jobs must be >= 1 or -1 (all cores); got 0"),
+        (["--algorithm", "ga", "--scenario", "4", "--seeds", "2", "--workers", "0"], "--workers must be >= 1; got 0"),
+        (["--algorithm", "ga", "--scenario", "4", "--seeds", "2", "--workers", "2", "--scheduler", "tcp://x:1"], "give --workers or --scheduler, not both"),
+    ],
+)
+def test_bad_distribution_is_rejected_before_anything_starts(args, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["optimize", *args, "--population", "4", "--iterations", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()

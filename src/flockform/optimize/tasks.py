@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 
 from .run import CHECKPOINT, Progress, RunSpec, run_optimization
 
-__all__ = ["run_task", "run_tasks"]
+__all__ = ["check_distribution", "run_task", "run_tasks"]
 
 
 def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progress | None = None, kernel_threads: int | None = None) -> dict:
@@ -34,6 +34,16 @@ def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progre
 
 def _threads_per_task(n_tasks_at_once: int) -> int:
     return max(1, (os.cpu_count() or 1) // max(1, n_tasks_at_once))
+
+
+def check_distribution(jobs: int = 1, workers: int | None = None, scheduler: str | None = None) -> None:
+    """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid."""
+    if workers is not None and scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {workers}")
+    if jobs == 0 or jobs < -1:
+        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
 
 
 def run_tasks(
@@ -61,12 +71,7 @@ def run_tasks(
     on_done : callable, optional
         Called with each result as it finishes.
     """
-    if workers is not None and scheduler is not None:
-        raise ValueError("give --workers or --scheduler, not both")
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1; got {workers}")
-    if jobs == 0 or jobs < -1:
-        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
+    check_distribution(jobs, workers, scheduler)
     root = Path(out_root)
     root.mkdir(parents=True, exist_ok=True)
     dirs = [str(root / s.label) for s in specs]
