@@ -114,3 +114,12 @@ def test_bad_distribution_is_rejected_before_anything_starts(args, message, tmp_
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("content, message", [(b"junk", "is not a readable checkpoint"), (b"", "is not a readable checkpoint (EOFError"), (b"\x80\x04K\x01.", "is not a flockform optimisation checkpoint")])
+def test_resume_from_a_damaged_checkpoint_exits_2(content, message, tmp_path, capsys):
+    (tmp_path / "checkpoint.pkl").write_bytes(content)
+    assert main(["optimize", "--resume", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"--resume: {tmp_path / 'checkpoint.pkl'} {message}" in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err

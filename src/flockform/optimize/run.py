@@ -173,8 +173,14 @@ def load_checkpoint(run_dir: str | Path) -> dict:
     path = Path(run_dir) / CHECKPOINT
     if not path.is_file():
         raise ValueError(f"--resume: no checkpoint {path}")
-    with open(path, "rb") as fh:
-        return pickle.load(fh)
+    try:
+        with open(path, "rb") as fh:
+            state = pickle.load(fh)
+    except Exception as err:  # noqa: BLE001 - unpickling a damaged file can raise almost any exception
+        raise ValueError(f"--resume: {path} is not a readable checkpoint ({type(err).__name__}: {err})") from None
+    if not isinstance(state, dict) or "spec" not in state:
+        raise ValueError(f"--resume: {path} is not a flockform optimisation checkpoint")
+    return state
 
 
 def _fresh(spec: RunSpec) -> dict:
