@@ -184,6 +184,17 @@ def test_bad_scenario_files(tmp_path, capsys):
     assert code == 2 and "unknown scenario 'no-such-scenario'; built-in scenarios: " in err and "polygon-failures" in err
 
 
+def test_scenario_path_that_is_a_directory_or_not_utf8(tmp_path, capsys):
+    code, _, err = run_main(["config", str(tmp_path)], capsys)
+    assert code == 2 and f"{tmp_path}: is a directory, not a TOML file" in err
+    assert len(err.strip().splitlines()) == 1
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe[gains]")
+    code, _, err = run_main(["run", str(binary), "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and f"{binary}: not UTF-8 text" in err
+    assert len(err.strip().splitlines()) == 1
+
+
 def test_animate_bad_inputs(tmp_path, capsys):
     code, _, err = run_main(["animate", str(tmp_path / "missing")], capsys)
     assert code == 2 and "no such run directory" in err
