@@ -221,3 +221,23 @@ def test_every_reading_links_to_an_anchor_of_the_docs():
     for page, anchor in links:
         text = (root / page).read_text(encoding="utf-8")
         assert f'<a id="{anchor}"></a>' in text, f"{page}#{anchor} has no anchor"
+
+
+def test_report_records_no_commit_when_flockform_is_not_tracked(monkeypatch):
+    """Installed (not a checkout) inside another git repository: no commit, as in meta.json."""
+    import importlib
+    import subprocess
+
+    reproduce_module = importlib.import_module("flockform.report.reproduce")
+
+    real_run = subprocess.run
+
+    def fake_run(cmd, *args, **kwargs):
+        if cmd[:1] == ["git"] and "ls-files" in cmd:
+            raise subprocess.CalledProcessError(1, cmd)
+        if cmd[:1] == ["git"] and "rev-parse" in cmd:
+            return subprocess.CompletedProcess(cmd, 0, stdout="0" * 40 + "\n", stderr="")
+        return real_run(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(subprocess, "run", fake_run)
+    assert reproduce_module._git_commit() is None

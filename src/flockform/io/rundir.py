@@ -47,6 +47,7 @@ __all__ = [
     "metrics_document",
     "load_run",
     "record_files",
+    "git_provenance",
 ]
 
 #: File names inside a run directory.
@@ -106,8 +107,15 @@ def config_to_toml(cfg: ScenarioConfig) -> str:
     return tomli_w.dumps(_drop_none(cfg.model_dump(mode="json")))
 
 
-def _git_commit() -> dict[str, Any] | None:
-    """Commit and dirty flag of the git checkout flockform runs from, if it is one."""
+def git_provenance() -> dict[str, Any] | None:
+    """Commit and dirty flag of the git checkout flockform runs from, if it is one.
+
+    Returns
+    -------
+    dict or None
+        ``{"commit": str, "dirty": bool}``; ``None`` when flockform's files are not
+        tracked by a git checkout (an installed wheel, even inside someone else's repository).
+    """
     here = Path(__file__).resolve().parent
 
     def git(*args: str) -> str:
@@ -128,7 +136,7 @@ def run_metadata(seeds: Sequence[int], argv: Sequence[str] | None = None, start:
 
     from .. import __version__
 
-    git = _git_commit()
+    git = git_provenance()
     return {
         "flockform_version": __version__,
         "seed": int(seeds[0]),

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -22,6 +21,7 @@ from typing import Any, Callable, Sequence
 
 from .. import __version__
 from ..io.atomic import atomic_write_bytes
+from ..io.rundir import git_provenance
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
 from .model import Budget
@@ -51,11 +51,9 @@ class ReproduceSummary:
 
 
 def _git_commit() -> str | None:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    """The commit of the checkout flockform runs from (the same rule as ``meta.json``), or ``None``."""
+    git = git_provenance()
+    return git["commit"] if git else None
 
 
 def _docs_root(out: Path) -> str | None:
