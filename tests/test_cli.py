@@ -180,6 +180,17 @@ def test_bad_scenario_files(tmp_path, capsys):
     assert code == 2 and "unknown scenario 'no-such-scenario'; built-in scenarios: " in err and "polygon-failures" in err
 
 
+def test_unreadable_scenario_files_exit_2_with_one_line(tmp_path, capsys):
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe[gains]\n")
+    for path, message in ((folder, "cannot read"), (binary, "not a UTF-8 text file")):
+        code, _, err = run_main(["config", str(path)], capsys)
+        assert code == 2 and f"{path}: {message}" in err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
 def test_animate_bad_inputs(tmp_path, capsys):
     code, _, err = run_main(["animate", str(tmp_path / "missing")], capsys)
     assert code == 2 and "no such run directory" in err
