@@ -51,6 +51,21 @@ def test_seeded_random_schedule_is_deterministic():
     assert not np.array_equal(a.fail_time[0], a.fail_time[1])
 
 
+def test_a_seed_sequence_argument_gives_the_same_draws_on_every_call():
+    ss = np.random.SeedSequence(7)
+    a = ff.FailureSchedule.random(3, 8, 5, (20, 100), seed=ss, min_separation=10)
+    b = ff.FailureSchedule.random(3, 8, 5, (20, 100), seed=ss, min_separation=10)
+    assert np.array_equal(a.fail_time, b.fail_time)
+    assert np.array_equal(a.fail_time, ff.FailureSchedule.random(3, 8, 5, (20, 100), seed=7, min_separation=10).fail_time)
+    q1 = ff.State.random_normal(2, 4, seed=ss).q
+    q2 = ff.State.random_normal(2, 4, seed=ss).q
+    assert np.array_equal(q1, q2)
+    assert np.array_equal(q1, ff.State.random_normal(2, 4, seed=7).q)
+    # member b is the single run seeded with the b-th child of SeedSequence(seed)
+    child = np.random.SeedSequence(7).spawn(2)[1]
+    assert np.array_equal(q1[1], np.random.default_rng(child).normal(0.0, 10.0, size=(4, 2)))
+
+
 def _run(mode, delay=0.0, t_final=8.0):
     bp = ff.BatchParams.from_params(ff.ControllerParams())
     s0 = ff.State.random_normal(1, 6, std=8, seed=2)

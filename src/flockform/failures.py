@@ -24,6 +24,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from .formation import Formation
+from .seeding import child_seeds
 from .state import State
 
 __all__ = ["FailureMode", "FailureSchedule", "FailureSupervisor", "random_failure_times"]
@@ -161,9 +162,8 @@ class FailureSchedule:
 
         See :func:`random_failure_times`; at least 3 agents always remain.
         """
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         ft = np.stack(
-            [random_failure_times(n_agents, n_failures, window, np.random.default_rng(c), min_separation) for c in ss.spawn(batch)]
+            [random_failure_times(n_agents, n_failures, window, np.random.default_rng(c), min_separation) for c in child_seeds(seed, batch)]
         )
         return cls(ft, detection_delay, mode)
 

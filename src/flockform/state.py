@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .seeding import child_seeds
+
 __all__ = ["State"]
 
 
@@ -91,6 +93,5 @@ class State:
             raise ValueError(f"dim must be 2 or 3; got {dim}")
         if not std > 0:
             raise ValueError(f"std must be > 0; got {std}")
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        q = np.stack([np.random.default_rng(c).normal(0.0, std, size=(n_agents, dim)) for c in ss.spawn(batch)])
+        q = np.stack([np.random.default_rng(c).normal(0.0, std, size=(n_agents, dim)) for c in child_seeds(seed, batch)])
         return cls.at_rest(q)
