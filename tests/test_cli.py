@@ -152,6 +152,10 @@ BAD_CONFIGS = [
     (["--set", "gains.c1_alpha=fast"], "gains.c1_alpha: Input should be a valid number"),
     (["--set", "failures.count=6"], "failures.count must be <= agents.n - 3 = 5; got 6"),
     (["--set", "leader.velocity=[1]"], "leader.velocity: List should have at least 2 items"),
+    (
+        ["--set", "leader.kind='waypoints'", "--set", "leader.times=[0, 10]", "--set", "leader.points=[[0, 0], [1]]"],
+        "leader.points[1] must have agents.dim=2 entries; got 1",
+    ),
     (["--set", "gains.c1_alpha"], "--set 'gains.c1_alpha': expected key=value"),
     (["--seeds", "5:2"], "--seeds '5:2': expected A:B with 0 <= A < B"),
     (["--seed", "1", "--seed", "1"], "seeds must be distinct"),

@@ -152,6 +152,10 @@ class ScenarioConfig(BaseModel):
         dim = self.agents.dim
         if len(self.leader.origin) != dim:
             raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
+        if self.leader.kind == "waypoints":
+            for k, point in enumerate(self.leader.points):
+                if len(point) != dim:
+                    raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
         if self.failures.count > self.agents.n - 3:
             raise ValueError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
         for _, agent in self.failures.events:
