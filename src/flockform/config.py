@@ -7,7 +7,7 @@ A scenario file has these tables (every key optional unless noted)::
     seed = 0
 
     [simulation]   t_final, dt, integrator, record_every, backend
-    [agents]       n, dim, init = "normal" | "annulus", init_std, init_center
+    [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
