@@ -192,3 +192,10 @@ def test_state_rejects_bad_shapes():
         ff.State(np.zeros((1, 3, 2)), np.zeros((1, 3, 2)), np.ones((1, 4), bool))
     with pytest.raises(ValueError, match="finite"):
         ff.State.at_rest(np.full((1, 3, 2), np.nan))
+
+
+def test_a_formation_of_another_batch_size_is_rejected():
+    bp = ff.BatchParams.from_params(ff.ControllerParams())
+    s0 = ff.State.random_normal(1, 4)
+    with pytest.raises(ValueError, match=r"formation must have batch size 1; got 2"):
+        ff.simulate(s0, bp, ff.Stationary(), t_final=1, formation=ff.Formation.uniform(2, 5.0, 4))

@@ -224,3 +224,9 @@ def test_bad_input_is_rejected():
         simulate_fused(state, params, Stationary(), t_final=1.0, backend="numba")
     with pytest.raises(ValueError, match="numba"):
         default_terms("gpu")
+
+
+def test_fused_rejects_a_formation_of_another_batch_size():
+    state = State.random_normal(2, 5, 2, seed=0)
+    with pytest.raises(ValueError, match=r"formation must have batch size 2; got 3"):
+        simulate_fused(state, varied_params(2), Stationary(), t_final=1.0, formation=Formation.uniform(3, 5.0, 5))

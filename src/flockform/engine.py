@@ -15,7 +15,7 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "check_run_arguments", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = ["Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -78,6 +78,32 @@ def check_run_arguments(initial: State, params: BatchParams, leader: Reference, 
         raise ValueError(f"the state must hold at least 2 agents; got N={N}")
 
 
+def resolve_formation(formation: Formation | None, params: BatchParams, batch: int, n_agents: int) -> Formation:
+    """The run's initial formation: ``formation`` checked against the batch, or the default.
+
+    The default has ``d_L`` from ``params`` and N of eq. 8 equal to the number
+    of agents.
+
+    Parameters
+    ----------
+    formation : Formation or None
+    params : BatchParams
+        Fields of shape (B,).
+    batch, n_agents : int
+        B and N of the initial state.
+
+    Returns
+    -------
+    Formation
+        With fields of shape (B,).
+    """
+    if formation is None:
+        return Formation(d_L=params.d_L.copy(), n_agents=np.full(batch, n_agents))
+    if formation.d_L.shape != (batch,):
+        raise ValueError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
+    return formation
+
+
 def simulate(
     initial: State,
     params: BatchParams,
@@ -131,9 +157,7 @@ def simulate(
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
 
-    formation = formation if formation is not None else Formation(d_L=params.d_L.copy(), n_agents=np.full(B, N))
-    if formation.d_L.shape != (B,):
-        raise ValueError(f"formation must have batch size {B}; got {formation.d_L.shape[0]}")
+    formation = resolve_formation(formation, params, B, N)
     schedule = failures if failures is not None else FailureSchedule.none(B, N)
     if schedule.fail_time.shape != (B, N):
         raise ValueError(f"failures.fail_time must have shape {(B, N)}; got {schedule.fail_time.shape}")

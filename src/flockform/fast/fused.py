@@ -14,7 +14,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import Integrator, check_run_arguments
+from ..engine import Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
@@ -131,9 +131,7 @@ def simulate_fused(
     B, N, D = initial.q.shape
     if not np.all(initial.alive):
         raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
-    formation = formation if formation is not None else Formation(d_L=params.d_L.copy(), n_agents=np.full(B, N))
-    if formation.d_L.shape != (B,):
-        raise ValueError(f"formation must have batch size {B}; got {formation.d_L.shape[0]}")
+    formation = resolve_formation(formation, params, B, N)
 
     n_steps = int(round(t_final / dt))
     times = np.arange(n_steps + 1) * dt
