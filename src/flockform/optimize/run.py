@@ -25,7 +25,6 @@ import csv
 import importlib
 import io
 import json
-import os
 import pickle
 import sys
 import time
@@ -39,6 +38,7 @@ import tomli_w
 
 from .. import __version__
 from ..config import parse_config
+from ..io.atomic import atomic_write_bytes
 from ..scenarios import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
@@ -120,13 +120,12 @@ def make_spec(
 
 
 def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, ``os.replace``."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    """Write ``data`` to ``path`` atomically (:func:`flockform.io.atomic.atomic_write_bytes`).
+
+    Temp file in the same folder, fsync, ``os.replace``; the temp file is removed
+    if the write fails.
+    """
+    atomic_write_bytes(path, data)
 
 
 def atomic_write_csv(path: Path, rows: list[dict]) -> None:
