@@ -23,7 +23,8 @@ def test_table_files_hold_every_run_beside_the_paper(tmp_path):
     specs = table1_specs(population=5, iterations=2, overrides=TINY, kernel="numpy")
     results = run_tasks(specs, tmp_path)
     paths = write_table1(results, tmp_path, command="flockform optimize --table1")
-    rows = list(csv.DictReader(paths["csv"].open()))
+    with paths["csv"].open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
     assert len(rows) == 12
     for row, r in zip(rows, results):
         n_paper, cost_paper = PAPER_TABLE1[(r["algorithm"], int(r["scenario"][-1]))]
