@@ -102,6 +102,10 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     sq : ndarray, any shape
     prm : mapping with keys ``eps, d_alpha, r_alpha, a, b, h, c1, c2``, each
         broadcastable to ``sq``.
+
+    Returns
+    -------
+    c_q, c_p : ndarray, each of the shape of ``sq``
     """
     s = np.sqrt(1.0 + prm["eps"] * sq)
     z = (s - 1.0) / prm["eps"]

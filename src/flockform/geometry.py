@@ -35,5 +35,16 @@ def polygon_spacing(n_agents: ArrayLike, d_L: ArrayLike) -> NDArray[np.float64]:
 
 
 def interaction_range(d: ArrayLike, kappa: ArrayLike) -> NDArray[np.float64]:
-    """Agent–agent interaction range ``r = κ d`` with ``1 < κ ≪ 2`` (text below eq. 7)."""
+    """Agent–agent interaction range ``r = κ d`` with ``1 < κ ≪ 2`` (text below eq. 7).
+
+    Parameters
+    ----------
+    d : float or array_like, shape (...)
+        Desired adjacent distance (eq. 8).
+    kappa : float or array_like, broadcastable to ``d``
+
+    Returns
+    -------
+    ndarray, shape of ``d`` and ``kappa`` broadcast together
+    """
     return np.asarray(kappa, dtype=float) * np.asarray(d, dtype=float)

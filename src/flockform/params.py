@@ -170,6 +170,11 @@ class BatchParams:
             A single object is repeated ``batch`` times (default 1).
         batch : int, optional
             Batch size when ``params`` is a single object.
+
+        Returns
+        -------
+        BatchParams
+            Every field an array of shape ``(B,)``.
         """
         if isinstance(params, ControllerParams):
             n = 1 if batch is None else int(batch)

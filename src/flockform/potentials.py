@@ -166,7 +166,16 @@ def rho_h(z: ArrayLike, h: ArrayLike) -> FloatArray:
 
 
 def sigmoid_offset(a: ArrayLike, b: ArrayLike) -> FloatArray:
-    """Offset ``c = |a − b| / sqrt(4ab)`` of eq. 5, which makes ``φ(0) = 0``."""
+    """Offset ``c = |a − b| / sqrt(4ab)`` of eq. 5, which makes ``φ(0) = 0``.
+
+    Parameters
+    ----------
+    a, b : float or array_like, broadcastable, ``0 < a ≤ b``
+
+    Returns
+    -------
+    ndarray, shape of ``a`` and ``b`` broadcast together
+    """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     return np.abs(a - b) / np.sqrt(4.0 * a * b)
