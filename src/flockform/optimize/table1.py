@@ -7,11 +7,11 @@ builds their specifications and writes ``table1.md``, ``table1.csv`` and
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .. import __version__
+from ..io.atomic import atomic_path
 from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 
 __all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "write_table1", "plot_convergence"]
@@ -134,7 +134,8 @@ def plot_convergence(results: Sequence[dict], path: Path, label: Callable[[dict]
     axes[0][0].set_ylabel("best cost (eq. 15)")
     axes[0][0].legend()
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120)
+    finally:
+        plt.close(fig)
