@@ -26,6 +26,7 @@ with the dotted key and the allowed range in the message.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any, Literal
@@ -90,7 +91,7 @@ class LeaderConfig(BaseModel):
     kind: Literal["stationary", "stationary-then-constant", "waypoints"] = "stationary"
     origin: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
     velocity: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
-    t0: float = Field(20.0, ge=0, description="time the leader starts moving, >= 0")
+    t0: float = Field(20.0, ge=0, allow_inf_nan=False, description="time the leader starts moving, finite and >= 0")
     times: list[float] = Field(default_factory=list)
     points: list[list[float]] = Field(default_factory=list)
 
@@ -123,8 +124,11 @@ class FailuresConfig(BaseModel):
         if self.count and self.events:
             raise ValueError("failures: give either count (random) or events (listed), not both")
         lo, hi = self.window
-        if not 0 <= lo < hi:
-            raise ValueError(f"failures.window must satisfy 0 <= start < end; got {self.window}")
+        if not (0 <= lo < hi and math.isfinite(hi)):
+            raise ValueError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
+        for time, _ in self.events:
+            if not (math.isfinite(time) and time >= 0):
+                raise ValueError(f"failures.events times must be finite and >= 0; got {time}")
         return self
 
 
