@@ -253,3 +253,11 @@ def test_keyboard_interrupt_exits_130_without_traceback(monkeypatch, capsys):
     assert app_module.main(["scenarios"]) == 130
     err = capsys.readouterr().err
     assert err.strip() == "interrupted"
+
+
+def test_a_folder_named_like_a_builtin_scenario_does_not_shadow_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "polygon-failures").mkdir()  # e.g. an earlier `--out polygon-failures`
+    code, out, err = run_main(["config", "polygon-failures"], capsys)
+    assert code == 0, err
+    assert tomllib.loads(out)["name"] == "polygon-failures"

@@ -43,6 +43,6 @@ def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, A
             return scenario
         return parse_config(apply_overrides(scenario.model_dump(mode="json"), overrides))
     path = Path(scenario)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         return parse_config(apply_overrides(read_toml(path), overrides or {}), source=str(path))
     return get_config(str(scenario), overrides)
