@@ -108,7 +108,8 @@ def phi_alpha_L_piecewise(
         a_1 … a_(n−1).
     a_L, b_L, a_sigma_L : array_like, broadcastable against ``z[..., None]``
         Leader sigmoid parameters (eq. 5, Assumption 2); a ring axis is
-        allowed (the ``"phi"`` reading passes ``a_σL = d_αLi``).
+        allowed. The ``"phi"`` reading uses ``a_L``, ``b_L`` as the levels
+        a, b of eq. 5's φ and ignores ``a_sigma_L``.
     h_L : float or array_like broadcastable against ``z[..., None]``
         Bump parameter of the ring cut-offs, in (0, 1).
     sigmoid : {"phi_L", "phi"}
