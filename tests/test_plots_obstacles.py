@@ -51,3 +51,16 @@ def test_layout_figure_shows_every_obstacle():
     plot_layout(ax, cfg)
     filled = [p for p in ax.patches if isinstance(p, Circle) and p.get_fill()]
     assert sorted(round(p.radius, 6) for p in filled) == sorted(c.radius for c in cfg.obstacles.circles)
+
+
+@pytest.mark.parametrize("spacing", ["current", "nominal"])
+def test_clearance_figure_draws_d_prime_as_the_beta_term_uses_it(scaling_run, spacing):
+    """d′ = 0.6 d follows d(t) with spacing = "current" and stays at the first d with "nominal" (DESIGN §3)."""
+    traj = scaling_run.trajectory
+    assert np.ptp(traj.spacing[:, 0]) > 0  # the run expands before 80 s, so the two readings differ
+    cfg = scaling_run.config.model_copy(update={"obstacles": scaling_run.config.obstacles.model_copy(update={"spacing": spacing})})
+    _, ax = new_figure()
+    FIGURES["obstacle_clearance"].draw(ax, Scene(traj, cfg))
+    (line,) = [ln for ln in ax.lines if ln.get_label() == "d′(t)"]
+    expected = 0.6 * (traj.spacing[:, 0] if spacing == "current" else np.full(len(traj.t), 2 * np.sin(np.pi / 12) * 5.0))
+    np.testing.assert_allclose(line.get_ydata(), expected)

@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle
 
+from ..beta import BetaSettings
 from ..config import ScenarioConfig
 from ..geometry import polygon_spacing
 from ..obstacle_extension import SCALING_KINDS, formation_radius, obstacle_clearance
@@ -63,7 +64,9 @@ def plot_clearance(ax: Axes, scene: Scene) -> None:
     clear = obstacle_clearance(cfg, traj)[:, 0]
     for k, name in enumerate(ObstacleField.from_config(cfg.obstacles).names):
         ax.plot(traj.t, np.nanmin(clear[:, :, k], axis=1), linewidth=1.0, label=name)
-    d_prime = cfg.obstacles.d_prime_ratio * traj.spacing[:, 0]
+    # d′ as the β term uses it: d(t), or the d of the first frame with spacing = "nominal" (DESIGN §3)
+    beta = BetaSettings.from_config(cfg.obstacles, traj.spacing[0])
+    d_prime = np.broadcast_to(beta.ranges(traj.spacing)[0], traj.spacing.shape)[:, 0]
     ax.step(traj.t, d_prime, where="post", label="d′(t)", **DESIRED_STYLE)
     ax.axhline(0.0, color="tab:red", linewidth=1.0, label="surface")
     low = min(-0.5, float(np.nanmin(clear)) - 0.2)
