@@ -3,14 +3,15 @@
 Usage: python scripts/obstacle_forces.py
 Prints the peak of the β gradient force |c1β φ_β(z) n̂| over the clearance
 (0, d′] for the scenarios' spacings, its value at clearance 0.1, and the
-supremum of the γ gradient force c1γ φ_αL |n_{i,r}| -> c1γ b_L / sqrt(ε_L).
+supremum of the γ gradient force c1γ φ_αL |n_{i,r}| -> c1γ a_L / sqrt(ε_L)
+(φ_L tends to its attraction level a_L, eq. 5; |n_{i,r}| tends to 1/sqrt(ε_L)).
 """
 
 import numpy as np
 
 from flockform.potentials import phi_beta, sigma_norm_scalar
 
-EPS, H_BETA, C1_BETA, B_L, EPS_L = 0.1, 0.9, 15.0, 3.0, 0.1
+EPS, H_BETA, C1_BETA, A_L, EPS_L = 0.1, 0.9, 15.0, 3.0, 0.1
 
 for d in (2 * np.sin(np.pi / 10) * 5, 2 * np.sin(np.pi / 12) * 5):
     for ratio in (0.6, 1.0):
@@ -21,4 +22,4 @@ for d in (2 * np.sin(np.pi / 10) * 5, 2 * np.sin(np.pi / 12) * 5):
         print(f"d = {d:.4f}, d' = {ratio} d = {d_prime:.3f}: peak beta force {force.max():.1f} at clearance {x[force.argmax()]:.2f}; "
               f"{force[np.searchsorted(x, 0.1)]:.1f} at clearance 0.1")
 for c1_gamma in (4.3, 4.9, 5.2):
-    print(f"c1_gamma = {c1_gamma}: gamma gradient force tends to c1_gamma * b_L / sqrt(eps_L) = {c1_gamma * B_L / np.sqrt(EPS_L):.1f} far from the leader")
+    print(f"c1_gamma = {c1_gamma}: gamma gradient force tends to c1_gamma * a_L / sqrt(eps_L) = {c1_gamma * A_L / np.sqrt(EPS_L):.1f} far from the leader")
