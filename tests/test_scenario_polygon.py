@@ -81,3 +81,8 @@ def test_bad_overrides_are_rejected_with_field_names():
         get_config("polygon-failures", {"failures.count": 6})
     with pytest.raises(ff.config.ConfigError, match="unknown scenario"):
         get_config("no-such-scenario")
+
+
+def test_rings_with_obstacles_is_rejected():
+    with pytest.raises(ff.config.ConfigError, match="rings cannot be combined with obstacles"):
+        get_config("multi-circle-triangle", {"obstacles.circles": [{"center": [50.0, 0.0], "radius": 2.0}]})

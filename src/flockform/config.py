@@ -159,6 +159,11 @@ class ScenarioConfig(BaseModel):
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
         if self.rings is not None:
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
+            if self.obstacles is not None or self.scaling is not None:
+                raise ValueError(
+                    "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
+                    "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
+                )
         return self
 
     @property
