@@ -179,6 +179,8 @@ def test_simulate_rejects_bad_arguments():
         ff.simulate(s0, ff.ControllerParams(), leader, t_final=1)
     with pytest.raises(TypeError):
         ff.simulate(s0, bp, leader, t_final=1, dtt=0.1)
+    with pytest.raises(ValueError, match="initial.t must be 0"):
+        ff.simulate(ff.State(s0.q, s0.p, s0.alive, t=5.0), bp, leader, t_final=1)
 
 
 def test_state_rejects_bad_shapes():

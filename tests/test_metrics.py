@@ -51,8 +51,10 @@ def test_perturbed_polygon_is_not_formed_and_cost_is_exact():
     tr = traj_of([q])
     assert not M.formed_mask(tr)[0, 0]
     q_r = np.zeros((1, 2))
-    adj = M.adjacent_distances(q[None], rule="shortest")[0]
-    expected = np.sqrt(np.sum((adj - 5.0) ** 2) + 0.5**2)
+    # by hand: the six shortest pairs are four untouched sides (5) and the two
+    # sides at q0, sqrt(5.5² + 5² − 2·5.5·5·cos 60°) (law of cosines)
+    side = np.sqrt(5.5**2 + 5.0**2 - 2 * 5.5 * 5.0 * np.cos(np.pi / 3))
+    expected = np.sqrt(2 * (side - 5.0) ** 2 + 0.5**2)
     assert M.fitness_eq15(tr)[0] == pytest.approx(expected)
     lead, spac = M.distance_rmse(tr)
     assert lead[0, 0] == pytest.approx(0.5 / np.sqrt(6))
@@ -62,7 +64,10 @@ def test_perturbed_polygon_is_not_formed_and_cost_is_exact():
 def test_shortest_rule_differs_from_angular_when_not_a_ring():
     q = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [0.0, 10.0]])
     short = M.adjacent_distances(q[None], rule="shortest")[0]
-    assert np.allclose(np.sort(short)[:2], [1.0, 1.0])
+    assert np.allclose(np.sort(short), [1.0, 1.0, 2.0, 10.0])
+    # around a leader at (1, −5) the angular order is (2,0), (1,0), (0,10), (0,0)
+    ang = M.adjacent_distances(q[None], rule="angular", q_r=np.array([[1.0, -5.0]]))[0]
+    assert np.allclose(np.sort(ang), [1.0, 2.0, 10.0, np.sqrt(101.0)])
 
 
 def test_failed_agents_excluded_and_nan_padded():

@@ -59,6 +59,8 @@ def check_run_arguments(initial: State, params: BatchParams, leader: Reference, 
     """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
     if not isinstance(initial, State):
         raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+    if initial.t != 0.0:
+        raise ValueError(f"initial.t must be 0: the run's clock, leader and failure times start at 0; got {initial.t}")
     B, N, D = initial.q.shape
     if not isinstance(params, BatchParams):
         raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
