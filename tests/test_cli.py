@@ -154,6 +154,13 @@ BAD_CONFIGS = [
     (["--set", "gains.c1_alpha=fast"], "gains.c1_alpha: Input should be a valid number"),
     (["--set", "failures.count=6"], "failures.count must be <= agents.n - 3 = 5; got 6"),
     (["--set", "leader.velocity=[1]"], "leader.velocity: List should have at least 2 items"),
+    (["--set", "failures.window=[0, inf]"], "failures.window must satisfy 0 <= start < end < inf; got (0.0, inf)"),
+    (["--set", "failures.count=0", "--set", "failures.events=[[nan, 1]]"], "failures.events times must be finite and >= 0; got nan"),
+    (["--set", "leader.t0=inf"], "leader.t0: Input should be a finite number"),
+    (
+        ["--set", "leader.kind='waypoints'", "--set", "leader.times=[0, 10]", "--set", "leader.points=[[0, 0], [1]]"],
+        "leader.points[1] must have agents.dim=2 entries; got 1",
+    ),
     (["--set", "gains.c1_alpha"], "--set 'gains.c1_alpha': expected key=value"),
     (["--seeds", "5:2"], "--seeds '5:2': expected A:B with 0 <= A < B"),
     (["--seed", "1", "--seed", "1"], "seeds must be distinct"),
@@ -184,15 +191,15 @@ def test_bad_scenario_files(tmp_path, capsys):
     assert code == 2 and "unknown scenario 'no-such-scenario'; built-in scenarios: " in err and "polygon-failures" in err
 
 
-def test_scenario_path_that_is_a_directory_or_not_utf8(tmp_path, capsys):
-    code, _, err = run_main(["config", str(tmp_path)], capsys)
-    assert code == 2 and f"{tmp_path}: is a directory, not a TOML file" in err
-    assert len(err.strip().splitlines()) == 1
+def test_unreadable_scenario_files_exit_2_with_one_line(tmp_path, capsys):
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
     binary = tmp_path / "binary.toml"
-    binary.write_bytes(b"\xff\xfe[gains]")
-    code, _, err = run_main(["run", str(binary), "--out", str(tmp_path / "r")], capsys)
-    assert code == 2 and f"{binary}: not UTF-8 text" in err
-    assert len(err.strip().splitlines()) == 1
+    binary.write_bytes(b"\xff\xfe[gains]\n")
+    for path, message in ((folder, "cannot read"), (binary, "not a UTF-8 text file")):
+        code, _, err = run_main(["config", str(path)], capsys)
+        assert code == 2 and f"{path}: {message}" in err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
 def test_animate_bad_inputs(tmp_path, capsys):
@@ -274,3 +281,11 @@ def test_keyboard_interrupt_exits_130_without_traceback(monkeypatch, capsys):
     assert app_module.main(["scenarios"]) == 130
     err = capsys.readouterr().err
     assert err.strip() == "interrupted"
+
+
+def test_a_folder_named_like_a_builtin_scenario_does_not_shadow_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "polygon-failures").mkdir()  # e.g. an earlier `--out polygon-failures`
+    code, out, err = run_main(["config", "polygon-failures"], capsys)
+    assert code == 0, err
+    assert tomllib.loads(out)["name"] == "polygon-failures"

@@ -7,7 +7,7 @@ A scenario file has these tables (every key optional unless noted)::
     seed = 0
 
     [simulation]   t_final, dt, integrator, record_every, backend
-    [agents]       n, dim, init = "normal" | "annulus", init_std, init_center
+    [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
@@ -26,6 +26,7 @@ with the dotted key and the allowed range in the message.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any, Literal
@@ -90,7 +91,7 @@ class LeaderConfig(BaseModel):
     kind: Literal["stationary", "stationary-then-constant", "waypoints"] = "stationary"
     origin: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
     velocity: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
-    t0: float = Field(20.0, ge=0, description="time the leader starts moving, >= 0")
+    t0: float = Field(20.0, ge=0, allow_inf_nan=False, description="time the leader starts moving, finite and >= 0")
     times: list[float] = Field(default_factory=list)
     points: list[list[float]] = Field(default_factory=list)
 
@@ -123,8 +124,11 @@ class FailuresConfig(BaseModel):
         if self.count and self.events:
             raise ValueError("failures: give either count (random) or events (listed), not both")
         lo, hi = self.window
-        if not 0 <= lo < hi:
-            raise ValueError(f"failures.window must satisfy 0 <= start < end; got {self.window}")
+        if not (0 <= lo < hi and math.isfinite(hi)):
+            raise ValueError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
+        for time, _ in self.events:
+            if not (math.isfinite(time) and time >= 0):
+                raise ValueError(f"failures.events times must be finite and >= 0; got {time}")
         return self
 
 
@@ -152,6 +156,10 @@ class ScenarioConfig(BaseModel):
         dim = self.agents.dim
         if len(self.leader.origin) != dim:
             raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
+        if self.leader.kind == "waypoints":
+            for k, point in enumerate(self.leader.points):
+                if len(point) != dim:
+                    raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
         if self.failures.count > self.agents.n - 3:
             raise ValueError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
         for _, agent in self.failures.events:
@@ -159,6 +167,11 @@ class ScenarioConfig(BaseModel):
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
         if self.rings is not None:
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
+            if self.obstacles is not None or self.scaling is not None:
+                raise ValueError(
+                    "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
+                    "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
+                )
         return self
 
     @property
@@ -212,12 +225,12 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a UTF-8 text file: {err.reason}") from None
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from None
 
 
 def load_config(path: str | Path) -> ScenarioConfig:
