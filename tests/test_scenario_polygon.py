@@ -86,3 +86,9 @@ def test_bad_overrides_are_rejected_with_field_names():
 def test_rings_with_obstacles_is_rejected():
     with pytest.raises(ff.config.ConfigError, match="rings cannot be combined with obstacles"):
         get_config("multi-circle-triangle", {"obstacles.circles": [{"center": [50.0, 0.0], "radius": 2.0}]})
+
+
+@pytest.mark.parametrize("key,value", [("leader.velocity", [float("nan"), 0.0]), ("leader.origin", [float("inf"), 0.0])])
+def test_non_finite_leader_vectors_are_rejected(key, value):
+    with pytest.raises(ff.config.ConfigError, match=f"{key} must hold finite numbers"):
+        get_config("polygon-failures", {key: value})

@@ -97,6 +97,10 @@ class LeaderConfig(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "LeaderConfig":
+        values = {"origin": self.origin, "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
+        for name, vals in values.items():
+            if not all(math.isfinite(v) for v in vals):
+                raise ValueError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
         if self.kind == "stationary-then-constant" and len(self.velocity) != len(self.origin):
             raise ValueError("leader.velocity must have the length of leader.origin")
         if self.kind == "waypoints":
