@@ -29,14 +29,21 @@ ANIMATION_FORMATS: tuple[str, ...] = ("mp4", "gif")
 
 
 def frame_indices(n_recorded: int, max_frames: int) -> np.ndarray:
-    """Evenly spaced recorded-frame indices, at most ``max_frames``, always ending on the last frame."""
+    """Evenly spaced recorded-frame indices, first and last included, at most ``max_frames``.
+
+    Used by the animation and by the report's viewer.
+
+    Returns
+    -------
+    ndarray of int, shape (min(n_recorded, max_frames),), strictly increasing
+    """
     if n_recorded < 1:
         raise ValueError(f"the trajectory has no frames; got n_recorded={n_recorded}")
     if max_frames < 2:
         raise ValueError(f"max_frames must be >= 2; got {max_frames}")
-    step = max(1, int(np.ceil((n_recorded - 1) / (max_frames - 1))))
-    idx = np.arange(0, n_recorded, step)
-    return idx if idx[-1] == n_recorded - 1 else np.append(idx, n_recorded - 1)
+    if n_recorded <= max_frames:
+        return np.arange(n_recorded)
+    return np.unique(np.round(np.linspace(0, n_recorded - 1, max_frames)).astype(int))
 
 
 def follow_views(scene: Scene, indices: np.ndarray, shrink: float = 0.97) -> np.ndarray:

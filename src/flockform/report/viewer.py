@@ -13,28 +13,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..animation import frame_indices
 from ..geometry import interaction_range
 from ..trajectory import Trajectory
 
 __all__ = ["viewer_payload", "frame_indices", "viewer_script", "report_stylesheet"]
 
 _SKIP_EVENT_KEYS = {"time_s", "batch", "kind"}
-
-
-def frame_indices(n_frames: int, max_frames: int) -> np.ndarray:
-    """Evenly spaced frame indices, first and last included, at most ``max_frames``.
-
-    Returns
-    -------
-    ndarray of int, shape (min(n_frames, max_frames),), strictly increasing
-    """
-    if n_frames < 1:
-        raise ValueError(f"n_frames must be >= 1; got {n_frames}")
-    if max_frames < 2:
-        raise ValueError(f"max_frames must be >= 2; got {max_frames}")
-    if n_frames <= max_frames:
-        return np.arange(n_frames)
-    return np.unique(np.round(np.linspace(0, n_frames - 1, max_frames)).astype(int))
 
 
 def _event_label(event: dict) -> str:
