@@ -177,3 +177,14 @@ def test_animate_corrupt_trajectory_exits_2(tmp_path, two_seed_result, capsys):
     err = capsys.readouterr().err
     assert f"{tmp_path / 'trajectory.nc'}: not a readable NetCDF-4 file" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_dumps_finite_writes_standard_json():
+    import json
+
+    import numpy as np
+
+    from flockform.io.rundir import dumps_finite
+
+    text = dumps_finite({"a": float("nan"), "b": [np.float32("inf"), np.float64(1.5)], "c": np.int64(3)})
+    assert json.loads(text) == {"a": None, "b": [None, 1.5], "c": 3.0}

@@ -167,8 +167,17 @@ def _relative(out: str | Path, files: Sequence[str | Path]) -> list[str]:
     return sorted({Path(os.path.relpath(f, out)).as_posix() for f in files})
 
 
+def dumps_finite(obj: Any, **kwargs: Any) -> str:
+    """``json.dumps`` with NaN and ±inf written as ``null`` (standard JSON) and NumPy scalars as numbers."""
+
+    def default(o: Any) -> Any:
+        return _finite_or_none(float(o))
+
+    return json.dumps(_finite_or_none(obj), allow_nan=False, default=default, **kwargs)
+
+
 def _write_json(path: Path, obj: Any) -> None:
-    atomic_write_text(path, json.dumps(_finite_or_none(obj), indent=2, allow_nan=False) + "\n")
+    atomic_write_text(path, dumps_finite(obj, indent=2) + "\n")
 
 
 def _read_json(path: Path) -> Any:

@@ -8,11 +8,11 @@ inlined, images are data URIs and trajectory data sits in
 from __future__ import annotations
 
 import base64
-import json
 from dataclasses import dataclass
 from html import escape
 from typing import Any, Sequence
 
+from ..io.rundir import dumps_finite
 from .model import Claim, Experiment, ExperimentResult, Table
 from .viewer import report_stylesheet, viewer_script
 
@@ -92,7 +92,7 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
         parts.append(f"<h4>Readings of the paper</h4><ul>{items}</ul>")
     for k, v in enumerate(res.viewers):
         pid = f"ff-data-{index}-{k}"
-        payload = json.dumps(v.payload, separators=(",", ":")).replace("</", "<\\/")
+        payload = dumps_finite(v.payload, separators=(",", ":")).replace("</", "<\\/")
         parts.append(f"<h4>Viewer: {escape(v.title)}</h4><div class='ff-viewer' data-payload='{pid}'></div>"
                      f"<script type='application/json' id='{pid}'>{payload}</script>")
     parts.append("</section>")

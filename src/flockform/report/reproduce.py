@@ -9,7 +9,6 @@ Output layout (``out``)::
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -21,7 +20,7 @@ from typing import Any, Callable, Sequence
 
 from .. import __version__
 from ..io.atomic import atomic_write_bytes
-from ..io.rundir import git_provenance
+from ..io.rundir import dumps_finite, git_provenance
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
 from .model import Budget
@@ -98,7 +97,7 @@ def _results_json(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any]) -
                 "records": o.result.records,
             }
         items.append(entry)
-    return json.dumps({"meta": meta, "experiments": items}, indent=1, default=float).encode("utf-8")
+    return dumps_finite({"meta": meta, "experiments": items}, indent=1).encode("utf-8")
 
 
 def reproduce(
