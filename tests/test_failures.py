@@ -105,3 +105,22 @@ def test_removed_agent_is_not_sensed_but_frozen_one_is():
         out[mode] = traj.q[-1, 0, 0]
     # agent 0 sits 0.5 from the failed agent at x = 5.5: only a sensed (frozen) one repels it to −x
     assert out["frozen"][0] < out["removed"][0] - 1e-3
+
+
+def test_failure_supervisor_keeps_a_change_of_n_made_by_another_supervisor():
+    """Detections lower N by their count only; another supervisor's N (here 10) is kept."""
+
+    def set_n_at_one_second(t, state, formation):
+        if abs(t - 1.0) < 1e-9:
+            return state, formation.with_changes(n_agents=np.full(1, 10)), []
+        return state, formation, []
+
+    bp = ff.BatchParams.from_params(ff.ControllerParams())
+    s0 = ff.State.random_normal(1, 6, std=8, seed=2)
+    fs = ff.FailureSchedule.from_events([(2.0, 1)], 1, 6)
+    traj = ff.simulate(s0, bp, ff.Stationary(), t_final=3.0, failures=fs, supervisors=[set_n_at_one_second])
+    n = traj.n_agents[:, 0]
+    t = traj.t
+    assert np.all(n[t < 1.0 - 1e-9] == 6)
+    assert np.all(n[(t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9)] == 10)
+    assert np.all(n[t >= 2.0 - 1e-9] == 9)

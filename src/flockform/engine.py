@@ -163,7 +163,7 @@ def simulate(
     schedule = failures if failures is not None else FailureSchedule.none(B, N)
     if schedule.fail_time.shape != (B, N):
         raise ValueError(f"failures.fail_time must have shape {(B, N)}; got {schedule.fail_time.shape}")
-    failure_supervisor = FailureSupervisor(schedule, formation.n_agents.copy())
+    failure_supervisor = FailureSupervisor(schedule)
     all_supervisors: tuple[Supervisor, ...] = (failure_supervisor, *supervisors)
     terms = tuple(terms) if terms is not None else default_terms()
 

@@ -18,7 +18,7 @@ Two modes say what the others perceive of a failed agent (DESIGN §6):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
 import numpy as np
@@ -178,18 +178,37 @@ class FailureSupervisor:
     """Applies a :class:`FailureSchedule` between steps.
 
     At each step it marks agents with ``fail_time <= t`` as failed (their
-    velocity is zeroed) and sets N of eq. 8 to ``N0 − (detected failures)``,
-    where ``N0`` is the formation's N at the start of the run.
+    velocity is zeroed) and lowers N of eq. 8 by the number of failures
+    detected since its previous call. It changes N only by that difference,
+    so a change of N made by another supervisor is kept. One instance serves
+    one run (the engine makes a new one per call).
     """
 
     schedule: FailureSchedule
-    n_initial: np.ndarray
+    _applied: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_applied", np.zeros(self.schedule.fail_time.shape[0], dtype=int))
 
     def sensed(self, alive: np.ndarray) -> np.ndarray:
         """Agents others perceive, shape (B, N): alive ones, or all in ``frozen`` mode."""
         return np.ones_like(alive) if self.schedule.mode == "frozen" else alive
 
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
+        """Apply the failures and detections due at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+        state : State, arrays of shape (B, N, D) and (B, N)
+        formation : Formation, arrays of shape (B,)
+
+        Returns
+        -------
+        state, formation, events
+            ``events`` holds one ``fail`` dict per newly failed agent and one
+            ``detect`` dict (with the new ``n_agents``) per member whose N changed.
+        """
         failed_now = self.schedule.fail_time <= t
         newly = failed_now & state.alive
         events: list[dict] = []
@@ -200,9 +219,11 @@ class FailureSupervisor:
             p = np.where(alive[..., None], state.p, 0.0)
             state = State(q=state.q, p=p, alive=alive, t=state.t)
         n_detected = np.sum(self.schedule.detect_time <= t, axis=1)
-        n_now = self.n_initial - n_detected
-        if np.any(n_now != formation.n_agents):
-            for b in np.flatnonzero(n_now != formation.n_agents):
+        delta = n_detected - self._applied
+        if np.any(delta):
+            n_now = formation.n_agents - delta
+            for b in np.flatnonzero(delta):
                 events.append({"time_s": t, "batch": int(b), "kind": "detect", "n_agents": int(n_now[b])})
             formation = formation.with_changes(n_agents=n_now)
+            self._applied[:] = n_detected
         return state, formation, events
