@@ -13,7 +13,7 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from ..config import ScenarioConfig
-from ..engine import simulate
+from ..engine import default_terms, simulate
 from ..metrics import fitness_eq15, formed_mask
 from ..params import BatchParams, ControllerParams
 from ..runner import build_leader, initial_state
@@ -70,8 +70,9 @@ def decode(X: np.ndarray, names: list[str], base: ControllerParams) -> list[Cont
 def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, record_every: int, kernel: str) -> Trajectory:
     """Simulate a batch of the single-circle α + γ law with the chosen kernel.
 
-    ``kernel="numpy"`` is the reference engine :func:`flockform.engine.simulate`;
-    ``"fused"`` the compiled whole-run kernel, equal to it to round-off.
+    ``kernel="numpy"`` is the engine :func:`flockform.engine.simulate` with the
+    scenario's ``simulation.backend``; ``"fused"`` the compiled whole-run
+    kernel, equal to the reference to round-off.
     """
     sim = cfg.simulation
     leader = build_leader(cfg.leader)
@@ -80,7 +81,10 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
             from ..fast import simulate_fused
 
             return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
-        return simulate(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
+        return simulate(
+            state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
+            terms=default_terms(sim.backend), record_every=record_every,
+        )
 
 
 class FormationProblem(Problem):
