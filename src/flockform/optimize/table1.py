@@ -117,13 +117,11 @@ def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "
 
 def plot_convergence(results: Sequence[dict], path: Path, label: Callable[[dict], str] = lambda r: r["algorithm"].upper()) -> None:
     """Best cost per iteration of every result, one panel per scenario, one line per ``label(result)``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     scenarios = sorted({r["scenario"] for r in results})
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(3.2 * len(scenarios), 3.0), squeeze=False, sharey=True)
+    fig = Figure(figsize=(3.2 * len(scenarios), 3.0))
+    axes = fig.subplots(1, len(scenarios), squeeze=False, sharey=True)
     for ax, sc in zip(axes[0], scenarios):
         for r in results:
             if r["scenario"] == sc:
@@ -134,8 +132,5 @@ def plot_convergence(results: Sequence[dict], path: Path, label: Callable[[dict]
     axes[0][0].set_ylabel("best cost (eq. 15)")
     axes[0][0].legend()
     fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=120)
-    finally:
-        plt.close(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
