@@ -11,20 +11,16 @@ from __future__ import annotations
 import io
 from typing import Callable, Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure as MplFigure
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure as MplFigure  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-
-from ..metrics import pairwise_distances  # noqa: E402
-from ..plots.distances import plot_leader_distances, plot_spacing  # noqa: E402
-from ..plots.scene import SCENE_LAYERS, Scene, draw_scene  # noqa: E402
-from ..trajectory import Trajectory  # noqa: E402
-from .model import Figure  # noqa: E402
+from ..metrics import pairwise_distances
+from ..plots.distances import plot_leader_distances, plot_spacing
+from ..plots.scene import SCENE_LAYERS, Scene, draw_scene
+from ..trajectory import Trajectory
+from .model import Figure
 
 __all__ = [
     "new_figure", "render", "formation_snapshot", "adjacent_distance_panel", "leader_distance_panel",
@@ -42,7 +38,6 @@ def render(fig: MplFigure, name: str, caption: str, dpi: int = 110) -> Figure:
     png, pdf = io.BytesIO(), io.BytesIO()
     fig.savefig(png, format="png", dpi=dpi)
     fig.savefig(pdf, format="pdf")
-    plt.close(fig)
     return Figure(name=name, caption=caption, png=png.getvalue(), pdf=pdf.getvalue())
 
 
