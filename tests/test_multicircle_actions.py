@@ -87,7 +87,7 @@ def test_potential_derivative_is_the_action():
 
 
 def test_switching_schedule_from_table3_sw():
-    ts = 110 * 0.1  # SW = 110 steps of dt = 0.1 s (DESIGN §8)
+    ts = 110 * 0.1  # SW = 110 steps of dt = 0.1 s (reading 8, docs/readings.md)
     steps = np.array([0, 1, 110, 111, 220, 221, 330, 331, 2000])
     got = [active_ring_count(k * 0.1, 4, ts) for k in steps]
     assert got == [1, 1, 1, 2, 2, 3, 3, 4, 4]

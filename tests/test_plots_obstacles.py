@@ -55,7 +55,7 @@ def test_layout_figure_shows_every_obstacle():
 
 @pytest.mark.parametrize("spacing", ["current", "nominal"])
 def test_clearance_figure_draws_d_prime_as_the_beta_term_uses_it(scaling_run, spacing):
-    """d′ = 0.6 d follows d(t) with spacing = "current" and stays at the first d with "nominal" (DESIGN §3)."""
+    """d′ = 0.6 d follows d(t) with spacing = "current" and stays at the first d with "nominal" (reading 3, docs/readings.md)."""
     traj = scaling_run.trajectory
     assert np.ptp(traj.spacing[:, 0]) > 0  # the run expands before 80 s, so the two readings differ
     cfg = scaling_run.config.model_copy(update={"obstacles": scaling_run.config.obstacles.model_copy(update={"spacing": spacing})})

@@ -151,7 +151,11 @@ def test_report_lists_every_registered_experiment_and_writes_figures(small_repor
     assert meta["version"] and meta["budget"]["time_scale"] == 0.2
     poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
     assert poly["records"]["seeds"] == [1] and poly["records"]["config"]["name"] == "polygon-failures"
-    assert "docs/report.md#failures" in html and "ff-viewer" in html
+    assert "flockform docs, report.md § failures" in html and "ff-viewer" in html
+    # a shared report has no checkout beside it: no link leaves the page
+    links = _Links()
+    links.feed(html)
+    assert all(u.startswith("#") for t, k, u in links.urls if k == "href")
     assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
 
 
@@ -241,3 +245,23 @@ def test_report_records_no_commit_when_flockform_is_not_tracked(monkeypatch):
 
     monkeypatch.setattr(subprocess, "run", fake_run)
     assert reproduce_module._git_commit() is None
+
+
+def test_readings_link_only_to_a_published_docs_url():
+    from flockform.report.html import ExperimentOutcome, render_report
+    from flockform.report.model import Experiment, Reading
+
+    exp = Experiment("x", "X", "Fig. 0", run=lambda b: ExperimentResult(), unavailable=lambda: None)
+    res = ExperimentResult(readings=(Reading("The γ term points from the leader to the agent.", "docs/report.md#formed"),))
+    outcomes = [ExperimentOutcome(exp, "ok", result=res)]
+    meta = {"version": "0"}
+    plain = render_report(outcomes, meta)
+    assert "The γ term points from the leader to the agent." in plain and "report.md § formed" in plain
+    assert "href='docs/" not in plain and "href='../" not in plain
+    linked = render_report(outcomes, meta, docs_url="https://example.org/flockform/docs/")
+    assert "href='https://example.org/flockform/docs/report.md#formed'" in linked
+
+
+def test_cli_reproduce_rejects_a_relative_docs_url(tmp_path, capsys):
+    assert main(["reproduce", "--only", "action-functions", "--out", str(tmp_path), "--docs-url", "docs"]) == 2
+    assert "--docs-url" in capsys.readouterr().err

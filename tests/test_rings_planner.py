@@ -1,4 +1,4 @@
-"""Ring planner (eqs. 8, 11–13) against Table 3 and DESIGN §8."""
+"""Ring planner (eqs. 8, 11–13) against Table 3 and reading 8, docs/readings.md."""
 
 import numpy as np
 import pytest
@@ -33,7 +33,7 @@ def test_plan_from_table3_radii_recovers_the_counts(case):
 
 
 def test_triangle_first_cutoff_is_8_5():
-    # DESIGN §8: d_L1 cos(π/3) + (√3/2)·8.6603 − 1.5 = 2.5 + 7.5 − 1.5
+    # reading 8, docs/readings.md: d_L1 cos(π/3) + (√3/2)·8.6603 − 1.5 = 2.5 + 7.5 − 1.5
     plan = plan_rings(3, 5.0, counts=[11, 18, 26], kappa=1.07, d_eps=1.5)
     assert plan.cutoffs[0] == pytest.approx(8.5, abs=1e-9)
     assert plan.cutoffs.shape == (3,)  # the last ring has no cut-off (eq. 9)

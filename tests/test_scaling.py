@@ -84,7 +84,7 @@ def test_no_event_far_from_obstacles():
 
 
 def test_connected_and_paired_rules_differ_on_two_separate_pairs():
-    """Two pairs of neighbours far apart: 'connected' shrinks, 'paired' (DESIGN §7 as written) expands."""
+    """Two pairs of neighbours far apart: 'connected' shrinks, 'paired' (the rule as written, reading 7) expands."""
     q = np.array([[0.0, 0.0], [1.0, 0.0], [10.0, 0.0], [11.0, 0.0], [20.0, 20.0]])
     dist = np.linalg.norm(q[:, None] - q[None], axis=-1)
     adjacent = ((dist < 2.0) & ~np.eye(5, dtype=bool))[None]

@@ -6,9 +6,9 @@ with ``n̂_{i,k} = (q̂_{i,k} − q_i)/sqrt(1 + ε‖q̂_{i,k} − q_i‖²)`` (
 ``φ_β(z) = ρ_{hβ}(z/d_β)(σ1(z − d_β) − 1)`` (eq. 5) and
 ``b_{i,k} = ρ_{hβ}(‖q̂_{i,k} − q_i‖_σ / d_β)``. The paper writes ``d_α`` in
 ``b_{i,k}``; Olfati-Saber (OS06 Sec. VII) uses ``d_β``, which is what is used
-here (DESIGN §2). The β-neighbours are ``N_i^β = {k : ‖q̂_{i,k} − q_i‖ < r′}``
+here (reading 2, docs/readings.md). The β-neighbours are ``N_i^β = {k : ‖q̂_{i,k} − q_i‖ < r′}``
 (OS06 Sec. VII), with ``d_β = ‖d′‖_σ``, ``d′ = 0.6 d``, ``r′ = 1.2 d′`` and
-``h_β = 0.9`` by default (DESIGN §3).
+``h_β = 0.9`` by default (reading 3, docs/readings.md).
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ class ConfigError(ValueError):
 
 
 class SimulationConfig(BaseModel):
-    """Integration settings (DESIGN §11)."""
+    """Integration settings (reading 11, docs/readings.md)."""
 
     model_config = _STRICT
 
@@ -84,7 +84,7 @@ class AgentsConfig(BaseModel):
 
 
 class LeaderConfig(BaseModel):
-    """The virtual leader's reference trajectory (DESIGN §12)."""
+    """The virtual leader's reference trajectory (reading 12, docs/readings.md)."""
 
     model_config = _STRICT
 

@@ -148,7 +148,7 @@ class GammaTerm:
     """γ term of eq. 4: ``−c1γ φ_αL(‖q_i − q_r‖_σ) n_{i,r} − c2γ (p_i − p_r)``.
 
     ``n_{i,r} = (q_i − q_r) / sqrt(1 + ε_L ‖q_i − q_r‖²)`` points from the
-    leader to the agent (DESIGN §1), so the term attracts agents outside the
+    leader to the agent (reading 1, docs/readings.md), so the term attracts agents outside the
     ring of radius d_L and repels those inside. The σ-norm uses ε_L.
     """
 

@@ -134,7 +134,7 @@ def simulate(
     t_final : float
         End time in seconds; ``round(t_final / dt)`` steps are taken.
     dt : float
-        Sampling time (0.1 s in the paper, DESIGN §11).
+        Sampling time (0.1 s in the paper, reading 11, docs/readings.md).
     integrator : {"euler", "semi-implicit"}
         ``euler`` (default) moves positions with the old velocity,
         ``q ← q + dt p; p ← p + dt u``, as the paper's authors do.

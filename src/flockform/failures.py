@@ -6,7 +6,7 @@ and its velocity is set to zero. After ``detection_delay`` seconds the failure
 is detected and N in eq. 8 is lowered, so the desired spacing d and the range
 r = κd grow (Assumption 3).
 
-Two modes say what the others perceive of a failed agent (DESIGN §6):
+Two modes say what the others perceive of a failed agent (reading 6, docs/readings.md):
 
 ``removed`` (default)
     It is lost to the formation: no longer sensed as a neighbour, from the

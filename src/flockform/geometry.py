@@ -12,7 +12,7 @@ def polygon_spacing(n_agents: ArrayLike, d_L: ArrayLike) -> NDArray[np.float64]:
     """Side of the regular N-gon inscribed in a circle of radius d_L, eq. 8.
 
     ``d = 2 sin(π / N) d_L``. The paper's own checks: N = 31, d_L = 5 gives
-    1.0117; N = 10 gives 3.0902; N = 12 gives 2.5882 (DESIGN §5).
+    1.0117; N = 10 gives 3.0902; N = 12 gives 2.5882 (reading 5, docs/readings.md).
 
     Parameters
     ----------

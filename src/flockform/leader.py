@@ -4,7 +4,7 @@ A reference returns the leader's position and velocity at time ``t``; in every
 class here the velocity is the exact time derivative of the position (a test
 checks it by finite differences). The paper's leader starts at the origin and
 is stationary until the formation has formed, then moves at constant speed
-(DESIGN §12).
+(reading 12, docs/readings.md).
 """
 
 from __future__ import annotations

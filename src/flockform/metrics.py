@@ -113,7 +113,7 @@ def _angular(q: np.ndarray, q_r: np.ndarray, alive: np.ndarray) -> np.ndarray:
 def adjacent_distances(q: np.ndarray, alive: np.ndarray | None = None, rule: AdjacencyRule = "shortest", q_r: np.ndarray | None = None) -> np.ndarray:
     """Distances between adjacent agents, one per alive agent, NaN-padded.
 
-    Two rules (DESIGN §9):
+    Two rules (reading 9, docs/readings.md):
 
     ``shortest``
         the N shortest of the N(N−1)/2 pairwise distances among the N alive
@@ -169,7 +169,7 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
     traj : Trajectory
     window : (float, float), optional
         Time window ``[start, end]`` of the frames summed over; by default
-        only the final frame (DESIGN §9: the paper's costs fit a final-time
+        only the final frame (reading 9, docs/readings.md: the paper's costs fit a final-time
         evaluation).
     rule : {"shortest", "angular"}
         How adjacent distances d_ij are chosen.

@@ -136,7 +136,7 @@ class WallConfig(_Placed):
 class ObstaclesConfig(BaseModel):
     """The ``[obstacles]`` table: obstacle shapes and the β-interaction settings.
 
-    The paper gives no d′ or r′; the defaults are Olfati-Saber's (DESIGN §3):
+    The paper gives no d′ or r′; the defaults are Olfati-Saber's (reading 3, docs/readings.md):
     ``d′ = 0.6 d``, ``r′ = 1.2 d′`` and ``h_β = 0.9``. ``spacing`` says which d
     they follow: ``"current"`` (default) uses d(t) of eq. 8 as it changes with
     failures and size scaling; ``"nominal"`` uses the d in force at t = 0.
@@ -205,7 +205,7 @@ def _check_no_overlap(cfg: ObstaclesConfig) -> None:
 
 
 def project_circles(q: np.ndarray, p: np.ndarray, centers: np.ndarray, velocities: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """β-agents of circular/spherical obstacles, OS06 eq. 40 (DESIGN §3).
+    """β-agents of circular/spherical obstacles, OS06 eq. 40 (reading 3, docs/readings.md).
 
     With ``μ = R_k / ‖q_i − y_k‖``, ``a_k = (q_i − y_k)/‖q_i − y_k‖`` and
     ``P = I − a_k a_kᵀ``: ``q̂ = μ q_i + (1 − μ) y_k`` and

@@ -45,7 +45,7 @@ class ShapeParams(BaseModel):
     """Shape parameters of eqs. 5–6, Assumption 2 and eq. 8.
 
     Defaults are the values the paper fixes in its optimisation scenarios 2 and
-    3 (a = b = 5, a_L = b_L = 3, ε = 0.1, h = 0.2, ε_L = 0.1; DESIGN §10),
+    3 (a = b = 5, a_L = b_L = 3, ε = 0.1, h = 0.2, ε_L = 0.1; reading 10, docs/readings.md),
     κ = 1.2 (Fig. 1), d_L = 5 and a_σL = 1 (Assumption 2).
     """
 

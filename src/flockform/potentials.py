@@ -104,7 +104,7 @@ def sigma_gradient(z: ArrayLike, eps: ArrayLike) -> FloatArray:
     """Gradient of the σ-norm, the vector ``n_ij`` of eq. 5: ``z / sqrt(1 + ε‖z‖²)``.
 
     With ``z = q_j − q_i`` this is ``n_ij`` (eq. 5); with ``z = q_i − q_r`` and
-    ``ε = ε_L`` it is the leader direction ``n_{i,r}`` of eq. 4 (DESIGN §1: it
+    ``ε = ε_L`` it is the leader direction ``n_{i,r}`` of eq. 4 (reading 1, docs/readings.md: it
     points from the leader to the agent).
 
     Parameters
@@ -234,7 +234,7 @@ def phi_L(z: ArrayLike, a_L: ArrayLike, b_L: ArrayLike, d_alpha_L: ArrayLike, a_
     ``φ_L(z) = ½[(a_L + b_L) σ1(a_σL z / d_αL + c_L) + (a_L − b_L)]`` with
     ``c_L = |a_L − b_L| / sqrt(4 a_L b_L)``. Assumption 2 rescales the sigmoid's
     argument by ``a_σL / d_αL`` so that the slope is nearly the same for every
-    ``d_L``; ``a_σL = 1`` in the paper (DESIGN §4).
+    ``d_L``; ``a_σL = 1`` in the paper (reading 4, docs/readings.md).
 
     Parameters
     ----------

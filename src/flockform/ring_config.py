@@ -8,7 +8,7 @@
     d_eps = 1.5                # d_ε of eq. 12
     amplitudes = [1.0, 1.5, 3.0]   # a_1 … a_(n−1) of eqs. 9–10
     action = "switching"       # eq. 10, or "piecewise" (eq. 9)
-    switch_steps = 110         # ts = switch_steps × simulation.dt (Table 3's SW, DESIGN §8)
+    switch_steps = 110         # ts = switch_steps × simulation.dt (Table 3's SW, reading 8, docs/readings.md)
     h_L = 0.2                  # bump parameter of the ring cut-offs
     sigmoid = "phi_L"          # eq. 9's φ: φ_L with Assumption 2's slope, or "phi" (eq. 5's φ)
     init = "normal"            # or "annulus": each agent starts inside its planned ring's annulus

@@ -43,7 +43,7 @@ def ring_plan(cfg: ScenarioConfig) -> RingPlan:
 
 
 def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None) -> PiecewiseAction:
-    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (DESIGN §8)."""
+    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (reading 8, docs/readings.md)."""
     plan = ring_plan(cfg) if plan is None else plan
     r = cfg.rings
     common = dict(radii=plan.radii, cutoffs=plan.cutoffs, amplitudes=np.array(r.amplitudes), h_L=r.h_L, sigmoid=r.sigmoid)

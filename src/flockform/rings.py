@@ -14,7 +14,7 @@ rings' counts or their radii, :func:`plan_rings` computes
 
 and checks Assumption 4 (eq. 13): the α interaction range ``r = κ d`` must be
 less than the gap between every two adjacent rings. The paper's Table 3 cases
-come out as DESIGN §8 lists them (a test checks it).
+come out as docs/readings.md (reading 8) lists them (a test checks it).
 """
 
 from __future__ import annotations

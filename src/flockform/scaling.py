@@ -1,4 +1,4 @@
-"""Size scaling of the circular formation near obstacles (the paper, Sec. II-D; DESIGN §7).
+"""Size scaling of the circular formation near obstacles (the paper, Sec. II-D; reading 7, docs/readings.md).
 
 The rule, evaluated before every step for each batch member at its nominal
 radius:
@@ -8,7 +8,7 @@ radius:
    (text below eq. 7), so by default (``trigger_range = "r_prime"``) S holds
    the agents with a β-neighbour, ``‖q̂_{i,k} − q_i‖ < r′``; with
    ``trigger_range = "b_positive"`` it holds those with ``b_{i,k} > 0``
-   (within d′, DESIGN §7). Agents held off an obstacle by the β term hover
+   (within d′, reading 7, docs/readings.md). Agents held off an obstacle by the β term hover
    near ``d′``, where ``b_{i,k}`` is small or zero, so fewer of them count.
    The trigger holds when
    ``|S| ≥ trigger_fraction · N`` (N of eq. 8). It must hold for
@@ -23,7 +23,7 @@ radius:
      restricted to S. Agents pressed against one big obstacle form one arc
      of neighbours; agents touching two side obstacles form two separate arcs.
    * ``"paired"``: every agent of S has at least one α-neighbour in S
-     (DESIGN §7 as written). Two arcs of two agents each pass this test,
+     (the rule as written; reading 7, docs/readings.md). Two arcs of two agents each pass this test,
      so a gap between two obstacles can be read as "expand".
    * ``"obstacle"``: every agent of S is in range of one and the same
      obstacle (the intent stated in Sec. II-D: one large obstacle → expand,

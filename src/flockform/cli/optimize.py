@@ -58,7 +58,7 @@ def _tracker(bars: Progress | None, label: str, total: int):
 @app.command("optimize")
 def optimize(
     algorithm: Optional[str] = typer.Option(None, "--algorithm", help="ga, pso or gwo"),
-    scenario: Optional[str] = typer.Option(None, "--scenario", help="Table 1 scenario 1-4 (DESIGN §10), or a TOML file with an \\[optimize] table"),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Table 1 scenario 1-4 (reading 10, docs/readings.md), or a TOML file with an \\[optimize] table"),
     population: Optional[int] = typer.Option(None, "--population", help="population size (default: the scenario's, 30)"),
     iterations: Optional[int] = typer.Option(None, "--iterations", help="generations (default: the scenario's, 500)"),
     seed: int = typer.Option(0, "--seed", help="seed of the optimiser's random generator, >= 0"),

@@ -20,6 +20,7 @@ def reproduce(
     out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output directory for report.html, results.json and figures/."),
     only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this experiment (repeatable); see --list."),
     list_: bool = typer.Option(False, "--list", help="List the experiments and whether this build can run them, then exit."),
+    docs_url: Optional[str] = typer.Option(None, "--docs-url", help="Published flockform docs URL (http/https): the readings link there. Default: no links, the readings' text is in the page."),
 ) -> None:
     """Run the paper's experiments and write a self-contained report (report.html)."""
     from ..report import experiment_names, get_experiment
@@ -33,6 +34,8 @@ def reproduce(
     unknown = [n for n in only or [] if n not in experiment_names()]
     if unknown:
         raise BadInput(f"--only: unknown experiment(s) {', '.join(unknown)}; choose from: {', '.join(experiment_names())}")
+    if docs_url is not None and not docs_url.startswith(("http://", "https://")):
+        raise BadInput(f"--docs-url must be an absolute http(s) URL; got {docs_url!r}")
     ensure_dir(out, "--out")
     summary = run_reproduce(
         out,
@@ -40,6 +43,7 @@ def reproduce(
         only=only or None,
         command=shlex.join((ctx.obj or {}).get("argv", sys.argv)),
         log=lambda msg: typer.echo(msg, err=True),
+        docs_url=docs_url,
     )
     typer.echo(f"report: {summary.report}")
     typer.echo(f"{'quick' if quick else 'full'} run took {summary.total_seconds:.1f} s")

@@ -136,7 +136,7 @@ def gamma_member(q, p, q_r, p_r, c, out):
     """Add the γ term of eq. 4 for one member to ``out``.
 
     ``u_i += −c1γ φ_αL(‖q_i − q_r‖_σ) n_{i,r} − c2γ (p_i − p_r)`` with the σ-norm
-    in ε_L, ``n_{i,r} = (q_i − q_r)/sqrt(1 + ε_L‖q_i − q_r‖²)`` (DESIGN §1) and
+    in ε_L, ``n_{i,r} = (q_i − q_r)/sqrt(1 + ε_L‖q_i − q_r‖²)`` (reading 1, docs/readings.md) and
     the single-circle ``φ_αL(z) = φ_L(z − d_αL)`` (eq. 5, Assumptions 1–2).
 
     Parameters

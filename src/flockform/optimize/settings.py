@@ -21,7 +21,7 @@ OPEN_UNIT_PARAMETERS: frozenset[str] = frozenset({"eps", "h", "eps_L"})
 
 
 class OptimizeConfig(BaseModel):
-    """Settings of one optimisation problem (DESIGN §9–§10).
+    """Settings of one optimisation problem (readings 9–10, docs/readings.md).
 
     Attributes
     ----------
@@ -36,9 +36,9 @@ class OptimizeConfig(BaseModel):
         Generation 1 is the initial population.
     fitness_window : (float, float), optional
         Time window of eq. 15's sum; ``None`` (default) scores the final frame only
-        (DESIGN §9).
+        (reading 9, docs/readings.md).
     adjacency : {"shortest", "angular"}
-        Adjacent-distance rule of eq. 15 (DESIGN §9; the paper's text: shortest).
+        Adjacent-distance rule of eq. 15 (reading 9, docs/readings.md; the paper's text: shortest).
     starts : int
         Robust mode: the fitness is the mean of eq. 15 over this many random
         starts, seeds ``seed, seed + 1, …`` of the scenario (1 = the paper's

@@ -32,7 +32,7 @@ PAPER_TABLE1: dict[tuple[str, int], tuple[int, float]] = {
     ("ga", 4): (4, 25.6392),
 }
 
-#: Table 1's scenario numbers and the built-in scenarios that implement them (DESIGN §10).
+#: Table 1's scenario numbers and the built-in scenarios that implement them (reading 10, docs/readings.md).
 SCENARIOS: dict[int, str] = {1: "optimize-1", 2: "optimize-2", 3: "optimize-3", 4: "optimize-4"}
 
 _ORDER = ("gwo", "pso", "ga")  # the paper's row order
@@ -108,7 +108,7 @@ def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "
             f"| {r['algorithm']} | {r['scenario']} | {_fmt(r['n_parameters_paper'])} | {r['n_parameters']} | {_fmt(r['cost_paper'])} | "
             f"{_fmt(r['cost'])} | {_fmt(r['heldout_success_rate'])} | {r['iterations_done']} | {r['elapsed_s']:.1f} |"
         )
-    lines += ["", "Scenarios 2 and 3: the paper's parameter counts (8, 7) are swapped against its text (7, 8); DESIGN §10.", ""]
+    lines += ["", "Scenarios 2 and 3: the paper's parameter counts (8, 7) are swapped against its text (7, 8); reading 10, docs/readings.md.", ""]
     atomic_write(root / "table1.md", "\n".join(lines).encode())
     figure = root / "convergence.png"
     plot_convergence(results, figure)

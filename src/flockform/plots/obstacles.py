@@ -64,7 +64,7 @@ def plot_clearance(ax: Axes, scene: Scene) -> None:
     clear = obstacle_clearance(cfg, traj)[:, 0]
     for k, name in enumerate(ObstacleField.from_config(cfg.obstacles).names):
         ax.plot(traj.t, np.nanmin(clear[:, :, k], axis=1), linewidth=1.0, label=name)
-    # d′ as the β term uses it: d(t), or the d of the first frame with spacing = "nominal" (DESIGN §3)
+    # d′ as the β term uses it: d(t), or the d of the first frame with spacing = "nominal" (reading 3, docs/readings.md)
     beta = BetaSettings.from_config(cfg.obstacles, traj.spacing[0])
     d_prime = np.broadcast_to(beta.ranges(traj.spacing)[0], traj.spacing.shape)[:, 0]
     ax.step(traj.t, d_prime, where="post", label="d′(t)", **DESIRED_STYLE)

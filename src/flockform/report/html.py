@@ -64,11 +64,21 @@ def _claims(claims: Sequence[Claim]) -> str:
             f"<th>Result</th><th>Criterion</th></tr>{rows}</table>")
 
 
-def _doc_href(doc: str, docs_root: str | None) -> str:
-    return doc if docs_root is None else f"{docs_root.rstrip('/')}/{doc}"
+def _doc_ref(doc: str, docs_url: str | None) -> str:
+    """Where the flockform docs explain a reading: a link under ``docs_url``, else a plain citation.
+
+    A shared report has no checkout beside it, so a relative path would not resolve;
+    without a published docs URL the reading's text in the page is all there is, and
+    the page names the docs section in words.
+    """
+    page, _, anchor = doc.removeprefix("docs/").partition("#")
+    label = f"flockform docs, {page}" + (f" § {anchor}" if anchor else "")
+    if docs_url is None:
+        return f"<span class='meta'>({escape(label)})</span>"
+    return f"<a href='{escape(docs_url.rstrip('/') + '/' + doc.removeprefix('docs/'))}'>{escape(label)}</a>"
 
 
-def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
+def _section(out: ExperimentOutcome, index: int, docs_url: str | None) -> str:
     exp = out.experiment
     parts = [f"<section id='{escape(exp.name)}'><h2>{escape(exp.paper_ref)}: {escape(exp.title)}</h2>"]
     if out.status == "unavailable":
@@ -88,7 +98,7 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
     if res.claims:
         parts.append(_claims(res.claims))
     if res.readings:
-        items = "".join(f"<li>{escape(r.text)} <a href='{escape(_doc_href(r.doc, docs_root))}'>{escape(r.doc)}</a></li>" for r in res.readings)
+        items = "".join(f"<li>{escape(r.text)} {_doc_ref(r.doc, docs_url)}</li>" for r in res.readings)
         parts.append(f"<h4>Readings of the paper</h4><ul>{items}</ul>")
     for k, v in enumerate(res.viewers):
         pid = f"ff-data-{index}-{k}"
@@ -114,7 +124,7 @@ def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
     return ("<table><tr><th>Paper</th><th>Experiment</th><th>Outcome</th><th>Time [s]</th></tr>" + "".join(rows) + "</table>")
 
 
-def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_root: str | None = None) -> str:
+def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_url: str | None = None) -> str:
     """The whole report as one HTML string.
 
     Parameters
@@ -124,12 +134,13 @@ def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], d
     meta : dict
         Shown in the header: at least ``version``, ``mode``, ``command``, ``started``,
         ``total_seconds``; any further keys are listed too.
-    docs_root : str, optional
-        Prefix that turns a reading's ``docs/…`` path into a link (e.g. the relative
-        path from the report to the repository); ``None`` links the bare path.
+    docs_url : str, optional
+        Absolute URL of the published flockform docs (the folder holding ``report.md``);
+        each reading then links to its section there. ``None`` (the default) names the
+        section in words and links nothing: the reading's text is in the page.
     """
     meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>" for k, v in meta.items())
-    body = "".join(_section(o, i, docs_root) for i, o in enumerate(outcomes))
+    body = "".join(_section(o, i, docs_url) for i, o in enumerate(outcomes))
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta http-equiv='Content-Security-Policy' content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"

@@ -121,8 +121,9 @@ class Figure:
 class Reading:
     """How we read an ambiguous passage of the paper, and where the docs explain it.
 
-    ``doc`` is a path relative to the repository root, optionally with an anchor,
-    e.g. ``docs/report.md#readings``.
+    ``text`` states the reading in full (the report embeds it); ``doc`` names the
+    docs section that explains it, a path relative to the repository root with an
+    anchor, e.g. ``docs/report.md#readings``.
     """
 
     text: str

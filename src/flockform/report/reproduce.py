@@ -55,14 +55,6 @@ def _git_commit() -> str | None:
     return git["commit"] if git else None
 
 
-def _docs_root(out: Path) -> str | None:
-    """Relative path from ``out`` to the source checkout holding ``docs/``, if there is one."""
-    repo = Path(__file__).resolve().parents[3]
-    if not (repo / "docs").is_dir():
-        return None
-    return os.path.relpath(repo, out.resolve())
-
-
 def _run_one(name: str, budget: Budget, log: Callable[[str], None]) -> ExperimentOutcome:
     exp = get_experiment(name)
     reason = exp.unavailable()
@@ -107,6 +99,7 @@ def reproduce(
     budget: Budget | None = None,
     command: str | None = None,
     log: Callable[[str], None] = lambda msg: None,
+    docs_url: str | None = None,
 ) -> ReproduceSummary:
     """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
 
@@ -124,6 +117,8 @@ def reproduce(
         Command line recorded in the report.
     log : callable
         Receives one progress line per experiment.
+    docs_url : str, optional
+        Published docs URL for the readings' links (see :func:`~flockform.report.html.render_report`).
 
     Returns
     -------
@@ -154,7 +149,7 @@ def reproduce(
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
     }
     atomic_write_bytes(out / "results.json", _results_json(outcomes, meta))
-    html = render_report(outcomes, meta, docs_root=_docs_root(out))
+    html = render_report(outcomes, meta, docs_url=docs_url)
     report = out / "report.html"
     atomic_write_bytes(report, html.encode("utf-8"))
     return ReproduceSummary(out=out, report=report, outcomes=outcomes, total_seconds=total)
