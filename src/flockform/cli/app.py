@@ -9,7 +9,9 @@ from __future__ import annotations
 import sys
 
 import typer
+import typer.core
 
+from .. import __version__
 from ..config import ConfigError
 
 # typer vendors click privately; its usage-error base class is reached through
@@ -23,6 +25,40 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _flags_display_as_flags() -> None:
+    """Show on/off options (``--animate``, ``--help``) without a value type in ``--help``.
+
+    typer's rich help prints ``<bool>`` beside every option, flags included, which
+    reads as if the flag took a value (``--animate true`` is rejected). A flag takes
+    none, so its type column is left empty, as click's own help does.
+    """
+    original = typer.core.TyperOption.display_type_rich
+    if getattr(original, "_flockform_flags", False):
+        return
+
+    def display_type_rich(self, ctx):  # noqa: ANN001 - typer's signature
+        return None if self.is_flag and not self.count else original(self, ctx)
+
+    display_type_rich._flockform_flags = True  # type: ignore[attr-defined]
+    typer.core.TyperOption.display_type_rich = display_type_rich  # type: ignore[method-assign]
+
+
+_flags_display_as_flags()
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"flockform {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_print_version, is_eager=True, help="Print the flockform version and exit."),
+) -> None:
+    """Flocking-based circular formation control (Seyed Sajadi & Atrianfar)."""
 
 
 class BadInput(Exception):

@@ -18,6 +18,7 @@ from ..scenarios import resolve_config, scenario_data, scenario_names
 from ..trajectory import Trajectory
 from .app import BadInput, app
 from .progress import DelayedProgress
+from .summary import summary_line
 
 __all__ = ["parse_set", "parse_seeds", "resolve_run"]
 
@@ -113,15 +114,6 @@ def _check_formats(formats: list[str] | None) -> list[str]:
     return list(dict.fromkeys(chosen))
 
 
-def _summary_line(m: dict) -> str:
-    ttf = "never" if m["time_to_form_s"] is None else f"{m['time_to_form_s']:.1f} s"
-    return (
-        f"seed {m['seed']}: formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
-        f"leader_err={m['final_leader_distance_max_error']:.3g} spacing_err={m['final_spacing_max_error']:.3g} "
-        f"fitness_eq15={m['fitness_eq15']:.4g} min_dist={m['min_inter_agent_distance']:.3g}"
-    )
-
-
 SET_HELP = "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 --set leader.velocity=[1,0]."
 
 
@@ -156,8 +148,9 @@ def run(
     if anim_formats:
         files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
     complete_run(out, meta, files)
+    scaling = cfg.scaling is not None and cfg.scaling.enabled
     for m in metrics:
-        typer.echo(_summary_line(m))
+        typer.echo(summary_line(m, scaling=scaling))
     typer.echo(f"run directory: {out}")
 
 
