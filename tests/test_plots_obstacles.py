@@ -64,3 +64,37 @@ def test_clearance_figure_draws_d_prime_as_the_beta_term_uses_it(scaling_run, sp
     (line,) = [ln for ln in ax.lines if ln.get_label() == "d′(t)"]
     expected = 0.6 * (traj.spacing[:, 0] if spacing == "current" else np.full(len(traj.t), 2 * np.sin(np.pi / 12) * 5.0))
     np.testing.assert_allclose(line.get_ydata(), expected)
+
+
+def test_clip_line_to_box_by_hand():
+    from flockform.plots.obstacles import clip_line_to_box
+
+    lo, hi = np.array([-2.0, -1.0]), np.array([4.0, 3.0])
+    # the horizontal line y = 1 crosses the box from x = -2 to x = 4
+    seg = clip_line_to_box(np.array([0.0, 1.0]), np.array([1.0, 0.0]), lo, hi)
+    np.testing.assert_allclose(sorted(seg[:, 0]), [-2.0, 4.0])
+    np.testing.assert_allclose(seg[:, 1], [1.0, 1.0])
+    # the diagonal x = y through the origin enters at (-1, -1) and leaves at (3, 3)
+    seg = clip_line_to_box(np.zeros(2), np.array([1.0, 1.0]), lo, hi)
+    np.testing.assert_allclose(seg, [[-1.0, -1.0], [3.0, 3.0]])
+    assert clip_line_to_box(np.array([0.0, 5.0]), np.array([1.0, 0.0]), lo, hi) is None  # above the box
+    assert clip_line_to_box(np.array([9.0, 0.0]), np.array([1.0, 1.0]), lo, hi) is None  # passes beside it
+
+
+def test_walls_stay_within_the_data_limits_of_every_figure(tmp_path):
+    """The corridor's walls are drawn clipped: the axes span the run, not the ±1000 of an unclipped line."""
+    from flockform.plots.obstacles import scene_box
+
+    res = run_scenario("obstacles-corridor", seeds=[0], overrides={"simulation.t_final": 30.0})
+    scene = Scene(res.trajectory, res.config)
+    lo, hi = scene_box(scene)
+    for name in ("trajectories", "final_formation"):
+        fig, ax = new_figure(FIGURES[name].size)
+        FIGURES[name].draw(ax, scene)
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        span = max(hi - lo)
+        assert x0 >= lo[0] - span and x1 <= hi[0] + span and y0 >= lo[1] - span and y1 <= hi[1] + span, (name, ax.get_xlim(), ax.get_ylim())
+        walls = [ln for ln in ax.get_lines() if ln.get_linewidth() == 3]
+        assert len(walls) == 2 and sorted(round(float(ln.get_ydata()[0]), 6) for ln in walls) == [-9.0, 9.0]
+    paths = write_figures(tmp_path, res.trajectory, res.config, [0], formats=("png",))
+    assert {"trajectories.png", "obstacle_clearance.png"} <= {p.name for p in paths}

@@ -73,14 +73,31 @@ class SimulationConfig(BaseModel):
 
 
 class AgentsConfig(BaseModel):
-    """Number of agents and their initial positions (velocities start at zero)."""
+    """Number of agents and their initial positions (velocities start at zero; kinds in :mod:`flockform.starts`)."""
 
     model_config = _STRICT
 
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
-    init: Literal["normal"] = "normal"
+    init: Literal["normal", "box", "annulus", "lattice"] = "normal"
     init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
+    init_center: list[float] | None = Field(None, min_length=2, max_length=3, description="centre of the start (agents.dim entries; default the origin)")
+    init_half_width: float = Field(10.0, gt=0, allow_inf_nan=False, description="half width of the box start, > 0")
+    init_radii: tuple[float, float] = Field((5.0, 15.0), description="inner and outer radius of the annulus start, 0 <= inner < outer")
+    init_spacing: float = Field(3.0, gt=0, allow_inf_nan=False, description="pitch of the lattice start, > 0")
+    init_jitter: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of the per-seed jitter of the lattice start, >= 0")
+
+    @model_validator(mode="after")
+    def _start_ranges(self) -> "AgentsConfig":
+        inner, outer = self.init_radii
+        if not (math.isfinite(outer) and 0 <= inner < outer):
+            raise ValueError(f"agents.init_radii must satisfy 0 <= inner < outer < inf; got {list(self.init_radii)}")
+        if self.init_center is not None:
+            if len(self.init_center) != self.dim:
+                raise ValueError(f"agents.init_center must have agents.dim={self.dim} entries; got {len(self.init_center)}")
+            if not all(math.isfinite(v) for v in self.init_center):
+                raise ValueError(f"agents.init_center must hold finite numbers; got {self.init_center}")
+        return self
 
 
 class LeaderConfig(BaseModel):

@@ -16,6 +16,7 @@ from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
 from .metrics import formed_mask, summarize
 from .params import BatchParams
 from .scenarios import resolve_config
+from .starts import draw_start
 from .state import State
 from .trajectory import Trajectory
 
@@ -41,7 +42,7 @@ def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.ran
 
 
 def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
-    """Initial positions ~ N(0, init_std²) per coordinate, zero velocities; shape (len(seeds), N, D).
+    """Initial positions drawn by ``agents.init`` (:mod:`flockform.starts`), zero velocities; shape (len(seeds), N, D).
 
     Each seed gets its own ``SeedSequence(seed)``, split into an initial-state
     and a failure stream; so a scenario's seed maps to a start differently
@@ -49,7 +50,7 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
     batch member from a single seed).
     """
     rngs = _member_rngs(seeds)
-    q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
+    q = np.stack([draw_start(cfg.agents, r_init) for r_init, _ in rngs])
     return State.at_rest(q)
 
 

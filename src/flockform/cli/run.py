@@ -128,6 +128,7 @@ def run(
     no_figures: bool = typer.Option(False, "--no-figures", help="Do not draw the figures."),
     animate: bool = typer.Option(False, "--animate", help="Also write the animation (see --format)."),
     formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
+    report: bool = typer.Option(False, "--report", help="Also write report.html (as `flockform report`) into the run directory."),
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
     from ..plots import write_figures
@@ -147,7 +148,12 @@ def run(
         files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
     if anim_formats:
         files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
-    complete_run(out, meta, files)
+    meta = complete_run(out, meta, files)
+    if report:
+        from ..report.run_report import write_run_report
+
+        written = write_run_report([out], out / "report.html", command=" ".join(argv))
+        record_files(out, meta, [written.out])
     scaling = cfg.scaling is not None and cfg.scaling.enabled
     for m in metrics:
         typer.echo(summary_line(m, scaling=scaling))

@@ -94,17 +94,18 @@ def _utc_now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
-def _drop_none(value: Any) -> Any:
+def drop_none(value: Any) -> Any:
+    """``value`` with every ``None`` left out of its dicts (recursively): TOML has no null."""
     if isinstance(value, dict):
-        return {k: _drop_none(v) for k, v in value.items() if v is not None}
+        return {k: drop_none(v) for k, v in value.items() if v is not None}
     if isinstance(value, (list, tuple)):
-        return [_drop_none(v) for v in value]
+        return [drop_none(v) for v in value]
     return value
 
 
 def config_to_toml(cfg: ScenarioConfig) -> str:
     """The configuration as TOML text (``None`` values, which TOML lacks, are left out)."""
-    return tomli_w.dumps(_drop_none(cfg.model_dump(mode="json")))
+    return tomli_w.dumps(drop_none(cfg.model_dump(mode="json")))
 
 
 def git_provenance() -> dict[str, Any] | None:

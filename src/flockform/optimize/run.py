@@ -39,6 +39,7 @@ import tomli_w
 from .. import __version__
 from ..config import parse_config
 from ..io.atomic import atomic_write_bytes
+from ..io.rundir import drop_none
 from ..scenarios import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
@@ -279,4 +280,4 @@ def best_scenario_toml(spec: RunSpec, best, fitness: float) -> str:
     data["gains"] = best.gains.model_dump()
     data["shape"] = best.shape.model_dump()
     header = "# Written by `flockform optimize`; run it with `flockform run <this file>`.\n"
-    return header + tomli_w.dumps(data)
+    return header + tomli_w.dumps(drop_none(data))

@@ -27,9 +27,9 @@ from . import register_figure
 from .base import DESIRED_STYLE
 from .scene import Layer, Scene, register_layer
 
-__all__ = ["draw_obstacles", "plot_clearance", "plot_radius_events", "plot_layout", "OBSTACLE_SCENARIOS"]
+__all__ = ["draw_obstacles", "plot_clearance", "plot_radius_events", "plot_layout", "clip_line_to_box", "scene_box", "OBSTACLE_SCENARIOS"]
 
-OBSTACLE_SCENARIOS: tuple[str, ...] = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-scaling")
+OBSTACLE_SCENARIOS: tuple[str, ...] = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-scaling", "obstacles-corridor")
 _OBSTACLE_STYLE = {"color": "0.45", "alpha": 0.85, "zorder": 1}
 _EVENT_COLOURS = {"expand": "tab:green", "shrink": "tab:red", "restore": "0.4"}
 
@@ -38,24 +38,96 @@ def _has_obstacles(cfg: ScenarioConfig | None) -> bool:
     return cfg is not None and cfg.obstacles is not None
 
 
-def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None = None) -> None:
-    """Obstacles at time t; with ``d_prime`` also their β range as dotted circles."""
+def clip_line_to_box(point: np.ndarray, direction: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """The segment of the line ``point + s · direction`` inside the box ``[lo, hi]`` (Liang–Barsky).
+
+    Parameters
+    ----------
+    point, direction : ndarray, shape (2,)
+    lo, hi : ndarray, shape (2,)
+        Corners of the box, ``lo < hi``.
+
+    Returns
+    -------
+    ndarray, shape (2, 2), or None
+        The two end points (rows), or ``None`` when the line misses the box.
+    """
+    s_lo, s_hi = -np.inf, np.inf
+    for axis in range(2):
+        if abs(direction[axis]) < 1e-15:
+            if not lo[axis] <= point[axis] <= hi[axis]:
+                return None
+            continue
+        a = (lo[axis] - point[axis]) / direction[axis]
+        b = (hi[axis] - point[axis]) / direction[axis]
+        s_lo, s_hi = max(s_lo, min(a, b)), min(s_hi, max(a, b))
+    if s_lo > s_hi:
+        return None
+    return np.array([point + s_lo * direction, point + s_hi * direction])
+
+
+def scene_box(scene: Scene, pad: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """The x–y box of everything a plan view of ``scene`` shows: agents (all frames), leader, circles, nearby walls.
+
+    Padded by ``pad`` of its span (at least 1 length unit). A wall whose trace passes
+    within one span of the box centre grows the box to its foot point (the point of the
+    wall nearest the centre), so that it shows; walls are then clipped to the box and
+    never stretch the axes.
+    """
+    traj, cfg = scene.traj, scene.config
+    pts = [traj.q[:, 0, :, :2].reshape(-1, 2), traj.leader_q[:, :2]]
+    lo, hi = np.min([p.min(axis=0) for p in pts], axis=0), np.max([p.max(axis=0) for p in pts], axis=0)
+    if _has_obstacles(cfg) and cfg.obstacles.circles:
+        field = ObstacleField.from_config(cfg.obstacles)
+        for t in (float(traj.t[0]), float(traj.t[-1])):
+            c = field.centers(t)[:, :2]
+            lo = np.minimum(lo, (c - field.radii[:, None]).min(axis=0))
+            hi = np.maximum(hi, (c + field.radii[:, None]).max(axis=0))
+    if _has_obstacles(cfg):
+        centre, span = (lo + hi) / 2, float(np.max(hi - lo))
+        for w in cfg.obstacles.walls:
+            n = w.unit_normal[:2]
+            if np.hypot(*n) < 1e-9:
+                continue
+            n = n / np.hypot(*n)
+            for t in (float(traj.t[0]), float(traj.t[-1])):
+                y = w.reference().position(t)[:2]
+                offset = float(np.dot(centre - y, n))
+                if abs(offset) <= span:
+                    foot = centre - offset * n
+                    lo, hi = np.minimum(lo, foot), np.maximum(hi, foot)
+    margin = np.maximum(pad * (hi - lo), 1.0)
+    return lo - margin, hi + margin
+
+
+def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None = None, box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """Obstacles at time t; with ``d_prime`` also their β range as dotted circles.
+
+    Walls are drawn as the segment of their x–y trace inside ``box`` (see :func:`scene_box`);
+    without a box, inside the current axes limits.
+    """
     field = ObstacleField.from_config(cfg.obstacles)
     for k, (c, r) in enumerate(zip(field.centers(t), field.radii)):
         ax.add_patch(Circle(tuple(c[:2]), float(r), label="obstacles" if k == 0 else None, **_OBSTACLE_STYLE))
         if d_prime is not None:
             ax.add_patch(Circle(tuple(c[:2]), float(r + d_prime), fill=False, linestyle=":", color="0.35", label="β range d′" if k == 0 else None))
-    for w in cfg.obstacles.walls:
-        y = w.reference().position(t)[:2]
+    if box is None:
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        box = (np.array([x0, y0]), np.array([x1, y1]))
+    for j, w in enumerate(cfg.obstacles.walls):
         n = w.unit_normal[:2]
-        tangent = np.array([-n[1], n[0]]) * 1e3
-        ax.axline(tuple(y), tuple(y + tangent), color="0.35", linewidth=3, zorder=1)
+        if np.hypot(*n) < 1e-9:  # a floor or ceiling (normal along z) has no trace in the x–y plane
+            continue
+        y = w.reference().position(t)[:2]
+        seg = clip_line_to_box(y, np.array([-n[1], n[0]]), *box)
+        if seg is not None:
+            ax.plot(seg[:, 0], seg[:, 1], color="0.35", linewidth=3, zorder=1, solid_capstyle="butt", label="walls" if j == 0 else None)
 
 
 def draw_obstacles(ax: Axes, scene: Scene, k: int) -> None:
     """Scene layer: the obstacles at frame ``k`` (nothing for runs without obstacles)."""
     if _has_obstacles(scene.config):
-        _draw_field(ax, scene.config, float(scene.traj.t[k]))
+        _draw_field(ax, scene.config, float(scene.traj.t[k]), box=scene_box(scene))
 
 
 def plot_clearance(ax: Axes, scene: Scene) -> None:
@@ -99,10 +171,16 @@ def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
     from ..runner import build_leader
 
     d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
-    _draw_field(ax, cfg, 0.0, d_prime)
     leader = build_leader(cfg.leader)
     times = np.linspace(0.0, cfg.simulation.t_final, 200)
     path = np.array([leader.position(t) for t in times])
+    reach = 2 * cfg.agents.init_std + cfg.shape.d_L
+    lo = np.minimum(path[:, :2].min(axis=0) - cfg.shape.d_L, -reach)
+    hi = np.maximum(path[:, :2].max(axis=0) + cfg.shape.d_L, reach)
+    for c in cfg.obstacles.circles:
+        if c.center is not None:
+            lo, hi = np.minimum(lo, np.array(c.center[:2]) - c.radius), np.maximum(hi, np.array(c.center[:2]) + c.radius)
+    _draw_field(ax, cfg, 0.0, d_prime, box=(lo - 1.0, hi + 1.0))
     ax.plot(path[:, 0], path[:, 1], label="leader path", **DESIRED_STYLE | {"color": "0.2", "linestyle": "-."})
     ax.add_patch(Circle((0.0, 0.0), 2 * cfg.agents.init_std, fill=False, color="tab:blue", linestyle="--", label="start, 2σ"))
     for j, t in enumerate(np.linspace(0.0, cfg.simulation.t_final, rings)):

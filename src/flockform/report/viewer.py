@@ -39,6 +39,7 @@ def viewer_payload(
     obstacles: Sequence[dict[str, float]] = (),
     decimals: int = 2,
     follow: bool = False,
+    normal: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """The JSON object one player draws: batch member ``b`` of ``traj``.
 
@@ -53,34 +54,39 @@ def viewer_payload(
         Fixed desired radii around the leader (multi-circle rings). By default
         the player draws the single circle of radius d_L(t).
     obstacles : sequence of dict
-        Static circular obstacles ``{"x", "y", "R", "range"}``, where ``range`` is
-        the radius within which agents interact with the obstacle.
+        Static circular (spherical) obstacles ``{"x", "y", "R", "range"}`` (and ``"z"`` in
+        3-D), where ``range`` is the radius within which agents interact with the obstacle.
     decimals : int
         Rounding of coordinates.
     follow : bool
         Start with the view following the leader (for runs whose start is spread far
         beyond the formation).
+    normal : sequence of float, optional
+        Normal of the formation plane (3-D runs); the player draws the desired circles
+        in that plane. Default ``[0, 0, 1]``.
 
     Returns
     -------
     dict
-        Keys ``t`` (F,), ``n``, ``q`` (F lists of 2N numbers x0, y0, x1, …),
-        ``alive`` (F strings of N "0"/"1"), ``leader`` (F × 2), ``dL``, ``d``,
-        ``r`` (interaction range κ d(t)), ``events`` (``t``, ``kind``, ``label``),
-        ``follow``, and optionally ``circles`` and ``obstacles``.
+        Keys ``dim`` (D, 2 or 3), ``t`` (F,), ``n``, ``q`` (F lists of D·N numbers
+        x0, y0[, z0], x1, …), ``alive`` (F strings of N "0"/"1"), ``leader`` (F × D),
+        ``dL``, ``d``, ``r`` (interaction range κ d(t)), ``events`` (``t``, ``kind``,
+        ``label``), ``follow``, and optionally ``circles``, ``obstacles`` and ``normal``.
     """
     m = traj.member(b)
     idx = frame_indices(len(m.t), max_frames)
-    q = m.q[idx, 0, :, :2]
+    D = int(m.q.shape[-1])
+    q = m.q[idx, 0]
     n = int(q.shape[1])
     alive = m.alive[idx, 0]
     r = interaction_range(m.spacing[idx, 0], m.params.kappa[0])
     payload: dict[str, Any] = {
+        "dim": D,
         "t": _round(m.t[idx], 3),
         "n": n,
-        "q": _round(q.reshape(len(idx), 2 * n), decimals),
+        "q": _round(q.reshape(len(idx), D * n), decimals),
         "alive": ["".join("1" if a else "0" for a in row) for row in alive],
-        "leader": _round(m.leader_q[idx, :2], decimals),
+        "leader": _round(m.leader_q[idx], decimals),
         "dL": _round(m.d_L[idx, 0], 4),
         "d": _round(m.spacing[idx, 0], 4),
         "r": _round(r, 4),
@@ -90,7 +96,10 @@ def viewer_payload(
     if circles is not None:
         payload["circles"] = [float(c) for c in circles]
     if obstacles:
-        payload["obstacles"] = [{k: float(o[k]) for k in ("x", "y", "R", "range")} for o in obstacles]
+        payload["obstacles"] = [{k: float(o[k]) for k in ("x", "y", "z", "R", "range") if k in o} for o in obstacles]
+    if normal is not None:
+        v = np.asarray(normal, dtype=float)
+        payload["normal"] = (v / np.linalg.norm(v)).tolist()
     return payload
 
 
