@@ -20,7 +20,7 @@ import argparse
 import time
 
 from flockform import __version__, run_scenario
-from flockform.scenarios import get_config
+from flockform.scenario.builtin import get_config
 
 SCENARIOS = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
 

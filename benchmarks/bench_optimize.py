@@ -32,7 +32,7 @@ import numpy as np
 from flockform import __version__
 from flockform.optimize.problem import FormationProblem
 from flockform.optimize.run import make_spec, run_optimization
-from flockform.scenarios import get_config
+from flockform.scenario.builtin import get_config
 
 FULL_ITERATIONS = 500
 

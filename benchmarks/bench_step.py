@@ -24,13 +24,14 @@ sys.path.insert(0, os.path.dirname(__file__))
 import loop_baseline  # noqa: E402
 
 from flockform import __version__  # noqa: E402
-from flockform.control import StepContext  # noqa: E402
-from flockform.engine import default_terms, simulate  # noqa: E402
-from flockform.fast import simulate_fused  # noqa: E402
+from flockform.terms.control import StepContext  # noqa: E402
+from flockform.engine.reference import simulate  # noqa: E402
+from flockform.terms.backends import default_terms  # noqa: E402
+from flockform.engine.fused import simulate_fused  # noqa: E402
 from flockform.formation import Formation  # noqa: E402
 from flockform.leader import Stationary  # noqa: E402
 from flockform.params import BatchParams, ControllerParams  # noqa: E402
-from flockform.runner import run_scenario  # noqa: E402
+from flockform.scenario.runner import run_scenario  # noqa: E402
 from flockform.state import State  # noqa: E402
 
 DT = 0.1

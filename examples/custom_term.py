@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import flockform as ff
-from flockform import metrics
+from flockform.metrics import formation as metrics
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from flockform.plots import new_figure, save_figure, write_figures
 from flockform.plots.obstacles import OBSTACLE_SCENARIOS, plot_layout
-from flockform.runner import run_scenario
-from flockform.scenarios import get_config
+from flockform.scenario.runner import run_scenario
+from flockform.scenario.builtin import get_config
 
 
 def main() -> int:

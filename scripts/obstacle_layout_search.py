@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from flockform.runner import run_scenario
+from flockform.scenario.runner import run_scenario
 
 LEADER = np.array([40.0, 0.0])
 

@@ -9,7 +9,7 @@ obstacle where it occurred, min inter-agent distance, and the scaling events.
 import json
 import sys
 
-from flockform.runner import run_scenario
+from flockform.scenario.runner import run_scenario
 
 
 def main() -> None:

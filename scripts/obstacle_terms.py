@@ -11,11 +11,11 @@ import sys
 
 import numpy as np
 
-from flockform.beta import BetaSettings, BetaTerm
-from flockform.control import AlphaTerm, GammaTerm, StepContext
+from flockform.terms.beta import BetaSettings, BetaTerm
+from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
 from flockform.formation import Formation
 from flockform.obstacles import ObstacleField
-from flockform.runner import run_scenario
+from flockform.scenario.runner import run_scenario
 
 
 def main() -> None:

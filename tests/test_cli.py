@@ -12,7 +12,7 @@ from flockform import load_run
 from flockform.cli import app, main
 from flockform.cli.run import parse_seeds, parse_set
 from flockform.cli.app import BadInput
-from flockform.scenarios import get_config, scenario_names
+from flockform.scenario.builtin import get_config, scenario_names
 
 FAST = ["--set", "simulation.t_final=1.5"]
 METRIC_KEYS = {

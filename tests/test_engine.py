@@ -5,7 +5,7 @@ import pytest
 
 import flockform as ff
 from flockform import potentials as P
-from flockform.control import AlphaTerm, GammaTerm, StepContext
+from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
 from flockform.pairs import DensePairs, KDTreePairs, make_backend
 
 

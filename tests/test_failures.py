@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flockform as ff
-from flockform.failures import random_failure_times
+from flockform.supervisors.failures import random_failure_times
 
 
 @settings(max_examples=60)

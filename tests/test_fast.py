@@ -7,18 +7,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flockform.control import AlphaTerm, StepContext
-from flockform.engine import default_terms, simulate
-from flockform.failures import FailureSchedule
-from flockform.fast import NumbaAlphaTerm, simulate_fused
-from flockform.fast.fused import record_slots
+from flockform.terms.control import AlphaTerm, StepContext
+from flockform.engine.reference import simulate
+from flockform.terms.backends import default_terms
+from flockform.supervisors.failures import FailureSchedule
+from flockform.engine.fused import simulate_fused
+from flockform.terms.alpha_numba import NumbaAlphaTerm
+from flockform.engine.fused import record_slots
 from flockform.formation import Formation
 from flockform.geometry import interaction_range
 from flockform.leader import Stationary, StationaryThenConstant, Waypoints
 from flockform.pairs import DensePairs, KDTreePairs
 from flockform.params import BatchParams, ControllerParams
 from flockform.potentials import sigma_norm_scalar
-from flockform.runner import run_scenario
+from flockform.scenario.runner import run_scenario
 from flockform.state import State
 
 TOL = 1e-10

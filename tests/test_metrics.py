@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import flockform as ff
-from flockform import metrics as M
+from flockform.metrics import formation as M
 from flockform.trajectory import Trajectory
 
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from flockform.multicircle import (
+from flockform.terms.rings import (
     PiecewiseAction,
     SwitchingAction,
     active_ring_count,

@@ -7,15 +7,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flockform.beta import BetaSettings, BetaTerm
-from flockform.config import ConfigError, parse_config
-from flockform.control import StepContext
+from flockform.terms.beta import BetaSettings, BetaTerm
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.terms.control import StepContext
 from flockform.formation import Formation
 from flockform.leader import Stationary, Waypoints
 from flockform.obstacles import ObstacleField, ObstaclesConfig, project_circles, project_walls
 from flockform.params import BatchParams, ControllerParams
-from flockform.runner import run_scenario
-from flockform.scenarios import scenario_data
+from flockform.scenario.runner import run_scenario
+from flockform.scenario.builtin import scenario_data
 
 coords = st.floats(-20, 20, allow_nan=False)
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flockform.config import ConfigError, parse_config
-from flockform.metrics import fitness_eq15
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.metrics.formation import fitness_eq15
 from flockform.optimize.problem import FormationProblem, decode
 from flockform.params import ControllerParams
-from flockform.runner import run_scenario
-from flockform.scenarios import get_config, scenario_data
+from flockform.scenario.runner import run_scenario
+from flockform.scenario.builtin import get_config, scenario_data
 
 GAINS = ["c1_alpha", "c2_alpha", "c1_gamma", "c2_gamma"]
 SMALL = {"agents.n": 6, "simulation.t_final": 8.0, "optimize.heldout": 4}

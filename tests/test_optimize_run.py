@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from flockform.cli import main
-from flockform.config import load_config
-from flockform.metrics import fitness_eq15
+from flockform.scenario.config import load_config
+from flockform.metrics.formation import fitness_eq15
 from flockform.optimize.run import load_checkpoint, make_spec, run_optimization
-from flockform.runner import run_scenario
+from flockform.scenario.runner import run_scenario
 
 TINY = {"agents.n": 6, "simulation.t_final": 6.0, "optimize.heldout": 3}
 

@@ -9,8 +9,8 @@ from matplotlib.patches import Circle
 from flockform.plots import FIGURES, Scene, new_figure, write_figures
 from flockform.plots.obstacles import plot_layout
 from flockform.plots.scene import SCENE_LAYERS, draw_scene
-from flockform.runner import run_scenario
-from flockform.scenarios import get_config
+from flockform.scenario.runner import run_scenario
+from flockform.scenario.builtin import get_config
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

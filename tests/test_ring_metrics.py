@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flockform.params import BatchParams, ControllerParams
-from flockform.ring_metrics import assign_rings, ring_adjacent_distances, ring_metrics
+from flockform.metrics.rings import assign_rings, ring_adjacent_distances, ring_metrics
 from flockform.rings import plan_rings
 from flockform.trajectory import Trajectory
 

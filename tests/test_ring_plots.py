@@ -8,13 +8,13 @@ from flockform import run_scenario
 from flockform.cli import main
 from flockform.plots import FIGURES, Scene, write_figures
 from flockform.plots.scene import SCENE_LAYERS
-from flockform.ring_plots import (
+from flockform.plots.rings_axes import (
     plot_action_functions,
     plot_ring_adjacent_distances,
     plot_ring_formation,
     plot_ring_leader_distances,
 )
-from flockform.scenarios import get_config
+from flockform.scenario.builtin import get_config
 
 
 @pytest.fixture(scope="module")

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from flockform import run_scenario
-from flockform.config import ConfigError
-from flockform.control import GammaTerm
-from flockform.multicircle import SwitchingAction
-from flockform.ring_scenario import ring_basins, ring_plan
-from flockform.scenarios import get_config, scenario_names
+from flockform.scenario.config import ConfigError
+from flockform.terms.control import GammaTerm
+from flockform.terms.rings import SwitchingAction
+from flockform.scenario.features.rings import ring_basins, ring_plan
+from flockform.scenario.builtin import get_config, scenario_names
 
 SCENARIOS = ["multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon"]
 # Seeds documented in docs/multicircle.md for which the full 200 s run ends
@@ -70,9 +70,10 @@ def test_short_run_installs_the_switching_action_and_records_switches():
 
 def test_extension_replaces_the_gamma_term():
     from flockform.formation import Formation
-    from flockform.ring_scenario import RingsExtension
-    from flockform.runner import SimulationParts, initial_state
-    from flockform.engine import default_terms
+    from flockform.scenario.features.rings import RingsExtension
+    from flockform.scenario.extension import SimulationParts
+    from flockform.scenario.runner import initial_state
+    from flockform.terms.backends import default_terms
 
     cfg = get_config("multi-circle-pentagon")
     parts = SimulationParts(terms=list(default_terms()), supervisors=[], formation=Formation.uniform(1, 5.0, 72))

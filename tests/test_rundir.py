@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from flockform import load_run, run_scenario
-from flockform.config import load_config
+from flockform.scenario.config import load_config
 from flockform.io import atomic_path, atomic_write_text, begin_run, load_trajectory, metrics_document, save_trajectory, write_run
 from flockform.io.atomic import TMP_MARKER
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flockform.beta import BetaSettings
+from flockform.terms.beta import BetaSettings
 from flockform.formation import Formation
 from flockform.leader import Stationary
 from flockform.obstacles import ObstacleField
 from flockform.params import BatchParams, ControllerParams
-from flockform.runner import run_scenario
-from flockform.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice, single_obstacle
+from flockform.scenario.runner import run_scenario
+from flockform.supervisors.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice, single_obstacle
 from flockform.state import State
 
 N = 12

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import flockform as ff
-import flockform.config
-from flockform import metrics as M
-from flockform.scenarios import get_config, scenario_names
+from flockform.errors import ConfigError
+from flockform.metrics import formation as M
+from flockform.scenario.builtin import get_config, scenario_names
 
 DOCUMENTED_SEED = 1  # docs/model.md: a seed for which every phase re-forms
 
@@ -67,28 +67,28 @@ def test_every_builtin_scenario_config_loads():
 
 
 def test_bad_overrides_are_rejected_with_field_names():
-    with pytest.raises(ff.config.ConfigError, match=r"shape\.eps.*less than 1"):
+    with pytest.raises(ConfigError, match=r"shape\.eps.*less than 1"):
         get_config("polygon-failures", {"shape.eps": 1.0})
-    with pytest.raises(ff.config.ConfigError, match=r"agents\.n.*greater than or equal to 3"):
+    with pytest.raises(ConfigError, match=r"agents\.n.*greater than or equal to 3"):
         get_config("polygon-failures", {"agents.n": 2})
-    with pytest.raises(ff.config.ConfigError, match=r"simulation\.dt.*greater than 0"):
+    with pytest.raises(ConfigError, match=r"simulation\.dt.*greater than 0"):
         get_config("polygon-failures", {"simulation.dt": -0.1})
-    with pytest.raises(ff.config.ConfigError, match=r"gains\.c9.*unknown key"):
+    with pytest.raises(ConfigError, match=r"gains\.c9.*unknown key"):
         get_config("polygon-failures", {"gains.c9": 1.0})
-    with pytest.raises(ff.config.ConfigError, match="a <= b"):
+    with pytest.raises(ConfigError, match="a <= b"):
         get_config("polygon-failures", {"shape.a": 6.0})
-    with pytest.raises(ff.config.ConfigError, match="failures.count"):
+    with pytest.raises(ConfigError, match="failures.count"):
         get_config("polygon-failures", {"failures.count": 6})
-    with pytest.raises(ff.config.ConfigError, match="unknown scenario"):
+    with pytest.raises(ConfigError, match="unknown scenario"):
         get_config("no-such-scenario")
 
 
 def test_rings_with_obstacles_is_rejected():
-    with pytest.raises(ff.config.ConfigError, match="rings cannot be combined with obstacles"):
+    with pytest.raises(ConfigError, match="rings cannot be combined with obstacles"):
         get_config("multi-circle-triangle", {"obstacles.circles": [{"center": [50.0, 0.0], "radius": 2.0}]})
 
 
 @pytest.mark.parametrize("key,value", [("leader.velocity", [float("nan"), 0.0]), ("leader.origin", [float("inf"), 0.0])])
 def test_non_finite_leader_vectors_are_rejected(key, value):
-    with pytest.raises(ff.config.ConfigError, match=f"{key} must hold finite numbers"):
+    with pytest.raises(ConfigError, match=f"{key} must hold finite numbers"):
         get_config("polygon-failures", {key: value})

@@ -5,20 +5,15 @@ multi-agent systems with obstacle avoidance and size scaling: a flocking
 approach", on top of Olfati-Saber's flocking algorithms (IEEE TAC 2006).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("flockform")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
-
-from .control import AlphaTerm, GammaTerm, SingleCircleAction, StepContext
-from .engine import default_terms, simulate
-from .failures import FailureSchedule
+from .version import __version__
+from .terms.control import AlphaTerm, GammaTerm, SingleCircleAction, StepContext
+from .terms.backends import default_terms
+from .engine.reference import simulate
+from .supervisors.failures import FailureSchedule
 from .formation import Formation
 from .geometry import interaction_range, polygon_spacing
 from .leader import Stationary, StationaryThenConstant, Waypoints
-from .runner import ScenarioResult, reformation_report, run_scenario
+from .scenario.runner import ScenarioResult, reformation_report, run_scenario
 from .io import Run, load_run
 from .params import BatchParams, ControllerParams, Gains, ShapeParams
 from .state import State

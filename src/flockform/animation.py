@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from .config import ScenarioConfig
+from .scenario.config import ScenarioConfig
 from .io.atomic import atomic_path
 from .plots.scene import Scene, draw_scene, view_limits
 from .trajectory import Trajectory

@@ -11,10 +11,10 @@ from typing import Any, Optional
 
 import typer
 
-from ..config import ScenarioConfig
+from ..scenario.config import ScenarioConfig
 from ..io.atomic import ensure_dir
 from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
-from ..scenarios import resolve_config, scenario_data, scenario_names
+from ..scenario.builtin import resolve_config, scenario_data, scenario_names
 from ..trajectory import Trajectory
 from .app import BadInput, app
 from .progress import DelayedProgress
@@ -139,7 +139,7 @@ def run(
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
     from ..plots import write_figures
-    from ..runner import reformation_report, run_scenario
+    from ..scenario.runner import reformation_report, run_scenario
 
     cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
     anim_formats = _check_formats(formats) if animate or formats else []

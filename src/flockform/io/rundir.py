@@ -30,8 +30,9 @@ from typing import Any, Sequence
 
 import tomli_w
 
-from ..config import ScenarioConfig, load_config
+from ..scenario.config import ScenarioConfig, load_config
 from ..trajectory import Trajectory
+from ..version import __version__
 from .atomic import atomic_write_text, ensure_dir
 from .netcdf import load_trajectory, save_trajectory
 
@@ -134,8 +135,6 @@ def run_metadata(seeds: Sequence[int], argv: Sequence[str] | None = None, start:
     """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit."""
     import numpy as np
 
-    from .. import __version__
-
     git = git_provenance()
     return {
         "flockform_version": __version__,
@@ -207,8 +206,6 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
 
 def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict]) -> None:
     """Write ``trajectory.nc`` and ``metrics.json`` into ``out``."""
-    from .. import __version__
-
     out = Path(out)
     attrs = {"flockform_version": __version__, "scenario": cfg.name, "config_toml": config_to_toml(cfg)}
     save_trajectory(out / RUN_FILES["trajectory"], traj, seeds, attrs)

@@ -12,6 +12,6 @@ Submodules, one concept each:
 * :mod:`~flockform.optimize.table1` — the twelve runs of Table 1 as tasks
   (in-process, joblib or Dask).
 
-This package file imports nothing heavy, so that :mod:`flockform.config` can
+This package file imports nothing heavy, so that :mod:`flockform.scenario.config` can
 import the settings model without an import cycle.
 """

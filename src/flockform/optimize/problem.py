@@ -2,7 +2,7 @@
 
 One call of :meth:`FormationProblem.fitness` simulates the whole population —
 ``P`` candidates times ``K`` starts — as one batch of ``B = P·K`` members and
-scores every member with eq. 15 (:func:`flockform.metrics.fitness_eq15`).
+scores every member with eq. 15 (:func:`flockform.metrics.formation.fitness_eq15`).
 """
 
 from __future__ import annotations
@@ -12,12 +12,13 @@ from typing import Literal
 import numpy as np
 from pymoo.core.problem import Problem
 
-from ..config import ScenarioConfig
-from ..engine import default_terms, simulate
-from ..metrics import fitness_eq15, formed_mask
+from ..scenario.config import ScenarioConfig
+from ..engine.reference import simulate
+from ..metrics.formation import fitness_eq15, formed_mask
 from ..params import BatchParams, ControllerParams
-from ..runner import build_leader, initial_state
+from ..scenario.runner import build_leader, initial_state
 from ..state import State
+from ..terms.backends import default_terms
 from ..trajectory import Trajectory
 from .settings import OptimizeConfig
 
@@ -34,7 +35,7 @@ def resolve_kernel(kernel: str) -> str:
     if kernel != "auto":
         return kernel
     try:
-        from ..fast import simulate_fused  # noqa: F401
+        from ..engine.fused import simulate_fused  # noqa: F401
     except ImportError:
         return "numpy"
     return "fused"
@@ -78,7 +79,7 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
     leader = build_leader(cfg.leader)
     with np.errstate(all="ignore"):  # diverging candidates are penalised, not reported
         if resolve_kernel(kernel) == "fused":
-            from ..fast import simulate_fused
+            from ..engine.fused import simulate_fused
 
             return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
         return simulate(
@@ -100,7 +101,7 @@ class FormationProblem(Problem):
     Notes
     -----
     The tuning starts are the scenario's initial states for seeds
-    ``cfg.seed + k``, ``k < starts`` (:func:`flockform.runner.initial_state`),
+    ``cfg.seed + k``, ``k < starts`` (:func:`flockform.scenario.runner.initial_state`),
     so ``flockform run`` of the written snippet with seed ``cfg.seed``
     reproduces the reported fitness (single-start mode).
     """
@@ -160,7 +161,7 @@ class FormationProblem(Problem):
         """Success rate of one candidate (shape (n_var,)) on the held-out starts.
 
         Success means the polygon is formed at the final time
-        (:func:`flockform.metrics.formed_mask`: every radius within 2 % of d_L,
+        (:func:`flockform.metrics.formation.formed_mask`: every radius within 2 % of d_L,
         every angular gap within 5 % of d).
 
         Returns

@@ -36,10 +36,10 @@ from typing import Any, Callable
 import numpy as np
 import tomli_w
 
-from .. import __version__
-from ..config import parse_config
+from ..version import __version__
+from ..scenario.config import parse_config
 from ..io.atomic import atomic_write_bytes
-from ..scenarios import resolve_config
+from ..scenario.builtin import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
 
@@ -88,7 +88,7 @@ class RunSpec:
 
     @property
     def scenario(self):
-        """The validated :class:`~flockform.config.ScenarioConfig`."""
+        """The validated :class:`~flockform.scenario.config.ScenarioConfig`."""
         return parse_config(self.config)
 
 

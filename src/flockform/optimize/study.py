@@ -7,7 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 from .table1 import plot_convergence
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .. import __version__
+from ..version import __version__
 from ..io.atomic import atomic_path
 from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 

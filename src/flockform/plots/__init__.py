@@ -7,24 +7,26 @@ seed and saves PNG and PDF atomically. A feature adds a figure with
 :func:`register_figure` and adds things to every plan view (trajectories,
 final formation, animation frames) with :func:`flockform.plots.scene.register_layer`.
 
-Register from a feature's own plotting module and import it at the end of
-this file, so that matplotlib is imported only when plotting.
+The registry lives in :mod:`flockform.plots.registry`; a feature registers
+from its own plotting module, imported at the top of this file (after the
+built-in figures, which :mod:`~flockform.plots.registry` defines), so that
+matplotlib is imported only when plotting.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
-from matplotlib.axes import Axes
-
-from ..config import ScenarioConfig
+from ..scenario.config import ScenarioConfig
 from ..trajectory import Trajectory
+from . import obstacles as _obstacles  # noqa: F401  (registers the obstacle layer and figures)
+from . import rings as _rings  # noqa: F401  (multi-circle figures and layer)
 from .base import new_figure, save_figure
 from .distances import plot_leader_distances, plot_rmse, plot_spacing
 from .formation import plot_final_formation, plot_trajectories
 from .functions import write_function_figures
+from .registry import FIGURES, FigureSpec, register_figure
 from .scene import SCENE_LAYERS, Layer, Scene, draw_scene, register_layer
 
 __all__ = [
@@ -44,41 +46,6 @@ __all__ = [
     "plot_rmse",
     "write_function_figures",
 ]
-
-
-@dataclass(frozen=True)
-class FigureSpec:
-    """A figure of a run: ``draw(ax, scene)`` on one axes of ``size`` inches.
-
-    ``applies(config)``, when given, says whether a run with that config gets
-    this figure (e.g. only runs with obstacles); by default every run does.
-    """
-
-    draw: Callable[[Axes, Scene], None]
-    size: tuple[float, float] = (6.4, 4.8)
-    applies: Callable[[ScenarioConfig | None], bool] | None = None
-
-
-#: Figures written by :func:`write_figures`, by file stem.
-FIGURES: dict[str, FigureSpec] = {
-    "trajectories": FigureSpec(plot_trajectories, (9.0, 5.0)),
-    "leader_distances": FigureSpec(plot_leader_distances),
-    "spacing": FigureSpec(plot_spacing),
-    "rmse": FigureSpec(plot_rmse),
-    "final_formation": FigureSpec(plot_final_formation, (6.0, 6.0)),
-}
-
-
-def register_figure(
-    name: str,
-    draw: Callable[[Axes, Scene], None],
-    size: tuple[float, float] = (6.4, 4.8),
-    applies: Callable[[ScenarioConfig | None], bool] | None = None,
-) -> None:
-    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`)."""
-    if not name or "/" in name:
-        raise ValueError(f"figure name must be a non-empty file stem; got {name!r}")
-    FIGURES[name] = FigureSpec(draw, size, applies)
 
 
 def write_figures(
@@ -120,5 +87,3 @@ def write_figures(
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
 
-from . import obstacles as _obstacles  # noqa: E402,F401  (registers the obstacle layer and figures)
-from . import rings as _rings  # noqa: E402,F401  (multi-circle figures and layer)

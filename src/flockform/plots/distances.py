@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.axes import Axes
 
-from ..metrics import adjacent_distances, distance_rmse, leader_distances
+from ..metrics.formation import adjacent_distances, distance_rmse, leader_distances
 from .base import DESIRED_STYLE, agent_colors, mark_failures
 from .scene import Scene
 

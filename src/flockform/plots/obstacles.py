@@ -18,13 +18,13 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle
 
-from ..beta import BetaSettings
-from ..config import ScenarioConfig
+from ..terms.beta import BetaSettings
+from ..scenario.config import ScenarioConfig
 from ..geometry import polygon_spacing
-from ..obstacle_extension import SCALING_KINDS, formation_radius, obstacle_clearance
+from ..metrics.obstacles import SCALING_KINDS, formation_radius, obstacle_clearance
 from ..obstacles import ObstacleField
-from . import register_figure
 from .base import DESIRED_STYLE
+from .registry import register_figure
 from .scene import Layer, Scene, register_layer
 
 __all__ = ["draw_obstacles", "plot_clearance", "plot_radius_events", "plot_layout", "OBSTACLE_SCENARIOS"]
@@ -96,7 +96,7 @@ def plot_radius_events(ax: Axes, scene: Scene) -> None:
 
 def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
     """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread."""
-    from ..runner import build_leader
+    from ..scenario.runner import build_leader
 
     d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
     _draw_field(ax, cfg, 0.0, d_prime)

@@ -2,7 +2,7 @@
 
 Runs whose config has a ``[rings]`` table get ``ring_formation``,
 ``ring_leader_distances`` and ``ring_adjacent_distances`` (Fig. 11, drawn by
-:mod:`flockform.ring_plots`) and a plan-view layer with every planned ring.
+:mod:`flockform.plots.rings_axes`) and a plan-view layer with every planned ring.
 The single-circle ``leader_distances``, ``spacing`` and ``rmse`` figures
 compare every agent with one circle; they are skipped for such runs.
 :func:`write_ring_function_figure` writes Fig. 4.
@@ -18,11 +18,12 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..config import ScenarioConfig
+from ..scenario.config import ScenarioConfig
 from ..params import ShapeParams
-from ..ring_plots import FIG4_RADII, plot_action_functions, plot_ring_adjacent_distances, plot_ring_formation, plot_ring_leader_distances
-from ..ring_scenario import ring_plan
+from .rings_axes import FIG4_RADII, plot_action_functions, plot_ring_adjacent_distances, plot_ring_formation, plot_ring_leader_distances
+from ..scenario.features.rings import ring_plan
 from .base import DESIRED_STYLE, save_figure
+from .registry import FIGURES, register_figure
 from .scene import Layer, Scene, register_layer
 
 __all__ = ["has_rings", "write_ring_function_figure"]
@@ -52,8 +53,6 @@ def write_ring_function_figure(out: str | Path, shape: ShapeParams | None = None
 
 def _register() -> None:
     """Add the ring figures and layer, and skip the single-circle distance figures for ring runs."""
-    from . import FIGURES, register_figure
-
     register_figure("ring_formation", lambda ax, sc: plot_ring_formation(sc.traj, sc.config, ax), (6.5, 6.5), has_rings)
     register_figure("ring_leader_distances", lambda ax, sc: plot_ring_leader_distances(sc.traj, sc.config, ax), (7.0, 4.8), has_rings)
     register_figure("ring_adjacent_distances", lambda ax, sc: plot_ring_adjacent_distances(sc.traj, sc.config, ax), (7.0, 4.8), has_rings)

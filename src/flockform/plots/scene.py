@@ -28,9 +28,9 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.patches import Circle
 
-from ..config import ScenarioConfig
+from ..scenario.config import ScenarioConfig
 from ..geometry import interaction_range
-from ..metrics import pairwise_distances
+from ..metrics.formation import pairwise_distances
 from ..trajectory import Trajectory
 from .base import DESIRED_STYLE, FAILED_STYLE, LEADER_STYLE, agent_colors
 

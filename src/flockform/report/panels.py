@@ -16,7 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure as MplFigure
 from matplotlib.patches import Circle
 
-from ..metrics import pairwise_distances
+from ..metrics.formation import pairwise_distances
 from ..plots.distances import plot_leader_distances, plot_spacing
 from ..plots.scene import SCENE_LAYERS, Scene, draw_scene
 from ..trajectory import Trajectory

@@ -17,7 +17,7 @@ import importlib.util
 import re
 from typing import Callable
 
-from ..scenarios import scenario_names
+from ..scenario.builtin import scenario_names
 from .model import Budget, Experiment, ExperimentResult
 
 __all__ = ["EXPERIMENTS", "experiment", "get_experiment", "experiment_names"]

@@ -18,7 +18,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .. import __version__
+from ..version import __version__
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import dumps_finite, git_provenance
 from . import experiments  # noqa: F401  (registers the experiments)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..runner import ScenarioResult, run_scenario
-from ..scenarios import get_config
+from ..scenario.runner import ScenarioResult, run_scenario
+from ..scenario.builtin import get_config
 from .model import Budget
 
 __all__ = ["run_for_report", "run_record"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...geometry import polygon_spacing
-from ...metrics import pairwise_distances
+from ...metrics.formation import pairwise_distances
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import adjacent_distance_panel, leader_distance_panel, min_distance_panel, paper_layout
 from ..registry import experiment

@@ -45,7 +45,7 @@ def table_1(budget: Budget) -> ExperimentResult:
     """The twelve optimiser runs (GWO, PSO, GA × scenarios 1–4), optimiser seed 0, beside the paper's Table 1."""
     from ...optimize.table1 import PAPER_TABLE1, table1_specs
     from ...optimize.tasks import run_tasks
-    from ...scenarios import get_config
+    from ...scenario.builtin import get_config
 
     overrides = None
     if budget.time_scale < 1.0:

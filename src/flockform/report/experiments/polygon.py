@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...geometry import polygon_spacing
-from ...runner import reformation_report
+from ...scenario.runner import reformation_report
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import adjacent_distance_panel, paper_layout
 from ..registry import experiment

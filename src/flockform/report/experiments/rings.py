@@ -1,6 +1,6 @@
 """Fig. 4, Fig. 11 and Table 3: multi-circle formations (Sec. II-E, III-D).
 
-Needs the multi-circle feature (``flockform.multicircle``, ``flockform.ring_scenario``
+Needs the multi-circle feature (``flockform.terms.rings``, ``flockform.scenario.features.rings``
 and the built-in ``multi-circle-*`` scenarios); listed as not available without it.
 """
 
@@ -39,10 +39,10 @@ _READINGS = (
 
 
 @experiment("piecewise-functions", "Piecewise leader action and potential for five circles", "Fig. 4",
-            modules=("flockform.multicircle",), order=4)
+            modules=("flockform.terms.rings",), order=4)
 def piecewise_functions(budget: Budget) -> ExperimentResult:
     """Fig. 4: eq. 9 with radii 5, 10, 15, 20, 25 and cut-offs at κ = 1.2 times the first four radii."""
-    from ...multicircle import phi_alpha_L_piecewise, psi_alpha_L_piecewise
+    from ...terms.rings import phi_alpha_L_piecewise, psi_alpha_L_piecewise
 
     sp = ShapeParams()
     radii = np.array([5.0, 10.0, 15.0, 20.0, 25.0])
@@ -87,8 +87,8 @@ def piecewise_functions(budget: Budget) -> ExperimentResult:
 
 
 def _run_shape(shape: str, budget: Budget):
-    from ...ring_metrics import ring_frames
-    from ...ring_scenario import ring_plan
+    from ...metrics.rings import ring_frames
+    from ...scenario.features.rings import ring_plan
 
     res = run_for_report(f"multi-circle-{shape}", budget)
     plan = ring_plan(res.config)
@@ -144,7 +144,7 @@ def _table3(runs) -> tuple[Table, Table]:
 
 
 @experiment("multi-circle", "Multi-circle formations", "Fig. 11, Table 3",
-            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_metrics"), order=11)
+            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.scenario.features.rings", "flockform.metrics.rings"), order=11)
 def multi_circle(budget: Budget) -> ExperimentResult:
     """Sec. III-D: four rings around the leader for 3, 5 and 6 agents on the first ring."""
     runs = {s: _run_shape(s, budget) for s in SHAPES}

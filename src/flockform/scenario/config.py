@@ -16,7 +16,7 @@ A scenario file has these tables (every key optional unless noted)::
     [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
-    [rings]        multi-circle formation (flockform.ring_config)
+    [rings]        multi-circle formation (flockform.scenario.features.rings_config)
     [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
@@ -33,11 +33,12 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .obstacles import ObstaclesConfig
-from .optimize.settings import OptimizeConfig
-from .params import ControllerParams, Gains, ShapeParams
-from .scaling import ScalingConfig
-from .ring_config import RingsConfig
+from ..errors import ConfigError
+from ..obstacles import ObstaclesConfig
+from ..optimize.settings import OptimizeConfig
+from ..params import ControllerParams, Gains, ShapeParams
+from ..supervisors.scaling import ScalingConfig
+from .features.rings_config import RingsConfig
 
 __all__ = [
     "SimulationConfig",
@@ -54,10 +55,6 @@ __all__ = [
 ]
 
 _STRICT = ConfigDict(frozen=True, extra="forbid")
-
-
-class ConfigError(ValueError):
-    """An invalid scenario configuration; the message names the key and the allowed values."""
 
 
 class SimulationConfig(BaseModel):

@@ -23,9 +23,9 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from .formation import Formation
-from .seeding import child_seeds
-from .state import State
+from ..formation import Formation
+from ..seeding import child_seeds
+from ..state import State
 
 __all__ = ["FailureMode", "FailureSchedule", "FailureSupervisor", "random_failure_times"]
 

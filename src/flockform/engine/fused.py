@@ -14,13 +14,13 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import Integrator, check_run_arguments, resolve_formation
+from .checks import Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
+from ..terms.kernels import alpha_member, gamma_member, member_coefficients
 from ..trajectory import Trajectory
-from .kernels import alpha_member, gamma_member, member_coefficients
 
 __all__ = ["simulate_fused", "record_slots"]
 

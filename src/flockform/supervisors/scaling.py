@@ -49,13 +49,13 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .beta import BetaSettings, beta_interaction
-from .control import StepContext
-from .formation import Formation
-from .geometry import interaction_range
-from .obstacles import ObstacleField
-from .params import BatchParams
-from .state import State
+from ..terms.beta import BetaSettings, beta_interaction
+from ..terms.control import StepContext
+from ..formation import Formation
+from ..geometry import interaction_range
+from ..obstacles import ObstacleField
+from ..params import BatchParams
+from ..state import State
 
 __all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "neighbour_clusters", "scaling_choice", "single_obstacle"]
 

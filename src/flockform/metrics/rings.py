@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rings import RingPlan
-from .trajectory import Trajectory
+from ..rings import RingPlan
+from ..trajectory import Trajectory
 
 __all__ = ["assign_rings", "ring_counts", "ring_adjacent_distances", "RingFrames", "ring_frames", "ring_metrics"]
 
@@ -163,7 +163,7 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
     formed, time_to_form_s : bool, float or None
         The ring-aware "formed" of the module docstring at the final frame,
         and its first time. These replace the single-circle keys of
-        :func:`flockform.metrics.summarize`, which compare every agent with
+        :func:`flockform.metrics.formation.summarize`, which compare every agent with
         one circle and would always read "not formed".
     final_ring_mean_radius : list of float
         Mean leader distance of each ring's members (None for an empty ring).

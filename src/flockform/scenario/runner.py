@@ -4,22 +4,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .config import LeaderConfig, ScenarioConfig
-from .engine import default_terms, simulate
-from .failures import FailureSchedule, random_failure_times
-from .formation import Formation
-from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
-from .metrics import formed_mask, summarize
-from .params import BatchParams
-from .scenarios import resolve_config
-from .state import State
-from .trajectory import Trajectory
+from ..engine.reference import simulate
+from ..supervisors.failures import FailureSchedule, random_failure_times
+from ..formation import Formation
+from ..leader import Reference, Stationary, StationaryThenConstant, Waypoints
+from ..metrics.formation import formed_mask, summarize
+from ..params import BatchParams
+from .builtin import resolve_config
+from .extension import SimulationParts
+from .features import EXTENSIONS
+from ..state import State
+from ..terms.backends import default_terms
+from ..trajectory import Trajectory
 
-__all__ = ["EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+__all__ = ["ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
 
 
 def build_leader(cfg: LeaderConfig) -> Reference:
@@ -64,47 +67,6 @@ def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedu
     return FailureSchedule(ft, f.detection_delay, f.mode)
 
 
-@dataclass
-class SimulationParts:
-    """What a scenario is simulated with; extensions may change any field.
-
-    Attributes
-    ----------
-    terms : list of ControlTerm
-        The terms of eq. 4 (α and γ by default).
-    supervisors : list of Supervisor
-        Discrete logic run after the failure supervisor at every step.
-    formation : Formation
-        The initial desired geometry.
-    initial : State, optional
-        Replaces the initial state drawn from ``[agents]`` when set.
-    """
-
-    terms: list
-    supervisors: list
-    formation: Formation
-    initial: State | None = None
-
-
-class Extension(Protocol):
-    """A feature that plugs into :func:`run_scenario` (obstacles, rings, …).
-
-    ``contribute`` adjusts the simulation parts for a config that uses the
-    feature; ``metrics`` adds per-member keys to ``metrics.json``.
-    """
-
-    def applies(self, cfg: ScenarioConfig) -> bool: ...
-
-    def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None: ...
-
-    def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]: ...
-
-
-#: Extensions consulted by :func:`run_scenario`, in order. Feature modules
-#: append to it when they are imported (see the end of this module).
-EXTENSIONS: list[Extension] = []
-
-
 @dataclass(frozen=True)
 class ScenarioResult:
     """A finished scenario run.
@@ -117,7 +79,7 @@ class ScenarioResult:
         Seed of each batch member.
     trajectory : Trajectory
     metrics : list of dict
-        Headline metrics per batch member (see :func:`flockform.metrics.summarize`).
+        Headline metrics per batch member (see :func:`flockform.metrics.formation.summarize`).
     """
 
     config: ScenarioConfig
@@ -131,7 +93,7 @@ def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
 
     For the initial formation and after each failure detection, reports the
     N in force, the eq. 8 spacing, and the first time the formation is formed
-    (:func:`~flockform.metrics.formed_mask`) before N changes again.
+    (:func:`~flockform.metrics.formation.formed_mask`) before N changes again.
 
     Returns
     -------
@@ -198,7 +160,7 @@ def run_scenario(
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
     )
-    active = [ext for ext in EXTENSIONS if ext.applies(cfg)]
+    active = [ext for ext in EXTENSIONS.values() if ext.applies(cfg)]
     for ext in active:
         ext.contribute(cfg, seeds, parts, state)
     traj = simulate(
@@ -220,6 +182,3 @@ def run_scenario(
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
             m.update(extra)
     return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)
-
-from . import obstacle_extension  # noqa: E402,F401  (registers the obstacle/scaling extension)
-from . import ring_scenario  # noqa: E402,F401  (registers the multi-circle extension)

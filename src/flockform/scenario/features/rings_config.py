@@ -17,7 +17,7 @@
     settled_after_s = 80.0     # metrics: min adjacent distance over t >= this
 
 This module holds the model only (it imports nothing from the rest of the
-package's scenario machinery, so :mod:`flockform.config` can import it).
+package's scenario machinery, so :mod:`flockform.scenario.config` can import it).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .rings import RingPlan, plan_rings
+from ...rings import RingPlan, plan_rings
 
 __all__ = ["RingsConfig"]
 

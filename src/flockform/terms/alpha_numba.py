@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..control import StepContext
+from .control import StepContext
 from .kernels import alpha_member, member_coefficients
 
 __all__ = ["NumbaAlphaTerm"]
@@ -28,9 +28,9 @@ def _alpha_batch(q, p, sensed, coeffs):
 
 @dataclass(frozen=True)
 class NumbaAlphaTerm:
-    """Drop-in :class:`flockform.control.AlphaTerm` computed by a compiled loop over (b, i, j).
+    """Drop-in :class:`flockform.terms.control.AlphaTerm` computed by a compiled loop over (b, i, j).
 
-    Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
+    Same law (:func:`flockform.terms.control.alpha_law`) and masks: only pairs of
     sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
     formation's current spacing (eq. 8).
     """

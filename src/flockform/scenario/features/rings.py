@@ -1,38 +1,40 @@
-"""The multi-circle feature as a :mod:`flockform.runner` extension (``[rings]`` table).
+"""The multi-circle feature as a scenario extension (``[rings]`` table).
 
 For a scenario with a ``[rings]`` table the extension
 
 * plans the rings (:func:`flockform.rings.plan_rings`, first radius
   ``shape.d_L``, κ ``shape.kappa``);
 * replaces the single-circle γ term by ``GammaTerm(action=…)`` with the eq. 10
-  switching or the eq. 9 piecewise action (:mod:`flockform.multicircle`);
+  switching or the eq. 9 piecewise action (:mod:`flockform.terms.rings`);
 * fixes the α spacing to the common d: ``Formation(fixed_spacing=d)``;
 * adds a supervisor that records every switch of eq. 10 as an event;
 * with ``rings.init = "annulus"`` replaces the N(0, σ²) start by the authors'
   alternative: exactly N_i agents drawn uniformly (by area) in an annulus
   around ring i centred on the leader's origin: ring i's basin between the
   cut-offs (default) or ``d_Li ± rings.annulus_half_width``;
-* adds the ring metrics of :func:`flockform.ring_metrics.ring_metrics`.
+* adds the ring metrics of :func:`flockform.metrics.rings.ring_metrics`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from .config import ScenarioConfig
-from .control import GammaTerm
-from .formation import Formation
-from .multicircle import PiecewiseAction, SwitchingAction
-from .ring_metrics import ring_metrics
-from .rings import RingPlan
-from .runner import EXTENSIONS, SimulationParts
-from .state import State
-from .trajectory import Trajectory
+from ...formation import Formation
+from ...metrics.rings import ring_metrics
+from ...rings import RingPlan
+from ...state import State
+from ...supervisors.rings import RingSwitchSupervisor
+from ...terms.control import GammaTerm
+from ...terms.rings import PiecewiseAction, SwitchingAction
+from ...trajectory import Trajectory
+from ..extension import Extension, SimulationParts
 
-__all__ = ["ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingSwitchSupervisor", "RingsExtension"]
+if TYPE_CHECKING:
+    from ..config import ScenarioConfig
+
+__all__ = ["ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
 
 
 def ring_plan(cfg: ScenarioConfig) -> RingPlan:
@@ -93,25 +95,8 @@ def annulus_positions(plan: RingPlan, half_width: float | None, origin: np.ndarr
     return np.asarray(origin, dtype=float) + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
 
 
-@dataclass
-class RingSwitchSupervisor:
-    """Records each switch of eq. 10 as a ``ring-switch`` event (changes nothing)."""
-
-    action: SwitchingAction
-    batch: int
-    _active: int = field(default=0, init=False)
-
-    def __call__(self, t, state, formation):
-        k = self.action.active_rings(t)
-        if k == self._active:
-            return state, formation, []
-        self._active = k
-        events = [{"time_s": float(t), "batch": b, "kind": "ring-switch", "active_rings": k} for b in range(self.batch)]
-        return state, formation, events
-
-
-class RingsExtension:
-    """Plugs the ``[rings]`` table into :func:`flockform.runner.run_scenario`."""
+class RingsExtension(Extension):
+    """Plugs the ``[rings]`` table into :func:`flockform.scenario.runner.run_scenario`."""
 
     def applies(self, cfg: ScenarioConfig) -> bool:
         return cfg.rings is not None
@@ -137,5 +122,3 @@ class RingsExtension:
         r = cfg.rings
         return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s)
 
-
-EXTENSIONS.append(RingsExtension())

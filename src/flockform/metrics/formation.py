@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from .trajectory import Trajectory
+from ..trajectory import Trajectory
 
 __all__ = [
     "AdjacencyRule",

@@ -19,8 +19,8 @@ from typing import Literal
 import numpy as np
 
 from .control import StepContext
-from .obstacles import ObstacleField, ObstaclesConfig
-from .potentials import rho_h, sigma1, sigma_norm_scalar
+from ..obstacles import ObstacleField, ObstaclesConfig
+from ..potentials import rho_h, sigma1, sigma_norm_scalar
 
 __all__ = ["BetaSettings", "BetaInteraction", "beta_interaction", "BetaTerm"]
 

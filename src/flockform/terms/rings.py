@@ -2,7 +2,7 @@
 
 Both are plain functions of the σ-norm leader distance ``z`` (and, for eq. 10,
 of time ``t``); :class:`PiecewiseAction` and :class:`SwitchingAction` wrap them
-as :class:`~flockform.control.LeaderAction` objects that the γ term calls.
+as :class:`~flockform.terms.control.LeaderAction` objects that the γ term calls.
 
 Readings taken (docs/multicircle.md):
 
@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .control import StepContext
-from .potentials import _integrate_pieces, phi, phi_L, rho_h, sigma_norm_scalar
+from ..potentials import _integrate_pieces, phi, phi_L, rho_h, sigma_norm_scalar
 
 __all__ = [
     "SIGMOIDS",
@@ -240,7 +240,7 @@ def _ring_vector(name: str, values: Sequence[float], length: int | None = None) 
 
 @dataclass(frozen=True)
 class PiecewiseAction:
-    """Eq. 9 as a :class:`~flockform.control.LeaderAction` (the same rings for every batch member).
+    """Eq. 9 as a :class:`~flockform.terms.control.LeaderAction` (the same rings for every batch member).
 
     Attributes
     ----------
@@ -314,7 +314,7 @@ class PiecewiseAction:
 
 @dataclass(frozen=True)
 class SwitchingAction(PiecewiseAction):
-    """Eq. 10 as a :class:`~flockform.control.LeaderAction`: rings switched on inside out every ``switch_time`` s."""
+    """Eq. 10 as a :class:`~flockform.terms.control.LeaderAction`: rings switched on inside out every ``switch_time`` s."""
 
     switch_time: float = 11.0
 

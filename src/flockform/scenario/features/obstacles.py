@@ -1,4 +1,4 @@
-"""Plugs obstacles (β term) and size scaling into :func:`flockform.runner.run_scenario`.
+"""Plugs obstacles (β term) and size scaling into :func:`flockform.scenario.runner.run_scenario`.
 
 A scenario with an ``[obstacles]`` table gets the β term of eq. 4; with a
 ``[scaling]`` table (``enabled = true``) also the Sec. II-D supervisor. Its
@@ -9,7 +9,7 @@ metrics (per batch member, merged into ``metrics.json``):
 * ``min_clearance_per_obstacle``: the same per obstacle, keyed by config name;
 * ``min_inter_agent_distance``: smallest distance between two alive agents;
 * ``min_inter_agent_distance_after_forming``: the same over the frames from the
-  first time the polygon is formed (:func:`~flockform.metrics.time_to_form`),
+  first time the polygon is formed (:func:`~flockform.metrics.formation.time_to_form`),
   ``None`` if it never forms; the random initial positions do not count
   (the paper's "smallest distance between agents is 2", Sec. III-C);
 * ``scaling_events``: ``[{time_s, kind, d_L}]`` with kind expand | shrink | restore;
@@ -19,23 +19,25 @@ metrics (per batch member, merged into ``metrics.json``):
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from .beta import BetaSettings, BetaTerm
-from .config import ConfigError, ScenarioConfig
-from .metrics import leader_distances, min_inter_agent_distance, pairwise_distances, time_to_form
-from .obstacles import ObstacleField
-from .params import BatchParams
-from .runner import EXTENSIONS, SimulationParts
-from .scaling import ScalingSupervisor
-from .state import State
-from .trajectory import Trajectory
+from ...errors import ConfigError
+from ...metrics.formation import min_inter_agent_distance
+from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
+from ...obstacles import ObstacleField
+from ...params import BatchParams
+from ...state import State
+from ...supervisors.scaling import ScalingSupervisor
+from ...terms.beta import BetaSettings, BetaTerm
+from ...trajectory import Trajectory
+from ..extension import Extension, SimulationParts
 
-__all__ = ["ObstacleExtension", "SCALING_KINDS", "check_initial_clearance", "formation_radius", "min_distance_after_forming", "scaling_events", "obstacle_clearance"]
+if TYPE_CHECKING:
+    from ..config import ScenarioConfig
 
-SCALING_KINDS: tuple[str, ...] = ("expand", "shrink", "restore")
+__all__ = ["ObstacleExtension", "check_initial_clearance"]
 
 
 def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
@@ -58,42 +60,8 @@ def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence
     )
 
 
-def obstacle_clearance(cfg: ScenarioConfig, traj: Trajectory) -> np.ndarray:
-    """Signed clearance of every agent to every obstacle per frame, NaN for failed agents.
-
-    Returns
-    -------
-    ndarray, shape (T, B, N, K)
-    """
-    field = ObstacleField.from_config(cfg.obstacles)
-    clear = field.clearance_history(traj.q, traj.t)
-    return np.where(traj.alive[..., None], clear, np.nan)
-
-
-def formation_radius(traj: Trajectory) -> np.ndarray:
-    """Measured formation radius: mean distance of the alive agents to the leader, shape (T, B)."""
-    q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
-    return np.nanmean(leader_distances(traj.q, q_r, traj.alive), axis=-1)
-
-
-def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
-    """Smallest inter-agent distance from the first formed frame on, per member (None if never formed)."""
-    formed_at = time_to_form(traj)
-    dist = pairwise_distances(traj.q, traj.alive).min(axis=(2, 3))  # (T, B)
-    return [None if np.isnan(t0) else float(dist[traj.t >= t0 - 1e-9, b].min()) for b, t0 in enumerate(formed_at)]
-
-
-def scaling_events(traj: Trajectory, b: int) -> list[dict]:
-    """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order."""
-    return [
-        {"time_s": float(e["time_s"]), "kind": e["kind"], "d_L": float(e["d_L"])}
-        for e in traj.events
-        if e.get("batch") == b and e.get("kind") in SCALING_KINDS
-    ]
-
-
-class ObstacleExtension:
-    """The :class:`~flockform.runner.Extension` for ``[obstacles]`` and ``[scaling]``."""
+class ObstacleExtension(Extension):
+    """The :class:`~flockform.scenario.extension.Extension` for ``[obstacles]`` and ``[scaling]``."""
 
     def applies(self, cfg: ScenarioConfig) -> bool:
         return cfg.obstacles is not None or cfg.scaling is not None
@@ -136,5 +104,3 @@ class ObstacleExtension:
             for b in range(traj.batch_size)
         ]
 
-
-EXTENSIONS.append(ObstacleExtension())

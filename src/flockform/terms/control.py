@@ -13,11 +13,11 @@ from typing import Mapping, Protocol
 
 import numpy as np
 
-from .formation import Formation
-from .geometry import interaction_range
-from .pairs import DensePairs, PairBackend
-from .params import BatchParams
-from .potentials import phi, phi_alpha_L, rho_h, sigma_norm_scalar
+from ..formation import Formation
+from ..geometry import interaction_range
+from ..pairs import DensePairs, PairBackend
+from ..params import BatchParams
+from ..potentials import phi, phi_alpha_L, rho_h, sigma_norm_scalar
 
 __all__ = [
     "StepContext",

@@ -2,9 +2,9 @@
 
 Each kernel works on one batch member (arrays of shape ``(N, D)``) and *adds*
 its accelerations to ``out``; the batch-parallel loops live in
-:mod:`flockform.fast.term` and :mod:`flockform.fast.fused`. The formulas are
-those of :func:`flockform.control.alpha_law` and
-:class:`flockform.control.GammaTerm`, written out as scalars.
+:mod:`flockform.terms.alpha_numba` and :mod:`flockform.engine.fused`. The formulas are
+those of :func:`flockform.terms.control.alpha_law` and
+:class:`flockform.terms.control.GammaTerm`, written out as scalars.
 
 Per-member scalar parameters travel as one float vector whose layout is given
 by the ``I_*`` indices below (built by :func:`member_coefficients`).

@@ -13,13 +13,13 @@ from typing import Sequence
 
 import numpy as np
 
-from .config import ScenarioConfig
-from .multicircle import phi_alpha_L_piecewise, psi_alpha_L_piecewise
-from .params import ShapeParams
-from .potentials import sigma_norm_scalar
-from .ring_metrics import ring_frames
-from .ring_scenario import ring_plan
-from .trajectory import Trajectory
+from ..scenario.config import ScenarioConfig
+from ..terms.rings import phi_alpha_L_piecewise, psi_alpha_L_piecewise
+from ..params import ShapeParams
+from ..potentials import sigma_norm_scalar
+from ..metrics.rings import ring_frames
+from ..scenario.features.rings import ring_plan
+from ..trajectory import Trajectory
 
 __all__ = ["FIG4_RADII", "plot_action_functions", "plot_ring_formation", "plot_ring_leader_distances", "plot_ring_adjacent_distances"]
 

@@ -1,0 +1,68 @@
+"""Argument checks shared by the reference loop and the fused loop of eq. 3."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from ..formation import Formation
+from ..leader import Reference
+from ..params import BatchParams
+from ..state import State
+
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation"]
+
+Integrator = Literal["euler", "semi-implicit"]
+INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
+
+
+def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
+    """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
+    if not isinstance(initial, State):
+        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+    if initial.t != 0.0:
+        raise ValueError(f"initial.t must be 0: the run's clock, leader and failure times start at 0; got {initial.t}")
+    B, N, D = initial.q.shape
+    if not isinstance(params, BatchParams):
+        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
+    if params.batch_size != B:
+        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
+    if leader.dim != D:
+        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0; got {dt!r}")
+    if not (np.isfinite(t_final) and t_final >= 0):
+        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+    if int(record_every) != record_every or record_every < 1:
+        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
+    if N < 2:
+        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
+
+
+def resolve_formation(formation: Formation | None, params: BatchParams, batch: int, n_agents: int) -> Formation:
+    """The run's initial formation: ``formation`` checked against the batch, or the default.
+
+    The default has ``d_L`` from ``params`` and N of eq. 8 equal to the number
+    of agents.
+
+    Parameters
+    ----------
+    formation : Formation or None
+    params : BatchParams
+        Fields of shape (B,).
+    batch, n_agents : int
+        B and N of the initial state.
+
+    Returns
+    -------
+    Formation
+        With fields of shape (B,).
+    """
+    if formation is None:
+        return Formation(d_L=params.d_L.copy(), n_agents=np.full(batch, n_agents))
+    if formation.d_L.shape != (batch,):
+        raise ValueError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
+    return formation

@@ -1,0 +1,124 @@
+"""Time integration of a batch of second-order multi-agent systems (eq. 3)."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..formation import Formation
+from ..leader import Reference
+from ..params import BatchParams
+from ..state import State
+from ..supervisors.base import Supervisor
+from ..supervisors.failures import FailureSchedule, FailureSupervisor
+from ..terms.backends import default_terms
+from ..terms.control import ControlTerm, StepContext
+from ..trajectory import Recorder, Trajectory
+from .checks import Integrator, check_run_arguments, resolve_formation
+
+__all__ = ["simulate"]
+
+
+def simulate(
+    initial: State,
+    params: BatchParams,
+    leader: Reference,
+    *,
+    t_final: float,
+    dt: float = 0.1,
+    integrator: Integrator = "euler",
+    formation: Formation | None = None,
+    failures: FailureSchedule | None = None,
+    supervisors: Sequence[Supervisor] = (),
+    terms: Sequence[ControlTerm] | None = None,
+    record_every: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
+    """Integrate eq. 3 with the control law of eq. 4 for a batch of runs.
+
+    Parameters
+    ----------
+    initial : State
+        Initial positions and velocities, shape (B, N, D).
+    params : BatchParams
+        Per-member parameters, each of shape (B,).
+    leader : Reference
+        The virtual leader's trajectory (shared by all members), dimension D.
+    t_final : float
+        End time in seconds; ``round(t_final / dt)`` steps are taken.
+    dt : float
+        Sampling time (0.1 s in the paper, DESIGN §11).
+    integrator : {"euler", "semi-implicit"}
+        ``euler`` (default) moves positions with the old velocity,
+        ``q ← q + dt p; p ← p + dt u``, as the paper's authors do.
+        ``semi-implicit`` updates ``p`` first and moves ``q`` with the new one.
+    formation : Formation, optional
+        Desired geometry; by default ``d_L`` from ``params`` and N = number of agents.
+    failures : FailureSchedule, optional
+        Agent failures (Assumption 3); by default none.
+    supervisors : sequence of Supervisor
+        Extra discrete logic run after the failure supervisor at every step.
+    terms : sequence of ControlTerm, optional
+        The terms of eq. 4 to sum; by default :func:`default_terms`.
+    record_every : int
+        Keep every k-th step (the first and last are always kept).
+    progress : callable, optional
+        ``progress(step, n_steps)`` called after each step.
+
+    Returns
+    -------
+    Trajectory
+    """
+    check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
+    B, N, D = initial.q.shape
+
+    formation = resolve_formation(formation, params, B, N)
+    schedule = failures if failures is not None else FailureSchedule.none(B, N)
+    if schedule.fail_time.shape != (B, N):
+        raise ValueError(f"failures.fail_time must have shape {(B, N)}; got {schedule.fail_time.shape}")
+    failure_supervisor = FailureSupervisor(schedule)
+    all_supervisors: tuple[Supervisor, ...] = (failure_supervisor, *supervisors)
+    terms = tuple(terms) if terms is not None else default_terms()
+
+    n_steps = int(round(t_final / dt))
+    recorder = Recorder()
+    events: list[dict] = []
+    state = initial
+    for k in range(n_steps + 1):
+        t = k * dt
+        for sup in all_supervisors:
+            state, formation, ev = sup(t, state, formation)
+            events.extend(ev)
+        q_r = np.broadcast_to(leader.position(t), (B, D))
+        p_r = np.broadcast_to(leader.velocity(t), (B, D))
+        if k % record_every == 0 or k == n_steps:
+            recorder.record(t, state, q_r[0], p_r[0], formation)
+        if k == n_steps:
+            break
+        ctx = StepContext(
+            q=state.q,
+            p=state.p,
+            sensed=failure_supervisor.sensed(state.alive),
+            active=state.alive,
+            t=t,
+            q_r=q_r,
+            p_r=p_r,
+            params=params,
+            formation=formation,
+        )
+        u = terms[0](ctx)
+        for term in terms[1:]:
+            u = u + term(ctx)
+        alive3 = state.alive[..., None]
+        u = np.where(alive3, u, 0.0)
+        if integrator == "euler":
+            q_new = state.q + dt * state.p
+            p_new = state.p + dt * u
+        else:
+            p_new = state.p + dt * u
+            q_new = state.q + dt * p_new
+        state = State.unchecked(q_new, np.where(alive3, p_new, 0.0), ctx.active, (k + 1) * dt)
+        if progress is not None:
+            progress(k + 1, n_steps)
+    return recorder.build(params, dt, int(record_every), events)
