@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from flockform.cli import main
-from flockform.runner import initial_state
-from flockform.scenarios import get_config
+from flockform.scenario.runner import initial_state
+from flockform.scenario.builtin import get_config
 
 
 def _q(overrides, seeds=range(40)):

@@ -11,8 +11,8 @@ import sys
 import typer
 import typer.core
 
-from .. import __version__
-from ..config import ConfigError
+from ..version import __version__
+from ..scenario.config import ConfigError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.

@@ -25,12 +25,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .. import __version__
-from ..config import ScenarioConfig
+from ..version import __version__
+from ..scenario.config import ScenarioConfig
 from ..geometry import polygon_spacing
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import Run, config_to_toml, dumps_finite, load_run
-from ..metrics import distance_rmse, pairwise_distances
+from ..metrics.formation import distance_rmse, pairwise_distances
 from ..trajectory import Trajectory
 from .viewer import frame_indices, report_stylesheet, viewer_payload, viewer_script
 
@@ -129,7 +129,7 @@ def run_viewer_payload(run: Run, b: int, max_frames: int = 300) -> dict[str, Any
     cfg = run.config
     circles = None
     if cfg.rings is not None:
-        from ..ring_scenario import ring_plan
+        from ..scenario.features.rings import ring_plan
 
         circles = ring_plan(cfg).radii.tolist()
     payload = viewer_payload(run.trajectory, b, max_frames=max_frames, circles=circles, obstacles=_static_circles(cfg),

@@ -1,11 +1,11 @@
 """Initial positions of the agents (``[agents] init``), one draw per batch member.
 
 Each kind is a function ``draw(agents, rng) -> (N, D)`` in :data:`STARTS`, keyed
-by the value of ``agents.init``; :func:`flockform.runner.initial_state` calls it
+by the value of ``agents.init``; :func:`flockform.scenario.runner.initial_state` calls it
 once per seed with that seed's own generator, so every batch member has its
 own start and member ``b`` equals a single run of its seed. Velocities start at
 zero. A new kind is one function and one entry here, plus its value in
-:class:`flockform.config.AgentsConfig`.
+:class:`flockform.scenario.config.AgentsConfig`.
 
 Kinds (``c`` is ``agents.init_center``, the origin by default):
 
