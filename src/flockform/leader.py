@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints"]
+__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "CirclePath", "Sinusoid", "FigureEight"]
 
 
 def _vector(name: str, value, dim: int | None = None) -> np.ndarray:
@@ -132,3 +132,167 @@ class Waypoints:
             return np.zeros(self.dim)
         k = self._segment(t)
         return (self.points[k + 1] - self.points[k]) / (self.times[k + 1] - self.times[k])
+
+
+def _plane_axes(dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """The unit vectors e_x, e_y of the x–y plane in D dimensions (the presets move in it)."""
+    e1, e2 = np.zeros(dim), np.zeros(dim)
+    e1[0], e2[1] = 1.0, 1.0
+    return e1, e2
+
+
+@dataclass(frozen=True)
+class Spline:
+    """A C² cubic spline through ``points`` (shape ``(K, D)``) at ``times`` (shape ``(K,)``, K ≥ 2).
+
+    ``scipy.interpolate.CubicSpline`` per coordinate with ``bc`` end conditions:
+    ``"clamped"`` (default) starts and ends at zero velocity, so the leader rests at
+    the first point before ``times[0]`` and at the last after ``times[-1]`` with a
+    continuous velocity; ``"natural"`` has zero curvature at the ends (the leader then
+    stops abruptly at the last point). The velocity is the spline's analytic
+    derivative, exactly (zero outside ``[times[0], times[-1]]``).
+    """
+
+    times: np.ndarray
+    points: np.ndarray
+    bc: str = "clamped"
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import CubicSpline
+
+        wp = Waypoints(self.times, self.points)
+        if len(wp.times) < 2:
+            raise ValueError("a spline needs at least 2 points")
+        if self.bc not in ("clamped", "natural"):
+            raise ValueError(f"bc must be 'clamped' or 'natural'; got {self.bc!r}")
+        object.__setattr__(self, "times", wp.times)
+        object.__setattr__(self, "points", wp.points)
+        object.__setattr__(self, "_spline", CubicSpline(wp.times, wp.points, axis=0, bc_type=self.bc))
+
+    @property
+    def dim(self) -> int:
+        return int(self.points.shape[1])
+
+    def position(self, t: float) -> np.ndarray:
+        return np.asarray(self._spline(np.clip(t, self.times[0], self.times[-1])), dtype=float)
+
+    def velocity(self, t: float) -> np.ndarray:
+        if t < self.times[0] or t > self.times[-1]:
+            return np.zeros(self.dim)
+        return np.asarray(self._spline(t, 1), dtype=float)
+
+
+@dataclass(frozen=True)
+class _Preset:
+    """A closed-form path ``origin + f(s)`` in the x–y plane with ``s = max(t − t0, 0)``, ``f(0) = 0``.
+
+    The leader rests at ``origin`` until ``t0`` (as the paper's leader does while the
+    formation forms), then follows ``f``; ``velocity`` is ``f′(s)`` for ``t ≥ t0``,
+    the exact derivative of ``position``, and zero before (the right derivative at t0).
+    """
+
+    origin: np.ndarray
+    t0: float = 20.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "origin", _vector("origin", self.origin))
+        if not np.isfinite(self.t0) or self.t0 < 0:
+            raise ValueError(f"t0 must be a finite time >= 0; got {self.t0!r}")
+
+    @property
+    def dim(self) -> int:
+        return int(self.origin.shape[0])
+
+    def _f(self, s: float) -> tuple[np.ndarray, np.ndarray]:  # (offset, derivative) in the x–y plane, shape (2,)
+        raise NotImplementedError
+
+    def position(self, t: float) -> np.ndarray:
+        off, _ = self._f(max(t - self.t0, 0.0))
+        e1, e2 = _plane_axes(self.dim)
+        return self.origin + off[0] * e1 + off[1] * e2
+
+    def velocity(self, t: float) -> np.ndarray:
+        if t < self.t0:
+            return np.zeros(self.dim)
+        _, der = self._f(t - self.t0)
+        e1, e2 = _plane_axes(self.dim)
+        return der[0] * e1 + der[1] * e2
+
+
+def _positive(name: str, value: float) -> float:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be finite and > 0; got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class CirclePath(_Preset):
+    """A circle of ``radius`` travelled counter-clockwise once per ``period`` seconds, from ``origin``.
+
+    ``f(s) = R (cos ωs − 1, sin ωs)``, ``ω = 2π/period``: the centre is at
+    ``origin − (R, 0)``; ``f′(s) = R ω (−sin ωs, cos ωs)`` (speed ``R ω``).
+    """
+
+    radius: float = 20.0
+    period: float = 120.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("radius", self.radius)
+        _positive("period", self.period)
+
+    def _f(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        w = 2 * np.pi / self.period
+        R = self.radius
+        return R * np.array([np.cos(w * s) - 1.0, np.sin(w * s)]), R * w * np.array([-np.sin(w * s), np.cos(w * s)])
+
+
+@dataclass(frozen=True)
+class Sinusoid(_Preset):
+    """Drift at ``velocity_after`` (x–y) with a sideways sine of ``amplitude`` and ``period``.
+
+    ``f(s) = s v + A sin(ωs) n``, ``n = (−v_y, v_x)/‖v‖`` (to the left of the drift),
+    ``ω = 2π/period``; ``f′(s) = v + A ω cos(ωs) n``.
+    """
+
+    velocity_after: np.ndarray = field(default_factory=lambda: np.array([0.5, 0.0]))
+    amplitude: float = 5.0
+    period: float = 40.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        v = _vector("velocity_after", self.velocity_after)
+        if np.hypot(v[0], v[1]) <= 0:
+            raise ValueError("velocity_after must have a non-zero x–y part (the drift direction)")
+        object.__setattr__(self, "velocity_after", v)
+        _positive("amplitude", self.amplitude)
+        _positive("period", self.period)
+
+    def _f(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        v = self.velocity_after[:2]
+        n = np.array([-v[1], v[0]]) / np.hypot(v[0], v[1])
+        w = 2 * np.pi / self.period
+        return s * v + self.amplitude * np.sin(w * s) * n, v + self.amplitude * w * np.cos(w * s) * n
+
+
+@dataclass(frozen=True)
+class FigureEight(_Preset):
+    """A figure-eight (lemniscate of Gerono) of half width ``amplitude``, once per ``period``, through ``origin``.
+
+    ``f(s) = A (sin ωs, sin ωs cos ωs) = A (sin ωs, ½ sin 2ωs)``, ``ω = 2π/period``;
+    ``f′(s) = A ω (cos ωs, cos 2ωs)``. The path crosses itself at ``origin``; its
+    lobes reach ``x = ±A`` and ``y = ±A/2``.
+    """
+
+    amplitude: float = 20.0
+    period: float = 120.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("amplitude", self.amplitude)
+        _positive("period", self.period)
+
+    def _f(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        w = 2 * np.pi / self.period
+        A = self.amplitude
+        return A * np.array([np.sin(w * s), 0.5 * np.sin(2 * w * s)]), A * w * np.array([np.cos(w * s), np.cos(2 * w * s)])

@@ -76,7 +76,7 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
     kernel, equal to the reference to round-off.
     """
     sim = cfg.simulation
-    leader = build_leader(cfg.leader)
+    leader = build_leader(cfg.leader, cfg.agents.dim)
     with np.errstate(all="ignore"):  # diverging candidates are penalised, not reported
         if resolve_kernel(kernel) == "fused":
             from ..engine.fused import simulate_fused

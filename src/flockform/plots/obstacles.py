@@ -171,7 +171,7 @@ def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
     from ..scenario.runner import build_leader
 
     d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
-    leader = build_leader(cfg.leader)
+    leader = build_leader(cfg.leader, cfg.agents.dim)
     times = np.linspace(0.0, cfg.simulation.t_final, 200)
     path = np.array([leader.position(t) for t in times])
     reach = 2 * cfg.agents.init_std + cfg.shape.d_L

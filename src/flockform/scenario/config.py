@@ -10,8 +10,9 @@ A scenario file has these tables (every key optional unless noted)::
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
-    [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
-                   origin, velocity, t0, times, points
+    [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints" | "spline"
+                   | "circle" | "sinusoid" | "figure-eight" | "csv", origin, velocity, t0,
+                   times, points, radius, amplitude, period, bc, file, interpolation
     [failures]     count, window, min_separation, detection_delay, mode, events
     [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
@@ -102,27 +103,58 @@ class LeaderConfig(BaseModel):
 
     model_config = _STRICT
 
-    kind: Literal["stationary", "stationary-then-constant", "waypoints"] = "stationary"
-    origin: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
+    kind: Literal["stationary", "stationary-then-constant", "waypoints", "spline", "circle", "sinusoid", "figure-eight", "csv"] = "stationary"
+    origin: list[float] | None = Field(None, min_length=2, max_length=3, description="start of the leader (agents.dim entries; default the origin; unused by waypoints, spline and csv)")
     velocity: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
     t0: float = Field(20.0, ge=0, allow_inf_nan=False, description="time the leader starts moving, finite and >= 0")
     times: list[float] = Field(default_factory=list)
     points: list[list[float]] = Field(default_factory=list)
+    radius: float = Field(20.0, gt=0, allow_inf_nan=False, description="radius of the circle path, > 0")
+    amplitude: float = Field(20.0, gt=0, allow_inf_nan=False, description="sideways amplitude (sinusoid) or half width (figure-eight), > 0")
+    period: float = Field(120.0, gt=0, allow_inf_nan=False, description="period of the circle, sinusoid or figure-eight in s, > 0")
+    bc: Literal["clamped", "natural"] = "clamped"
+    file: str | None = Field(None, description="CSV file of the csv path: columns t, x, y[, z]")
+    interpolation: Literal["spline", "linear"] = "spline"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read_csv(cls, data: Any) -> Any:
+        """``kind = "csv"``: read ``file`` into ``times`` and ``points`` (once; the resolved config keeps them)."""
+        if isinstance(data, dict) and data.get("kind") == "csv" and not data.get("times"):
+            if not data.get("file"):
+                raise ValueError("leader.file must name a CSV file (columns t, x, y[, z]) for kind='csv'")
+            from ..leader_csv import read_path_csv
+
+            times, points = read_path_csv(data["file"])
+            data = {**data, "times": times, "points": points}
+        return data
 
     @model_validator(mode="after")
     def _consistent(self) -> "LeaderConfig":
-        values = {"origin": self.origin, "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
+        values = {"origin": self.origin or [], "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
         for name, vals in values.items():
             if not all(math.isfinite(v) for v in vals):
                 raise ValueError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
-        if self.kind == "stationary-then-constant" and len(self.velocity) != len(self.origin):
+        if self.kind in ("stationary-then-constant", "sinusoid") and self.origin is not None and len(self.velocity) != len(self.origin):
             raise ValueError("leader.velocity must have the length of leader.origin")
-        if self.kind == "waypoints":
-            if len(self.times) < 1 or len(self.times) != len(self.points):
-                raise ValueError("leader.times and leader.points must be non-empty and of equal length for kind='waypoints'")
+        if self.kind == "sinusoid" and math.hypot(*self.velocity[:2]) <= 0:
+            raise ValueError("leader.velocity must have a non-zero x–y part for kind='sinusoid' (the drift of the path)")
+        if self.kind in ("waypoints", "spline", "csv"):
+            need = 1 if self.kind == "waypoints" else 2
+            if len(self.times) < need or len(self.times) != len(self.points):
+                raise ValueError(f"leader.times and leader.points must have equal length >= {need} for kind={self.kind!r}")
             if any(b <= a for a, b in zip(self.times, self.times[1:])):
                 raise ValueError("leader.times must be strictly increasing")
         return self
+
+    @property
+    def uses_origin(self) -> bool:
+        """Whether the kind starts at ``origin`` (the path kinds start at their first point)."""
+        return self.kind not in ("waypoints", "spline", "csv")
+
+    def start_point(self, dim: int) -> list[float]:
+        """``origin``, or the origin of D-space when it is not given."""
+        return list(self.origin) if self.origin is not None else [0.0] * dim
 
 
 class FailuresConfig(BaseModel):
@@ -172,9 +204,11 @@ class ScenarioConfig(BaseModel):
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":
         dim = self.agents.dim
-        if len(self.leader.origin) != dim:
+        if self.leader.origin is not None and len(self.leader.origin) != dim:
             raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
-        if self.leader.kind == "waypoints":
+        if self.leader.kind in ("stationary-then-constant", "sinusoid") and len(self.leader.velocity) != dim:
+            raise ValueError(f"leader.velocity must have agents.dim={dim} entries; got {len(self.leader.velocity)}")
+        if self.leader.kind in ("waypoints", "spline", "csv"):
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
                     raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")

@@ -12,7 +12,7 @@ from .config import LeaderConfig, ScenarioConfig
 from ..engine.reference import simulate
 from ..supervisors.failures import FailureSchedule, random_failure_times
 from ..formation import Formation
-from ..leader import Reference, Stationary, StationaryThenConstant, Waypoints
+from ..leader import CirclePath, FigureEight, Reference, Sinusoid, Spline, Stationary, StationaryThenConstant, Waypoints
 from ..metrics.formation import formed_mask, summarize
 from ..params import BatchParams
 from .builtin import resolve_config
@@ -26,13 +26,29 @@ from ..trajectory import Trajectory
 __all__ = ["ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
 
 
-def build_leader(cfg: LeaderConfig) -> Reference:
-    """The :class:`~flockform.leader.Reference` described by a leader table."""
+def build_leader(cfg: LeaderConfig, dim: int | None = None) -> Reference:
+    """The :class:`~flockform.leader.Reference` described by a leader table.
+
+    ``dim`` (``agents.dim``) places a leader without ``origin`` at the origin of
+    D-space; by default it is read from ``origin``, the points or ``velocity``.
+    """
+    if cfg.kind in ("waypoints", "spline", "csv"):
+        times, points = np.array(cfg.times), np.array(cfg.points)
+        if cfg.kind == "waypoints" or (cfg.kind == "csv" and cfg.interpolation == "linear"):
+            return Waypoints(times, points)
+        return Spline(times, points, bc=cfg.bc)
+    if dim is None:
+        dim = len(cfg.origin) if cfg.origin is not None else len(cfg.velocity)
+    origin = np.array(cfg.start_point(dim))
     if cfg.kind == "stationary":
-        return Stationary(np.array(cfg.origin))
+        return Stationary(origin)
     if cfg.kind == "stationary-then-constant":
-        return StationaryThenConstant(np.array(cfg.origin), np.array(cfg.velocity), cfg.t0)
-    return Waypoints(np.array(cfg.times), np.array(cfg.points))
+        return StationaryThenConstant(origin, np.array(cfg.velocity), cfg.t0)
+    if cfg.kind == "circle":
+        return CirclePath(origin, cfg.t0, radius=cfg.radius, period=cfg.period)
+    if cfg.kind == "sinusoid":
+        return Sinusoid(origin, cfg.t0, velocity_after=np.array(cfg.velocity), amplitude=cfg.amplitude, period=cfg.period)
+    return FigureEight(origin, cfg.t0, amplitude=cfg.amplitude, period=cfg.period)
 
 
 def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
@@ -167,7 +183,7 @@ def run_scenario(
     traj = simulate(
         state if parts.initial is None else parts.initial,
         params,
-        build_leader(cfg.leader),
+        build_leader(cfg.leader, cfg.agents.dim),
         t_final=sim.t_final,
         dt=sim.dt,
         integrator=sim.integrator,

@@ -113,7 +113,7 @@ class RingsExtension(Extension):
             parts.supervisors.append(RingSwitchSupervisor(action, B))
         if cfg.rings.init == "annulus":
             width = cfg.rings.annulus_half_width
-            origin = np.array(cfg.leader.origin)
+            origin = np.array(cfg.leader.start_point(cfg.agents.dim))
             # child 2 of SeedSequence(seed): independent of the runner's initial-state and failure streams
             rngs = [np.random.default_rng(np.random.SeedSequence(int(s)).spawn(3)[2]) for s in seeds]
             parts.initial = State.at_rest(np.stack([annulus_positions(plan, width, origin, r) for r in rngs]))
