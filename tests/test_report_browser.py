@@ -27,6 +27,7 @@ WITH_VIEWERS = [n for n in experiment_names() if n != "table-1"]
 RUNS = (
     ("polygon-failures", ["--seeds", "1:3", "--set", "simulation.t_final=15"]),
     ("obstacles-corridor", ["--set", "simulation.t_final=15"]),
+    ("formation-3d", ["--set", "simulation.t_final=20"]),
 )
 
 
@@ -94,6 +95,18 @@ def test_layer_toggles_redraw_without_errors(page):
         "(() => { let n = 0; document.querySelectorAll('.ff-toggles input').forEach(b => { b.click(); b.click(); n++; }); return n; })()"
     )
     assert toggled >= 4 * browser.evaluate("window.flockformViewers.length")
+    assert browser.console_errors() == []
+
+
+def test_three_d_viewers_orbit_and_switch_views(page):
+    browser, *_ = page
+    turned = browser.evaluate(
+        "(() => { let n = 0; window.flockformViewers.forEach(v => { if (v.dim !== 3) { return; } "
+        "const y = v.yaw; v.orbit(0.4, 0.2); v.setView('top'); v.setView('front'); v.orbit(0.1, -5); "
+        "if (v.yaw !== y && v.pitch >= -Math.PI / 2) { n++; } }); return n; })()"
+    )
+    kinds = browser.evaluate("window.flockformViewers.map(v => v.dim)")
+    assert turned == kinds.count(3)
     assert browser.console_errors() == []
 
 

@@ -83,6 +83,8 @@ def summary_line(m: dict[str, Any], scaling: bool = False) -> str:
     settled = _settled_words(m)
     if settled is not None:
         words.append(settled)
+    if m.get("final_plane_max_error") is not None:
+        words.append(f"plane offset {m['final_plane_max_error']:.2g} d_L")
     if m.get("min_obstacle_clearance") is not None:
         words.append(f"min clearance {m['min_obstacle_clearance']:.3g}")
     if scaling:

@@ -22,6 +22,7 @@ from ..scenario.config import ScenarioConfig
 from ..trajectory import Trajectory
 from . import obstacles as _obstacles  # noqa: F401  (registers the obstacle layer and figures)
 from . import rings as _rings  # noqa: F401  (multi-circle figures and layer)
+from . import three_d as _three_d  # noqa: F401  (the 3-D paths figure)
 from .base import new_figure, save_figure
 from .distances import plot_leader_distances, plot_rmse, plot_spacing
 from .formation import plot_final_formation, plot_trajectories

@@ -132,8 +132,9 @@ def run_viewer_payload(run: Run, b: int, max_frames: int = 300) -> dict[str, Any
         from ..scenario.features.rings import ring_plan
 
         circles = ring_plan(cfg).radii.tolist()
+    normal = cfg.formation.unit_normal if cfg.formation is not None else None
     payload = viewer_payload(run.trajectory, b, max_frames=max_frames, circles=circles, obstacles=_static_circles(cfg),
-                             follow=cfg.rings is not None)
+                             follow=cfg.rings is not None, normal=normal)
     walls = _walls(cfg)
     if walls:
         payload["walls"] = walls

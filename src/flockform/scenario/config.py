@@ -18,6 +18,8 @@ A scenario file has these tables (every key optional unless noted)::
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.scenario.features.rings_config)
+    [formation]    plane_normal, plane_c1, plane_c2 (3-D: the formation's plane,
+                   flockform.scenario.features.plane)
     [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
@@ -39,6 +41,7 @@ from ..obstacles import ObstaclesConfig
 from ..optimize.settings import OptimizeConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.scaling import ScalingConfig
+from .features.plane_config import FormationConfig
 from .features.rings_config import RingsConfig
 
 __all__ = [
@@ -199,6 +202,7 @@ class ScenarioConfig(BaseModel):
     obstacles: ObstaclesConfig | None = None
     scaling: ScalingConfig | None = None
     rings: RingsConfig | None = None
+    formation: FormationConfig | None = None
     optimize: OptimizeConfig | None = None
 
     @model_validator(mode="after")
@@ -217,6 +221,11 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if self.formation is not None:
+            if dim != 3:
+                raise ValueError(f"formation.plane_normal needs agents.dim = 3; got agents.dim = {dim}")
+            if self.rings is not None:
+                raise ValueError("formation (a plane) cannot be combined with rings yet: drop the [formation] or the [rings] table")
         if self.rings is not None:
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
             if self.obstacles is not None or self.scaling is not None:

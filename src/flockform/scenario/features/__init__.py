@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ..extension import Extension
 from .obstacles import ObstacleExtension
+from .plane import PlaneExtension
 from .rings import RingsExtension
 
 __all__ = ["EXTENSIONS"]
@@ -17,4 +18,5 @@ __all__ = ["EXTENSIONS"]
 EXTENSIONS: dict[str, Extension] = {
     "obstacles": ObstacleExtension(),
     "rings": RingsExtension(),
+    "formation": PlaneExtension(),
 }
