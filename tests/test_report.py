@@ -265,3 +265,61 @@ def test_readings_link_only_to_a_published_docs_url():
 def test_cli_reproduce_rejects_a_relative_docs_url(tmp_path, capsys):
     assert main(["reproduce", "--only", "action-functions", "--out", str(tmp_path), "--docs-url", "docs"]) == 2
     assert "--docs-url" in capsys.readouterr().err
+
+
+def test_an_interrupted_run_leaves_a_partial_report_and_resume_skips_finished_experiments(tmp_path, scratch_registry):
+    calls = []
+
+    @experiment("stops", "Stops the run", "Fig. 97")
+    def _stops(budget):
+        calls.append("stops")
+        raise KeyboardInterrupt
+
+    @experiment("counted", "Counts its runs", "Fig. 96")
+    def _counted(budget):
+        calls.append("counted")
+        return ExperimentResult(claims=(Claim("x", "1", "1", True),))
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path, budget=SHORT, only=["counted", "stops", "action-functions"])
+    html = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert "id='counted'" in html and "Not run yet" in html  # written after the first experiment
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["meta"]["status"] == "partial: 1 of 3 experiments done"
+    assert [e["status"] for e in results["experiments"]] == ["ok", "pending", "pending"]
+
+    logs, steps = [], []
+    summary = reproduce(tmp_path, budget=SHORT, only=["counted", "action-functions"], resume=True, log=logs.append,
+                        progress=lambda name, k, n: steps.append((name, k, n)))
+    assert calls == ["counted", "stops"]  # "counted" was not run again
+    assert any("counted: finished in an earlier run" in line for line in logs)
+    assert steps == [("action-functions", 1, 2)]  # a bar only for the experiment that runs
+    assert [o.status for o in summary.outcomes] == ["ok", "ok"]
+    assert json.loads((tmp_path / "results.json").read_text())["meta"]["status"] == "complete"
+    # another budget does not reuse the checkpoint
+    reproduce(tmp_path, budget=Budget(time_scale=0.3, optimiser_iterations=1, optimiser_population=4, jobs=1,
+                                      optimiser_kernel="numpy"), only=["counted"], resume=True)
+    assert calls == ["counted", "stops", "counted"]
+
+
+def test_a_damaged_checkpoint_is_run_again(tmp_path, scratch_registry):
+    calls = []
+
+    @experiment("counted2", "Counts its runs", "Fig. 95")
+    def _counted(budget):
+        calls.append(1)
+        return ExperimentResult()
+
+    reproduce(tmp_path, budget=SHORT, only=["counted2"])
+    (tmp_path / ".checkpoints" / "counted2.pickle").write_bytes(b"not a pickle")
+    reproduce(tmp_path, budget=SHORT, only=["counted2"], resume=True)
+    assert calls == [1, 1]
+
+
+def test_report_progress_reaches_the_simulation_steps():
+    from flockform.report.runs import report_progress, run_for_report
+
+    seen = []
+    with report_progress(lambda done, total: seen.append((done, total))):
+        run_for_report("polygon-failures", Budget(time_scale=0.02))
+    assert seen and seen[-1][0] == seen[-1][1] == 24  # 2 % of 1200 steps

@@ -8,7 +8,7 @@ from types import TracebackType
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-__all__ = ["DelayedProgress"]
+__all__ = ["DelayedProgress", "ExperimentBars"]
 
 
 class DelayedProgress:
@@ -59,3 +59,50 @@ class DelayedProgress:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         if self._bar is not None:
             self._bar.stop()
+
+
+class ExperimentBars:
+    """One progress bar per experiment of ``flockform reproduce`` (rich, on stderr).
+
+    ``start(name, k, n)`` opens the bar of experiment ``k`` of ``n`` (closing the
+    previous one) and returns the ``step(done, total)`` callback its simulations
+    report to; the bar shows the experiment, its steps, the time spent and an ETA
+    for the simulation running now. ``log(msg)`` prints a line above the bars.
+    """
+
+    def __init__(self, console: Console | None = None) -> None:
+        self.console = console or Console(stderr=True)
+        self._bar = Progress(
+            TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} steps"),
+            TimeElapsedColumn(), TimeRemainingColumn(), console=self.console, transient=False,
+        )
+        self._task = None
+
+    def __enter__(self) -> "ExperimentBars":
+        self._bar.start()
+        return self
+
+    def start(self, name: str, k: int, n: int):
+        """Open the bar of experiment ``k`` (0-based) of ``n``; return its ``step(done, total)``."""
+        self._finish()
+        self._task = self._bar.add_task(f"[{k + 1}/{n}] {name}", total=None)
+        task = self._task
+
+        def step(done: int, total: int) -> None:
+            self._bar.update(task, completed=done, total=total)
+
+        return step
+
+    def log(self, msg: str) -> None:
+        """A line above the bars."""
+        self._bar.console.print(msg, markup=False, highlight=False)
+
+    def _finish(self) -> None:
+        if self._task is not None:
+            t = self._bar.tasks[-1]
+            self._bar.update(self._task, total=t.total or 1, completed=t.total or 1)
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        if exc_type is None:
+            self._finish()
+        self._bar.stop()

@@ -11,6 +11,7 @@ import typer
 
 from ..io.atomic import ensure_dir
 from .app import BadInput, app
+from .progress import ExperimentBars
 
 
 @app.command()
@@ -20,6 +21,7 @@ def reproduce(
     out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output directory for report.html, results.json and figures/."),
     only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this experiment (repeatable); see --list."),
     list_: bool = typer.Option(False, "--list", help="List the experiments and whether this build can run them, then exit."),
+    resume: bool = typer.Option(False, "--resume", help="Keep the experiments an earlier run into the same --out finished (same budget and version); run the rest."),
     docs_url: Optional[str] = typer.Option(None, "--docs-url", help="Published flockform docs URL (http/https): the readings link there. Default: no links, the readings' text is in the page."),
 ) -> None:
     """Run the paper's experiments and write a self-contained report (report.html)."""
@@ -37,14 +39,17 @@ def reproduce(
     if docs_url is not None and not docs_url.startswith(("http://", "https://")):
         raise BadInput(f"--docs-url must be an absolute http(s) URL; got {docs_url!r}")
     ensure_dir(out, "--out")
-    summary = run_reproduce(
-        out,
-        quick=quick,
-        only=only or None,
-        command=shlex.join((ctx.obj or {}).get("argv", sys.argv)),
-        log=lambda msg: typer.echo(msg, err=True),
-        docs_url=docs_url,
-    )
+    with ExperimentBars() as bars:
+        summary = run_reproduce(
+            out,
+            quick=quick,
+            only=only or None,
+            command=shlex.join((ctx.obj or {}).get("argv", sys.argv)),
+            log=bars.log,
+            docs_url=docs_url,
+            resume=resume,
+            progress=bars.start,
+        )
     typer.echo(f"report: {summary.report}")
     typer.echo(f"{'quick' if quick else 'full'} run took {summary.total_seconds:.1f} s")
     if summary.failed:

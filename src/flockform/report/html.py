@@ -26,7 +26,8 @@ class ExperimentOutcome:
     Attributes
     ----------
     experiment : Experiment
-    status : {"ok", "unavailable", "error"}
+    status : {"ok", "unavailable", "error", "pending"}
+        ``"pending"``: not run yet (a partial report, written while the run goes on).
     result : ExperimentResult or None
         Set when ``status == "ok"``.
     reason : str
@@ -42,8 +43,8 @@ class ExperimentOutcome:
     seconds: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.status not in ("ok", "unavailable", "error"):
-            raise ValueError(f"status must be 'ok', 'unavailable' or 'error'; got {self.status!r}")
+        if self.status not in ("ok", "unavailable", "error", "pending"):
+            raise ValueError(f"status must be 'ok', 'unavailable', 'error' or 'pending'; got {self.status!r}")
 
 
 def _table(table: Table) -> str:
@@ -87,6 +88,9 @@ def _section(out: ExperimentOutcome, index: int, docs_url: str | None) -> str:
     if out.status == "error":
         parts.append(f"<p class='unavailable'>This experiment failed: {escape(out.reason)}</p></section>")
         return "".join(parts)
+    if out.status == "pending":
+        parts.append("<p class='unavailable'>Not run yet: this report is partial and is rewritten after each experiment.</p></section>")
+        return "".join(parts)
     res = out.result
     assert res is not None
     parts.append(f"<p class='meta'>ran in {out.seconds:.1f} s</p>")
@@ -117,6 +121,8 @@ def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
             status = f"{n_held} of {len(o.result.claims)} claims held"
         elif o.status == "unavailable":
             status = "not available in this build"
+        elif o.status == "pending":
+            status = "not run yet"
         else:
             status = "failed"
         rows.append(f"<tr><td><a href='#{escape(o.experiment.name)}'>{escape(o.experiment.paper_ref)}</a></td>"

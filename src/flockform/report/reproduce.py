@@ -10,6 +10,7 @@ Output layout (``out``)::
 from __future__ import annotations
 
 import os
+import pickle
 import platform
 import sys
 import time
@@ -23,7 +24,8 @@ from ..io.atomic import atomic_write_bytes
 from ..io.rundir import dumps_finite, git_provenance
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
-from .model import Budget
+from .model import Budget, ExperimentResult
+from .runs import report_progress
 from .registry import experiment_names, get_experiment
 
 __all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce"]
@@ -100,6 +102,8 @@ def reproduce(
     command: str | None = None,
     log: Callable[[str], None] = lambda msg: None,
     docs_url: str | None = None,
+    resume: bool = False,
+    progress: Callable[[str, int, int], Callable[[int, int], None] | None] | None = None,
 ) -> ReproduceSummary:
     """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
 
@@ -119,6 +123,17 @@ def reproduce(
         Receives one progress line per experiment.
     docs_url : str, optional
         Published docs URL for the readings' links (see :func:`~flockform.report.html.render_report`).
+    resume : bool
+        Reuse every experiment that a previous call with the same budget and flockform
+        version finished into ``out`` (its checkpoint in ``out/.checkpoints/``); run the rest.
+    progress : callable, optional
+        ``progress(name, k, n)`` is called as experiment ``k`` of ``n`` starts and may return
+        a ``step(done, total)`` callback, which the experiment's simulations report to
+        (see :func:`flockform.report.runs.run_for_report`).
+
+    After each experiment the report and ``results.json`` are rewritten with the
+    experiments done so far, the others listed as *not run yet*, so an interrupted
+    run leaves a readable partial report.
 
     Returns
     -------
@@ -131,25 +146,74 @@ def reproduce(
     out = Path(out)
     started = datetime.now(timezone.utc)
     t0 = time.perf_counter()
-    outcomes = tuple(_run_one(n, chosen, log) for n in names)
-    for o in outcomes:
-        for fig in o.result.figures if o.result is not None else ():
-            atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
-            if fig.pdf is not None:
-                atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.pdf", fig.pdf)
-    total = time.perf_counter() - t0
-    meta = {
+    base_meta = {
         "version": __version__,
         "git_commit": _git_commit(),
         "mode": "custom" if budget is not None else ("quick" if quick else "full"),
         "budget": asdict(chosen),
         "command": command or " ".join(sys.argv),
         "started": started.isoformat(timespec="seconds"),
-        "total_seconds": round(total, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
     }
-    atomic_write_bytes(out / "results.json", _results_json(outcomes, meta))
-    html = render_report(outcomes, meta, docs_url=docs_url)
     report = out / "report.html"
-    atomic_write_bytes(report, html.encode("utf-8"))
-    return ReproduceSummary(out=out, report=report, outcomes=outcomes, total_seconds=total)
+    done: list[ExperimentOutcome] = []
+    for k, name in enumerate(names):
+        outcome = _load_checkpoint(out, name, chosen) if resume else None
+        if outcome is not None:
+            log(f"{outcome.experiment.paper_ref} {name}: finished in an earlier run ({outcome.seconds:.1f} s), kept (--resume)")
+        else:
+            step = progress(name, k, len(names)) if progress is not None else None
+            with report_progress(step):
+                outcome = _run_one(name, chosen, log)
+            if outcome.status == "ok":
+                _save_checkpoint(out, outcome, chosen)
+        _write_figures(out, outcome)
+        done.append(outcome)
+        pending = [ExperimentOutcome(get_experiment(n), "pending") for n in names[k + 1:]]
+        if pending:
+            partial = base_meta | {"status": f"partial: {k + 1} of {len(names)} experiments done", "total_seconds": round(time.perf_counter() - t0, 1)}
+            _write_report(out, [*done, *pending], partial, docs_url)
+    total = time.perf_counter() - t0
+    meta = base_meta | {"status": "complete", "total_seconds": round(total, 1)}
+    _write_report(out, done, meta, docs_url)
+    return ReproduceSummary(out=out, report=report, outcomes=tuple(done), total_seconds=total)
+
+
+def _write_figures(out: Path, o: ExperimentOutcome) -> None:
+    for fig in o.result.figures if o.result is not None else ():
+        atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
+        if fig.pdf is not None:
+            atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.pdf", fig.pdf)
+
+
+def _write_report(out: Path, outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_url: str | None) -> None:
+    atomic_write_bytes(out / "results.json", _results_json(outcomes, meta))
+    atomic_write_bytes(out / "report.html", render_report(outcomes, meta, docs_url=docs_url).encode("utf-8"))
+
+
+#: Checkpoints of finished experiments, for ``--resume`` (one pickle per experiment).
+CHECKPOINTS = ".checkpoints"
+
+
+def _checkpoint_key(budget: Budget) -> dict[str, Any]:
+    return {"version": __version__, "budget": asdict(budget)}
+
+
+def _save_checkpoint(out: Path, o: ExperimentOutcome, budget: Budget) -> None:
+    payload = {"key": _checkpoint_key(budget), "result": o.result, "seconds": o.seconds}
+    atomic_write_bytes(out / CHECKPOINTS / f"{o.experiment.name}.pickle", pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _load_checkpoint(out: Path, name: str, budget: Budget) -> ExperimentOutcome | None:
+    """The finished outcome of ``name`` saved by an earlier run with the same budget and version, else ``None``.
+
+    A damaged or foreign checkpoint counts as missing: the experiment runs again.
+    """
+    path = out / CHECKPOINTS / f"{name}.pickle"
+    try:
+        payload = pickle.loads(path.read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        return None
+    if not isinstance(payload, dict) or payload.get("key") != _checkpoint_key(budget) or not isinstance(payload.get("result"), ExperimentResult):
+        return None
+    return ExperimentOutcome(get_experiment(name), "ok", result=payload["result"], seconds=float(payload.get("seconds", 0.0)))

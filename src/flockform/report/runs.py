@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
-from typing import Any
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Any, Callable, Iterator
 
 from ..scenario.runner import ScenarioResult, run_scenario
 from ..scenario.builtin import get_config
 from .model import Budget
 
-__all__ = ["run_for_report", "run_record"]
+__all__ = ["run_for_report", "run_record", "report_progress"]
+
+#: The ``step(done, total)`` callback of the experiment running now (see :func:`report_progress`).
+_PROGRESS: ContextVar[Callable[[int, int], None] | None] = ContextVar("flockform_report_progress", default=None)
+
+
+@contextmanager
+def report_progress(step: Callable[[int, int], None] | None) -> Iterator[None]:
+    """Within the block, :func:`run_for_report` reports its simulation steps to ``step``."""
+    token = _PROGRESS.set(step)
+    try:
+        yield
+    finally:
+        _PROGRESS.reset(token)
 
 
 def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None = None) -> ScenarioResult:
@@ -29,7 +44,7 @@ def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None =
     if budget.time_scale < 1.0:
         extra["simulation.t_final"] = cfg.simulation.t_final * budget.time_scale
     seeds = list(budget.seeds) if budget.seeds is not None else [cfg.seed]
-    return run_scenario(name, seeds=seeds, overrides=extra or None)
+    return run_scenario(name, seeds=seeds, overrides=extra or None, progress=_PROGRESS.get())
 
 
 def run_record(result: ScenarioResult) -> dict[str, Any]:
