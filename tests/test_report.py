@@ -323,3 +323,9 @@ def test_report_progress_reaches_the_simulation_steps():
     with report_progress(lambda done, total: seen.append((done, total))):
         run_for_report("polygon-failures", Budget(time_scale=0.02))
     assert seen and seen[-1][0] == seen[-1][1] == 24  # 2 % of 1200 steps
+
+
+def test_budget_row_is_not_a_python_dict(small_report):
+    summary, _ = small_report
+    html = summary.report.read_text(encoding="utf-8")
+    assert "{'seeds'" not in html and "optimiser_iterations = 1" in html

@@ -130,6 +130,13 @@ def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
     return ("<table><tr><th>Paper</th><th>Experiment</th><th>Outcome</th><th>Time [s]</th></tr>" + "".join(rows) + "</table>")
 
 
+def _meta_value(v: Any) -> str:
+    """A header value as text: a dict as ``key = value`` pairs (the budget), not as a Python dict."""
+    if isinstance(v, dict):
+        return "; ".join(f"{k} = {'(each scenario’s own)' if x is None else ', '.join(map(str, x)) if isinstance(x, (list, tuple)) else x}" for k, x in v.items())
+    return str(v)
+
+
 def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_url: str | None = None) -> str:
     """The whole report as one HTML string.
 
@@ -145,7 +152,7 @@ def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], d
         each reading then links to its section there. ``None`` (the default) names the
         section in words and links nothing: the reading's text is in the page.
     """
-    meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>" for k, v in meta.items())
+    meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(_meta_value(v))}</td></tr>" for k, v in meta.items())
     body = "".join(_section(o, i, docs_url) for i, o in enumerate(outcomes))
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"

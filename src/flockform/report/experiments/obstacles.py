@@ -85,6 +85,21 @@ def _snapshot_times(traj, n: int) -> list[float]:
     return list(np.linspace(traj.t[0], traj.t[-1], n))
 
 
+def _passage_times(traj, cfg) -> list[float]:
+    """Four snapshot times that show a passage through the obstacles (Fig. 9).
+
+    The start, the frame halfway to the closest approach, the closest approach of
+    any agent to any obstacle surface, and the end: evenly spaced times would show
+    the agents formed around the leader three times and miss the passage.
+    """
+    from ...metrics.obstacles import obstacle_clearance
+
+    closest = np.nanmin(obstacle_clearance(cfg, traj)[:, 0], axis=(1, 2))
+    k = int(np.nanargmin(closest))
+    times = sorted({float(traj.t[0]), float(traj.t[k // 2]), float(traj.t[k]), float(traj.t[-1])})
+    return times if len(times) == 4 else _snapshot_times(traj, 4)
+
+
 def _run(name: str, budget: Budget):
     """The scenario's run, its static circles and its first member."""
     res = run_for_report(name, budget)
@@ -129,7 +144,7 @@ def obstacles_moving_leader(budget: Budget) -> ExperimentResult:
 def obstacles_stationary_leader(budget: Budget) -> ExperimentResult:
     """Fig. 9: the agents start beyond the obstacles and pass them to reach the stationary leader."""
     res, circles, member = _run("obstacles-stationary-leader", budget)
-    fig = paper_layout(member, _snapshot_times(member, 4),
+    fig = paper_layout(member, _passage_times(member, res.config),
                        [("distances to the leader", lambda ax: leader_distance_panel(ax, member, res.config)),
                         ("distances between adjacent agents", lambda ax: adjacent_distance_panel(ax, member, res.config))],
                        "fig9-obstacles-stationary-leader", "Fig. 9: second obstacle scenario, N = 10, stationary leader.",

@@ -119,8 +119,10 @@ def _fig11(runs):
         ax.plot(traj.t, fr.adjacent[:, 0], lw=0.5)
         ax.axhline(plan.spacing, color="k", ls="--", lw=1.0, label="d")
         ax.axhline(0.7 * plan.spacing, color="tab:red", ls=":", lw=1.0, label="0.7 d (paper's worst case)")
+        # the claim is about the 0.7 d region: far-off agents (up to ~100) would squash it
+        ax.set_ylim(0.0, 2.0 * plan.spacing)
         ax.legend(fontsize=7)
-        ax.set_title(f"({'ghi'[k]}) {shape.capitalize()}: adjacent distances", fontsize=9)
+        ax.set_title(f"({'ghi'[k]}) {shape.capitalize()}: adjacent distances (axis to 2 d)", fontsize=9)
         ax.set_xlabel("t [s]")
     return render(fig, "fig11-multi-circle", "Fig. 11: four-circle formations (triangle, pentagon, hexagon): final formation "
                   "(colour = ring), distances to the leader, adjacent distances on each ring.")
