@@ -163,8 +163,11 @@ def _run_figures(run: Run, b: int) -> list[tuple[str, str]]:
     return out
 
 
-def _overlay_figure(runs: Sequence[Run]) -> str:
-    """Leader-distance RMSE, adjacent-distance RMSE and the smallest inter-agent distance of every member, overlaid."""
+def _overlay_figure(runs: Sequence[Run], max_members: int) -> str:
+    """Leader-distance RMSE, adjacent-distance RMSE and the smallest inter-agent distance, overlaid.
+
+    The first ``max_members`` seeds of each run (the seeds that get figures and viewers).
+    """
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11.0, 3.4), layout="constrained")
@@ -172,10 +175,11 @@ def _overlay_figure(runs: Sequence[Run]) -> str:
     for run in runs:
         traj = run.trajectory
         idx = frame_indices(len(traj.t), PLOT_FRAMES)
-        sub = _frames(traj, idx)
+        shown = min(len(run.seeds), max_members)
+        sub = _frames(traj, idx, shown)
         lead, spac = distance_rmse(sub, rule="angular")
         closest = pairwise_distances(sub.q, sub.alive).min(axis=(2, 3))
-        for b, seed in enumerate(run.seeds):
+        for b, seed in enumerate(run.seeds[:shown]):
             label = _label(run, seed)
             axes[0].plot(sub.t, lead[:, b], lw=1.2, label=label)
             axes[1].plot(sub.t, spac[:, b], lw=1.2, label=label)
@@ -192,13 +196,15 @@ def _overlay_figure(runs: Sequence[Run]) -> str:
     return _png(fig)
 
 
-def _frames(traj: Trajectory, idx: np.ndarray) -> Trajectory:
-    """``traj`` restricted to the recorded frames ``idx``."""
+def _frames(traj: Trajectory, idx: np.ndarray, members: int) -> Trajectory:
+    """``traj`` restricted to the recorded frames ``idx`` and its first ``members`` batch members."""
     from dataclasses import replace
 
+    m = slice(0, members)
     return replace(
-        traj, t=traj.t[idx], q=traj.q[idx], p=traj.p[idx], alive=traj.alive[idx], leader_q=traj.leader_q[idx],
-        leader_p=traj.leader_p[idx], d_L=traj.d_L[idx], spacing=traj.spacing[idx], n_agents=traj.n_agents[idx],
+        traj, t=traj.t[idx], q=traj.q[idx, m], p=traj.p[idx, m], alive=traj.alive[idx, m], leader_q=traj.leader_q[idx],
+        leader_p=traj.leader_p[idx], d_L=traj.d_L[idx, m], spacing=traj.spacing[idx, m], n_agents=traj.n_agents[idx, m],
+        params=type(traj.params)(**{k: v[m] for k, v in vars(traj.params).items()}),
     )
 
 
@@ -277,9 +283,10 @@ def render_run_report(runs: Sequence[Run], command: str = "", max_frames: int = 
         columns, rows = comparison_rows(runs)
         links = "".join(f"<li><a href='#run-{i}'>{escape(r.path.name)}</a> ({escape(r.config.name)})</li>" for i, r in enumerate(runs))
         parts.append("<section id='comparison'><h2>Comparison</h2>" + _table(columns, rows)
-                     + f"<figure><img alt='overlaid metrics' src='data:image/png;base64,{_overlay_figure(runs)}'>"
-                     "<figcaption>Every run and seed on shared axes: leader-distance RMSE, adjacent-distance RMSE "
-                     "(angular neighbours) and the smallest distance between two alive agents.</figcaption></figure>"
+                     + f"<figure><img alt='overlaid metrics' src='data:image/png;base64,{_overlay_figure(runs, max_members)}'>"
+                     f"<figcaption>Every run (its first {max_members} seeds at most) on shared axes: leader-distance RMSE, "
+                     "adjacent-distance RMSE (angular neighbours) and the smallest distance between two alive agents."
+                     "</figcaption></figure>"
                      f"<ul>{links}</ul></section>")
     parts += [_run_section(r, i, max_frames, max_members) for i, r in enumerate(runs)]
     title = "flockform report: " + ", ".join(r.config.name for r in runs)
