@@ -15,7 +15,17 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = [
+    "Supervisor",
+    "check_run_arguments",
+    "resolve_formation",
+    "simulate",
+    "default_terms",
+    "INTEGRATORS",
+    "BACKENDS",
+    "DIVERGENCE_BOUND",
+    "diverged_agents",
+]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -30,6 +40,28 @@ class Supervisor(Protocol):
     """
 
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]: ...
+
+
+#: A state component whose magnitude exceeds this bound (or is NaN/inf) makes
+#: its batch member *diverged*. No formation reaches it (positions are tens of
+#: metres), and its square (1e200) still fits a float64, so the frozen state
+#: of a diverged member never overflows the pair searches.
+DIVERGENCE_BOUND: float = 1e100
+
+
+def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Agents whose position or velocity is non-finite or beyond :data:`DIVERGENCE_BOUND`.
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (B, N, D)
+
+    Returns
+    -------
+    ndarray of bool, shape (B, N)
+    """
+    ok = (np.abs(q) <= DIVERGENCE_BOUND) & (np.abs(p) <= DIVERGENCE_BOUND)  # False for NaN
+    return ~ok.all(axis=-1)
 
 
 #: Backends of the α term: the pair backends of :mod:`flockform.pairs` and the
@@ -155,6 +187,12 @@ def simulate(
     Returns
     -------
     Trajectory
+        A member whose state leaves the finite range (:func:`diverged_agents`)
+        at step k + 1 is *diverged*: an event ``{"kind": "diverged", "time_s":
+        (k + 1) dt, "batch": b, "agent": i}`` names the time and the first
+        (lowest-index) such agent, and the member's state is frozen at its
+        last finite value for the rest of the run, so that no NaN reaches the
+        recorded frames, the supervisors or the other members.
     """
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
@@ -171,40 +209,51 @@ def simulate(
     recorder = Recorder()
     events: list[dict] = []
     state = initial
-    for k in range(n_steps + 1):
-        t = k * dt
-        for sup in all_supervisors:
-            state, formation, ev = sup(t, state, formation)
-            events.extend(ev)
-        q_r = np.broadcast_to(leader.position(t), (B, D))
-        p_r = np.broadcast_to(leader.velocity(t), (B, D))
-        if k % record_every == 0 or k == n_steps:
-            recorder.record(t, state, q_r[0], p_r[0], formation)
-        if k == n_steps:
-            break
-        ctx = StepContext(
-            q=state.q,
-            p=state.p,
-            sensed=failure_supervisor.sensed(state.alive),
-            active=state.alive,
-            t=t,
-            q_r=q_r,
-            p_r=p_r,
-            params=params,
-            formation=formation,
-        )
-        u = terms[0](ctx)
-        for term in terms[1:]:
-            u = u + term(ctx)
-        alive3 = state.alive[..., None]
-        u = np.where(alive3, u, 0.0)
-        if integrator == "euler":
-            q_new = state.q + dt * state.p
-            p_new = state.p + dt * u
-        else:
-            p_new = state.p + dt * u
-            q_new = state.q + dt * p_new
-        state = State.unchecked(q_new, np.where(alive3, p_new, 0.0), ctx.active, (k + 1) * dt)
-        if progress is not None:
-            progress(k + 1, n_steps)
+    diverged = np.zeros(B, dtype=bool)
+    with np.errstate(all="ignore"):  # a blow-up is detected explicitly, not through warnings
+        for k in range(n_steps + 1):
+            t = k * dt
+            for sup in all_supervisors:
+                state, formation, ev = sup(t, state, formation)
+                events.extend(ev)
+            q_r = np.broadcast_to(leader.position(t), (B, D))
+            p_r = np.broadcast_to(leader.velocity(t), (B, D))
+            if k % record_every == 0 or k == n_steps:
+                recorder.record(t, state, q_r[0], p_r[0], formation)
+            if k == n_steps:
+                break
+            ctx = StepContext(
+                q=state.q,
+                p=state.p,
+                sensed=failure_supervisor.sensed(state.alive),
+                active=state.alive,
+                t=t,
+                q_r=q_r,
+                p_r=p_r,
+                params=params,
+                formation=formation,
+            )
+            u = terms[0](ctx)
+            for term in terms[1:]:
+                u = u + term(ctx)
+            alive3 = state.alive[..., None]
+            u = np.where(alive3, u, 0.0)
+            if integrator == "euler":
+                q_new = state.q + dt * state.p
+                p_new = state.p + dt * u
+            else:
+                p_new = state.p + dt * u
+                q_new = state.q + dt * p_new
+            p_new = np.where(alive3, p_new, 0.0)
+            bad = diverged_agents(q_new, p_new)
+            for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
+                events.append({"time_s": float((k + 1) * dt), "batch": int(b), "kind": "diverged", "agent": int(np.argmax(bad[b]))})
+                diverged[b] = True
+            if diverged.any():
+                frozen = diverged[:, None, None]
+                q_new = np.where(frozen, state.q, q_new)
+                p_new = np.where(frozen, state.p, p_new)
+            state = State.unchecked(q_new, p_new, ctx.active, (k + 1) * dt)
+            if progress is not None:
+                progress(k + 1, n_steps)
     return recorder.build(params, dt, int(record_every), events)

@@ -177,6 +177,9 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
     Returns
     -------
     ndarray, shape (B,)
+        ``+inf`` for a member that diverged (:attr:`Trajectory.diverged`) or
+        whose alive agents hold a non-finite position in the window: a blown-up
+        run is the worst possible score, never a good one.
     """
     mask = _window_mask(traj.t, window)
     q = traj.q[mask]
@@ -186,7 +189,9 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
     dl = leader_distances(q, q_r, alive)
     e_adj = np.nansum((adj - traj.spacing[mask][..., None]) ** 2, axis=(0, 2))
     e_lead = np.nansum((dl - traj.d_L[mask][..., None]) ** 2, axis=(0, 2))
-    return np.sqrt(e_adj + e_lead)
+    # nansum skips the NaN padding of failed agents; a non-finite state must not be skipped.
+    non_finite = ~np.all(np.isfinite(np.where(alive[..., None], q, 0.0)), axis=(0, 2, 3))
+    return np.where(non_finite | traj.diverged, np.inf, np.sqrt(e_adj + e_lead))
 
 
 def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np.ndarray, np.ndarray]:
@@ -238,8 +243,17 @@ def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarr
 
 @dataclass(frozen=True)
 class FormationSummary:
-    """Headline metrics of one batch member (the keys of ``metrics.json``)."""
+    """Headline metrics of one batch member (the keys of ``metrics.json``).
 
+    ``status`` is ``"diverged"`` when the member's state left the finite range
+    (``diverged_at_s`` and ``diverged_agent`` say when and which agent first;
+    both None otherwise), else ``"ok"``. A diverged member is never ``formed``
+    and its ``fitness_eq15`` is +inf.
+    """
+
+    status: str
+    diverged_at_s: float | None
+    diverged_agent: int | None
     formed: bool
     time_to_form_s: float | None
     final_alive: int
@@ -275,9 +289,13 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[Format
     ttf = time_to_form(traj)
     fit = fitness_eq15(traj, rule=rule)
     min_dist = min_inter_agent_distance(traj)
+    div_t, div_agent = traj.divergence
     return [
         FormationSummary(
-            formed=bool(formed_final[b]),
+            status="diverged" if np.isfinite(div_t[b]) else "ok",
+            diverged_at_s=float(div_t[b]) if np.isfinite(div_t[b]) else None,
+            diverged_agent=int(div_agent[b]) if np.isfinite(div_t[b]) else None,
+            formed=bool(formed_final[b]) and not np.isfinite(div_t[b]),
             time_to_form_s=None if np.isnan(ttf[b]) else float(ttf[b]),
             final_alive=int(alive[b].sum()),
             final_leader_distance_max_error=float(lead_err[b]),

@@ -51,6 +51,31 @@ class Trajectory:
     def batch_size(self) -> int:
         return int(self.q.shape[1])
 
+    @property
+    def divergence(self) -> tuple[np.ndarray, np.ndarray]:
+        """When and where each member diverged, from its ``diverged`` event.
+
+        Returns
+        -------
+        time_s : ndarray, shape (B,)
+            Time the state first left the finite range (NaN: never).
+        agent : ndarray of int, shape (B,)
+            Lowest index of an agent that left it (−1: never).
+        """
+        time_s = np.full(self.batch_size, np.nan)
+        agent = np.full(self.batch_size, -1, dtype=int)
+        for e in self.events:
+            b = e.get("batch")
+            if e.get("kind") == "diverged" and isinstance(b, int) and 0 <= b < self.batch_size and np.isnan(time_s[b]):
+                time_s[b] = float(e["time_s"])
+                agent[b] = int(e.get("agent", -1))
+        return time_s, agent
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Whether each member diverged (see :attr:`divergence`), shape (B,)."""
+        return ~np.isnan(self.divergence[0])
+
     def member(self, b: int) -> "Trajectory":
         """The trajectory of batch member ``b`` alone (a batch of one)."""
         if not 0 <= b < self.batch_size:

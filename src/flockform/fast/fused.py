@@ -14,7 +14,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import Integrator, check_run_arguments, resolve_formation
+from ..engine import DIVERGENCE_BOUND, Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
@@ -26,8 +26,13 @@ __all__ = ["simulate_fused", "record_slots"]
 
 
 @njit(cache=False, parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
+def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
+
+    A member whose next state would hold a component that is non-finite or
+    beyond ``bound`` in magnitude is frozen at its current state; its step
+    ``k + 1`` and first such agent go to ``div_step[b]`` and ``div_agent[b]``
+    (as :func:`flockform.engine.simulate` does).
 
     Parameters
     ----------
@@ -40,7 +45,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
     slots : ndarray of int, shape (K + 1,)
         Frame index of step k, or −1 when it is not recorded.
     rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
-
+    bound : float
+    div_step, div_agent : ndarray of int, shape (B,), filled in place (−1: did not diverge)
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -56,15 +62,35 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                 rec_p[slots[k], b] = p
             if k == n_steps:
                 break
+            if div_step[b] >= 0:  # diverged: frozen at its last finite state
+                continue
             u[:] = 0.0
             alpha_member(q, p, sensed, c, u)
             gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            bad = -1
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        p_new = p[i, d] + dt * u[i, d]
+                        q_new = q[i, d] + dt * p_new
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        q_new = q[i, d] + dt * p[i, d]
+                        p_new = p[i, d] + dt * u[i, d]
+                    if not (abs(q_new) <= bound and abs(p_new) <= bound):
+                        bad = i
+                        break
+                if bad >= 0:
+                    break
+            if bad >= 0:
+                div_step[b] = k + 1
+                div_agent[b] = bad
+                continue
+            for i in range(n):
+                for d in range(dim):
+                    if semi_implicit:
                         p[i, d] += dt * u[i, d]
                         q[i, d] += dt * p[i, d]
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                    else:
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
 
@@ -125,7 +151,8 @@ def simulate_fused(
     Returns
     -------
     Trajectory
-        With ``alive`` all True and no events.
+        With ``alive`` all True; its only events are the ``diverged`` events
+        of :func:`flockform.engine.simulate`, with the same freezing.
     """
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
@@ -143,6 +170,8 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
+    div_step = np.full(B, -1, dtype=np.int64)
+    div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel else 1)
     try:
@@ -157,6 +186,9 @@ def simulate_fused(
             slots,
             rec_q,
             rec_p,
+            DIVERGENCE_BOUND,
+            div_step,
+            div_agent,
         )
     finally:
         numba.set_num_threads(n_threads)
@@ -173,5 +205,8 @@ def simulate_fused(
         params=params,
         dt=float(dt),
         stride=int(record_every),
-        events=[],
+        events=[
+            {"time_s": float(div_step[b] * dt), "batch": int(b), "kind": "diverged", "agent": int(div_agent[b])}
+            for b in np.flatnonzero(div_step >= 0)
+        ],
     )
