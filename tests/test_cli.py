@@ -154,9 +154,9 @@ BAD_CONFIGS = [
     (["--set", "gains.c1_alpha=fast"], "gains.c1_alpha: Input should be a valid number"),
     (["--set", "failures.count=6"], "failures.count must be <= agents.n - 3 = 5; got 6"),
     (["--set", "leader.velocity=[1]"], "leader.velocity: List should have at least 2 items"),
-    (["--set", "failures.window=[0, inf]"], "failures.window must satisfy 0 <= start < end < inf; got (0.0, inf)"),
-    (["--set", "failures.count=0", "--set", "failures.events=[[nan, 1]]"], "failures.events times must be finite and >= 0; got nan"),
-    (["--set", "leader.t0=inf"], "leader.t0: Input should be a finite number"),
+    (["--set", "failures.window=[0, inf]"], "failures.window[1]: must be a finite number; got inf"),
+    (["--set", "failures.count=0", "--set", "failures.events=[[nan, 1]]"], "failures.events[0][0]: must be a finite number; got nan"),
+    (["--set", "leader.t0=inf"], "leader.t0: must be a finite number; got inf"),
     (
         ["--set", "leader.kind='waypoints'", "--set", "leader.times=[0, 10]", "--set", "leader.points=[[0, 0], [1]]"],
         "leader.points[1] must have agents.dim=2 entries; got 1",

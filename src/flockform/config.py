@@ -21,7 +21,11 @@ A scenario file has these tables (every key optional unless noted)::
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
 Unknown keys, wrong types and out-of-range values are rejected by pydantic
-with the dotted key and the allowed range in the message.
+with the dotted key and the allowed range in the message. Before any table is
+validated, :func:`flockform.validation.raw_problems` rejects every non-finite
+number and every boolean given for a number, in every table (also tables
+added later); after the tables, :meth:`ScenarioConfig._cross_checks` applies
+the rules that span tables. All of it runs before a run writes anything.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
 from .scaling import ScalingConfig
 from .ring_config import RingsConfig
+from .validation import describe_field, field_info_at, raw_problems
 
 __all__ = [
     "SimulationConfig",
@@ -133,6 +138,17 @@ class FailuresConfig(BaseModel):
         for time, _ in self.events:
             if not (math.isfinite(time) and time >= 0):
                 raise ValueError(f"failures.events times must be finite and >= 0; got {time}")
+        agents = [agent for _, agent in self.events]
+        twice = sorted({a for a in agents if agents.count(a) > 1})
+        if twice:
+            raise ValueError(f"failures.events: each agent may fail once; agent(s) {twice} are listed more than once")
+        needed = max(self.count - 1, 0) * self.min_separation
+        if needed > hi - lo:
+            raise ValueError(
+                f"failures.min_separation = {self.min_separation} s is too large: {self.count} failures need "
+                f"(count - 1) * min_separation = {needed} s but failures.window = [{lo}, {hi}] spans {hi - lo} s "
+                f"(allowed: min_separation <= {(hi - lo) / max(self.count - 1, 1):g})"
+            )
         return self
 
 
@@ -155,9 +171,23 @@ class ScenarioConfig(BaseModel):
     rings: RingsConfig | None = None
     optimize: OptimizeConfig | None = None
 
+    @model_validator(mode="before")
+    @classmethod
+    def _finite_everywhere(cls, data: Any) -> Any:
+        problems = raw_problems(data, cls)
+        if problems:
+            raise ValueError("; ".join(problems))
+        return data
+
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":
         dim = self.agents.dim
+        sim = self.simulation
+        if round(sim.t_final / sim.dt) < 1:
+            raise ValueError(
+                f"simulation.dt = {sim.dt} is larger than simulation.t_final = {sim.t_final}: the run would take "
+                f"{round(sim.t_final / sim.dt)} steps (allowed: dt <= t_final, at least one step)"
+            )
         if len(self.leader.origin) != dim:
             raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
         if self.leader.kind == "waypoints":
@@ -169,6 +199,15 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if len(self.failures.events) > self.agents.n - 3:
+            raise ValueError(
+                f"failures.events lists {len(self.failures.events)} failures; at most agents.n - 3 = {self.agents.n - 3} "
+                f"may fail (Assumption 3 keeps >= 3 agents)"
+            )
+        if self.scaling is not None and self.obstacles is None:
+            raise ValueError("scaling: a [scaling] table needs an [obstacles] table (the radius reacts to obstacles)")
+        if self.obstacles is not None and self.obstacles.dim != dim:
+            raise ValueError(f"obstacles: the obstacles are {self.obstacles.dim}-D but agents.dim = {dim} (allowed: obstacles of dimension agents.dim)")
         if self.rings is not None:
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
             if self.obstacles is not None or self.scaling is not None:
@@ -185,13 +224,21 @@ class ScenarioConfig(BaseModel):
 
 
 def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:
-    """The model holding the last key of ``loc`` and that key's field info (None if unknown)."""
-    model: type[BaseModel] | None = ScenarioConfig
-    for part in loc[:-1]:
-        info = model.model_fields.get(str(part)) if model else None
-        ann = info.annotation if info else None
-        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-    info = model.model_fields.get(str(loc[-1])) if model and loc else None
+    """The model holding the last key of ``loc`` and that key's field info (None if unknown).
+
+    Optional tables (``ObstaclesConfig | None``) and lists of tables are looked through.
+    """
+    parent = field_info_at(ScenarioConfig, loc[:-1]) if len(loc) > 1 else None
+    model: Any = ScenarioConfig
+    if len(loc) > 1:
+        from .validation import _unwrap
+
+        model = _unwrap(parent.annotation, {}) if parent is not None else None
+        while model is not None and not (isinstance(model, type) and issubclass(model, BaseModel)) and getattr(model, "__args__", None):
+            model = _unwrap(model.__args__[0], {})
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            model = None
+    info = field_info_at(ScenarioConfig, loc) if loc else None
     return model, info
 
 
@@ -203,14 +250,17 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
     """
     lines = []
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        loc = ".".join(str(x) for x in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         model, info = _model_at(tuple(e["loc"]))
         if e["type"] == "extra_forbidden":
             msg = "unknown key" + (f"; allowed keys: {', '.join(model.model_fields)}" if model else "")
-        elif info is not None and e["type"] not in ("value_error", "assertion_error"):
-            msg += f"; got {e['input']!r}" + (f" ({info.description})" if info.description else "")
-        lines.append(f"{source}: {loc}: {msg}")
+        elif e["type"] not in ("value_error", "assertion_error"):
+            msg += f"; got {e['input']!r}" + describe_field(info)
+        if not loc or msg.startswith((f"{loc}:", f"{loc}.", f"{loc} ")):  # the message already names the key
+            lines.append(f"{source}: {msg}")
+        else:
+            lines.append(f"{source}: {loc}: {msg}")
     return "; ".join(lines)
 
 
