@@ -43,10 +43,12 @@ class Supervisor(Protocol):
 
 
 #: A state component whose magnitude exceeds this bound (or is NaN/inf) makes
-#: its batch member *diverged*. No formation reaches it (positions are tens of
-#: metres), and its square (1e200) still fits a float64, so the frozen state
-#: of a diverged member never overflows the pair searches.
-DIVERGENCE_BOUND: float = 1e100
+#: its batch member *diverged*: 1e12 m (or m/s) is ten orders of magnitude
+#: beyond any formation flockform simulates, so a state there has blown up
+#: (explicit Euler above its step limit grows geometrically and reaches NaN a
+#: few dozen steps later). Freezing the member there keeps every square far
+#: from overflow, so the pair searches of the other members never see NaN.
+DIVERGENCE_BOUND: float = 1e12
 
 
 def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:

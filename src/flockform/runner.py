@@ -15,6 +15,7 @@ from .formation import Formation
 from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
 from .metrics import formed_mask, summarize
 from .params import BatchParams
+from .resources import MEMORY_BUDGET_BYTES, check_resources
 from .scenarios import resolve_config
 from .state import State
 from .trajectory import Trajectory
@@ -165,6 +166,7 @@ def run_scenario(
     seeds: Sequence[int] | None = None,
     overrides: dict[str, Any] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    memory_budget: int | None = MEMORY_BUDGET_BYTES,
 ) -> ScenarioResult:
     """Run a built-in scenario (by name), a TOML file or a config, for one or several seeds.
 
@@ -180,16 +182,24 @@ def run_scenario(
         Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
     progress : callable, optional
         ``progress(step, n_steps)``.
+    memory_budget : int or None
+        Bytes; a run whose estimate exceeds it raises
+        :class:`~flockform.errors.ResourceLimitError` before simulating
+        (:func:`flockform.resources.check_resources`). None: no check.
 
     Returns
     -------
     ScenarioResult
+        A member whose state blew up has ``metrics[b]["status"] == "diverged"``
+        (see :func:`flockform.engine.simulate`).
     """
     cfg = resolve_config(scenario, overrides)
     seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
     if not seeds or any(s < 0 for s in seeds):
         raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
     B = len(seeds)
+    if memory_budget is not None:
+        check_resources(cfg, B, memory_budget)
     params = BatchParams.from_params(cfg.controller_params, batch=B)
     sim = cfg.simulation
     state = initial_state(cfg, seeds)

@@ -1,7 +1,18 @@
 """The typer application and the entry point that turns errors into exit codes.
 
-Exit codes: 0 success, 2 bad input (invalid configuration or arguments, one
-line on stderr, no traceback), 1 internal error, 130 interrupted (Ctrl-C).
+Exit codes (``docs/cli.md``), each with one line on stderr and no traceback:
+
+=====  =====================================================================
+0      success
+1      internal error (a bug: please report the line)
+2      bad input: invalid configuration or arguments, a damaged run
+       directory, or a request above the memory budget; nothing was written
+3      numerical failure: a simulated state diverged (the run directory is
+       written, ``meta.json`` status ``diverged``) or another computation
+       produced non-finite numbers
+4      the run directory is being written by another flockform process
+130    interrupted (Ctrl-C)
+=====  =====================================================================
 """
 
 from __future__ import annotations
@@ -11,6 +22,7 @@ import sys
 import typer
 
 from ..config import ConfigError
+from ..errors import NumericalError, RunDirBusyError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.
@@ -29,10 +41,30 @@ class BadInput(Exception):
     """Raised by commands for invalid user input; reported with exit code 2."""
 
 
+#: Exit code of a diverged run or another numerical failure.
+EXIT_NUMERICAL = 3
+#: Exit code when another process holds the run directory's lock.
+EXIT_BUSY = 4
+
+
+class Diverged(Exception):
+    """Raised by a command after writing a run in which a member diverged; exit code 3."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; return the exit code (0 ok, 2 bad input, 1 internal error)."""
+    """Run the CLI; return the exit code (see the module docstring)."""
     try:
         app(args=argv, standalone_mode=False, obj={"argv": ["flockform", *(sys.argv[1:] if argv is None else argv)]})
+    except (Diverged, NumericalError, FloatingPointError) as err:
+        typer.echo(f"error: {err}", err=True)
+        return EXIT_NUMERICAL
+    except RunDirBusyError as err:
+        typer.echo(f"error: {err}", err=True)
+        return EXIT_BUSY
+    except MemoryError:
+        typer.echo("error: out of memory; the estimate of docs/cli.md (resource limits) did not cover this request: "
+                   "run fewer seeds or agents at once", err=True)
+        return 1
     except (ConfigError, BadInput, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         return 2

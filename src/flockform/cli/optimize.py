@@ -150,11 +150,13 @@ def _single(algorithm, scenario, population, iterations, overrides, seed, out, r
 def _batch(specs, root: Path, resume: bool, jobs, workers, scheduler, progress) -> list[dict]:
     """Run independent specs as tasks, each in ``root/<label>``, with progress bars."""
     from ..optimize.run import CHECKPOINT
-    from ..optimize.tasks import check_distribution, run_task, run_tasks
+    from ..optimize.tasks import check_distribution, connect_scheduler, run_task, run_tasks
 
     check_distribution(jobs, workers, scheduler)
     if not resume and any((root / s.label / CHECKPOINT).exists() for s in specs):
         raise BadInput(f"{root} already holds these runs; pass --resume {root} to continue them or choose another --out")
+    if scheduler is not None:  # reachable before --out is created
+        connect_scheduler(scheduler).close()
     ensure_dir(root, "--out")
     with _bars(progress) as bars:
         if jobs == 1 and workers is None and scheduler is None:

@@ -13,10 +13,12 @@ import typer
 
 from ..config import ScenarioConfig
 from ..io.atomic import ensure_dir
-from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
+from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, run_lock, save_results
+from ..resources import MEMORY_BUDGET_BYTES, check_resources
 from ..scenarios import resolve_config, scenario_data, scenario_names
+from ..stability import stability_warning
 from ..trajectory import Trajectory
-from .app import BadInput, app
+from .app import BadInput, Diverged, app
 from .progress import DelayedProgress
 
 __all__ = ["parse_set", "parse_seeds", "resolve_run"]
@@ -48,18 +50,24 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
+def _seed_range(seeds: str | None) -> range:
+    """The ``--seeds A:B`` range (empty when not given), not yet materialised."""
+    if seeds is None:
+        return range(0)
+    lo, sep, hi = seeds.partition(":")
+    try:
+        a, b = int(lo), int(hi)
+    except ValueError:
+        raise BadInput(f"--seeds {seeds!r}: expected a range A:B of integers, e.g. 0:10") from None
+    if not sep or not 0 <= a < b:
+        raise BadInput(f"--seeds {seeds!r}: expected A:B with 0 <= A < B")
+    return range(a, b)
+
+
 def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
     """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded)."""
     out = [int(s) for s in seed or []]
-    if seeds is not None:
-        lo, sep, hi = seeds.partition(":")
-        try:
-            a, b = int(lo), int(hi)
-        except ValueError:
-            raise BadInput(f"--seeds {seeds!r}: expected a range A:B of integers, e.g. 0:10") from None
-        if not sep or not 0 <= a < b:
-            raise BadInput(f"--seeds {seeds!r}: expected A:B with 0 <= A < B")
-        out += list(range(a, b))
+    out += list(_seed_range(seeds))
     if any(s < 0 for s in out):
         raise BadInput(f"--seed must be >= 0; got {[s for s in out if s < 0]}")
     if len(set(out)) != len(out):
@@ -67,13 +75,22 @@ def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
     return out
 
 
-def resolve_run(scenario: str, sets: list[str] | None, seed: list[int] | None = None, seeds: str | None = None) -> tuple[ScenarioConfig, list[int]]:
-    """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed."""
+def resolve_run(
+    scenario: str, sets: list[str] | None, seed: list[int] | None = None, seeds: str | None = None, memory_budget: int | None = None
+) -> tuple[ScenarioConfig, list[int]]:
+    """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed.
+
+    With ``memory_budget`` (bytes), a run above it is refused
+    (:func:`flockform.resources.check_resources`) before the seed list is built.
+    """
     overrides = parse_set(sets)
-    chosen = parse_seeds(seed, seeds)
-    if chosen:
-        overrides["seed"] = chosen[0]
+    explicit, span = [int(s) for s in seed or []], _seed_range(seeds)
+    if explicit or span:
+        overrides["seed"] = explicit[0] if explicit else span[0]
     cfg = resolve_config(scenario, overrides)
+    if memory_budget is not None:
+        check_resources(cfg, max(len(explicit) + len(span), 1), memory_budget)
+    chosen = parse_seeds(seed, seeds)
     seed_list = chosen or [cfg.seed]
     too_large = [s for s in seed_list if s > MAX_SEED]
     if too_large:
@@ -115,8 +132,9 @@ def _check_formats(formats: list[str] | None) -> list[str]:
 
 def _summary_line(m: dict) -> str:
     ttf = "never" if m["time_to_form_s"] is None else f"{m['time_to_form_s']:.1f} s"
+    status = "" if m.get("status", "ok") == "ok" else f"DIVERGED at t={m['diverged_at_s']:g} s (agent {m['diverged_agent']}) "
     return (
-        f"seed {m['seed']}: formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
+        f"seed {m['seed']}: {status}formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
         f"leader_err={m['final_leader_distance_max_error']:.3g} spacing_err={m['final_spacing_max_error']:.3g} "
         f"fitness_eq15={m['fitness_eq15']:.4g} min_dist={m['min_inter_agent_distance']:.3g}"
     )
@@ -136,29 +154,47 @@ def run(
     no_figures: bool = typer.Option(False, "--no-figures", help="Do not draw the figures."),
     animate: bool = typer.Option(False, "--animate", help="Also write the animation (see --format)."),
     formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
+    memory_budget: float = typer.Option(MEMORY_BUDGET_BYTES / 2**30, "--memory-budget", help="Refuse runs whose estimated memory exceeds this many GiB (see docs/cli.md)."),
 ) -> None:
-    """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
+    """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures).
+
+    Exits 3 after writing the run when a member diverged (``meta.json`` status ``diverged``).
+    """
     from ..plots import write_figures
     from ..runner import reformation_report, run_scenario
 
-    cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
+    if not (math.isfinite(memory_budget) and memory_budget > 0):
+        raise BadInput(f"--memory-budget must be a finite number of GiB > 0; got {memory_budget}")
+    cfg, seed_list = resolve_run(scenario, set_, seed, seeds, memory_budget=int(memory_budget * 2**30))
     anim_formats = _check_formats(formats) if animate or formats else []
+    warning = stability_warning(cfg)
+    if warning:
+        typer.echo(f"warning: {warning}", err=True)
     out = out or _default_out(cfg)
     argv = (ctx.obj or {}).get("argv", sys.argv)
-    meta = begin_run(out, cfg, seed_list, argv)
-    with DelayedProgress(f"{cfg.name} ({len(seed_list)} seed{'s' if len(seed_list) > 1 else ''})") as bar:
-        result = run_scenario(cfg, seeds=seed_list, progress=bar)
-    metrics = [m | {"reformation_report": reformation_report(result.trajectory, b)} for b, m in enumerate(result.metrics)]
-    save_results(out, cfg, result.trajectory, seed_list, metrics)
-    files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
-    if not no_figures:
-        files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
-    if anim_formats:
-        files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
-    complete_run(out, meta, files)
+    with run_lock(out):
+        meta = begin_run(out, cfg, seed_list, argv)
+        with DelayedProgress(f"{cfg.name} ({len(seed_list)} seed{'s' if len(seed_list) > 1 else ''})") as bar:
+            result = run_scenario(cfg, seeds=seed_list, progress=bar, memory_budget=None)
+        metrics = [m | {"reformation_report": reformation_report(result.trajectory, b)} for b, m in enumerate(result.metrics)]
+        save_results(out, cfg, result.trajectory, seed_list, metrics)
+        files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
+        if not no_figures:
+            files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
+        if anim_formats:
+            files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
+        diverged = [m for m in metrics if m["status"] == "diverged"]
+        complete_run(out, meta, files, "diverged" if diverged else "complete")
     for m in metrics:
         typer.echo(_summary_line(m))
     typer.echo(f"run directory: {out}")
+    if diverged:
+        where = ", ".join(f"seed {m['seed']} at t = {m['diverged_at_s']:g} s (agent {m['diverged_agent']})" for m in diverged[:3])
+        more = f" and {len(diverged) - 3} more" if len(diverged) > 3 else ""
+        raise Diverged(
+            f"{len(diverged)} of {len(metrics)} seed(s) diverged: {where}{more}; its state blew up (a position or velocity "
+            f"passed 1e12 or became non-finite; fitness_eq15 = inf); results in {out} (meta.json status \"diverged\")"
+        )
 
 
 @app.command()
@@ -196,11 +232,17 @@ def animate_cmd(
         run_data = load_run(run_dir)
     except FileNotFoundError as err:
         raise BadInput(str(err)) from None
+    if run_data.meta and not run_data.complete:
+        raise BadInput(
+            f"{run_dir}: the run is incomplete (meta.json status {run_data.meta.get('status')!r}: it was interrupted "
+            "or is still running); rerun it before animating"
+        )
     if seed is not None and seed not in run_data.seeds:
         raise BadInput(f"--seed {seed}: not in this run; its seeds are {run_data.seeds}")
-    paths = _write_animations(run_dir, run_data.trajectory, run_data.config, run_data.seeds, chosen, seed, fps, max_frames)
-    if run_data.meta:
-        record_files(run_dir, run_data.meta, paths)
+    with run_lock(run_dir):
+        paths = _write_animations(run_dir, run_data.trajectory, run_data.config, run_data.seeds, chosen, seed, fps, max_frames)
+        if run_data.meta:
+            record_files(run_dir, run_data.meta, paths)
     for p in paths:
         typer.echo(str(p))
 

@@ -104,9 +104,19 @@ def trajectory_to_dataset(traj: Trajectory, seeds: Sequence[int] | None = None, 
 
 def dataset_to_trajectory(ds) -> Trajectory:
     """Rebuild a :class:`Trajectory` from a dataset written by :func:`trajectory_to_dataset`."""
-    missing = [k for k in ("q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents") if k not in ds]
+    required = ("q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents", *(f"param_{f.name}" for f in fields(BatchParams)))
+    missing = [k for k in required if k not in ds]
     if missing:
         raise ValueError(f"not a flockform trajectory: missing variables {missing}")
+    absent = [k for k in ("dt", "stride") if k not in ds.attrs]
+    if absent or "seed" not in ds.coords:
+        raise ValueError(f"not a flockform trajectory: missing attributes {absent + ([] if 'seed' in ds.coords else ['seed'])}")
+    try:
+        events = json.loads(ds.attrs.get("events", "[]"))
+    except ValueError as err:
+        raise ValueError(f"the events attribute is not valid JSON ({err})") from None
+    if not (isinstance(events, list) and all(isinstance(e, dict) for e in events)):
+        raise ValueError("the events attribute must be a JSON list of objects")
     params = BatchParams(**{f.name: np.asarray(ds[f"param_{f.name}"].values, dtype=float) for f in fields(BatchParams)})
     return Trajectory(
         t=np.asarray(ds["time"].values, dtype=float),
@@ -121,7 +131,7 @@ def dataset_to_trajectory(ds) -> Trajectory:
         params=params,
         dt=float(ds.attrs["dt"]),
         stride=int(ds.attrs["stride"]),
-        events=json.loads(ds.attrs.get("events", "[]")),
+        events=events,
     )
 
 

@@ -46,6 +46,19 @@ def check_distribution(jobs: int = 1, workers: int | None = None, scheduler: str
         raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
 
 
+def connect_scheduler(address: str, timeout_s: float = 10.0):
+    """A Dask client of the scheduler at ``address``; an unreachable one raises a one-line ``ValueError``."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ValueError(f"--scheduler {address}: cannot reach a Dask scheduler within {timeout_s:g} s ({reason})") from None
+
+
 def run_tasks(
     specs: Sequence[RunSpec],
     out_root: str | Path,
@@ -102,7 +115,7 @@ def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
         raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
     cluster, threads = None, None
     if scheduler is not None:
-        client = Client(scheduler)
+        client = connect_scheduler(scheduler)
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)

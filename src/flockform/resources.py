@@ -1,0 +1,78 @@
+"""Memory bounds checked before a run starts (``docs/cli.md``, "Resource limits").
+
+Two estimates, both in bytes of float64 arrays:
+
+* the dense pair backend holds, at every step, a ``(B, N, N, D)`` difference
+  array and about eight ``(B, N, N)`` temporaries (squared distance, σ-norm,
+  bump, φ, the two coefficients, the mask, a product):
+  ``8 · B · N² · (D + 8)``;
+* the recorded trajectory keeps ``q`` and ``p`` (float64) and ``alive`` (one
+  byte) for ``T`` frames, plus three float64 per frame and member:
+  ``T · B · (N · (16 D + 1) + 24)``, with ``T = n_steps // record_every + 2``.
+
+A run whose estimate exceeds the budget (:data:`MEMORY_BUDGET_BYTES`, 4 GiB,
+or the ``budget`` argument) is refused with :class:`~flockform.errors.ResourceLimitError`
+before anything is written; the message gives the bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import ResourceLimitError
+
+__all__ = ["MEMORY_BUDGET_BYTES", "dense_step_bytes", "trajectory_bytes", "check_resources"]
+
+#: Default memory budget of one run: 4 GiB.
+MEMORY_BUDGET_BYTES: int = 4 * 2**30
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB"
+
+
+def dense_step_bytes(batch: int, n: int, dim: int) -> int:
+    """Working memory of one dense-backend step, ``8 · B · N² · (D + 8)`` bytes."""
+    return 8 * int(batch) * int(n) ** 2 * (int(dim) + 8)
+
+
+def trajectory_bytes(frames: int, batch: int, n: int, dim: int) -> int:
+    """Memory of a recorded trajectory, ``T · B · (N · (16 D + 1) + 24)`` bytes."""
+    return int(frames) * int(batch) * (int(n) * (16 * int(dim) + 1) + 24)
+
+
+def check_resources(cfg, n_seeds: int, budget: int = MEMORY_BUDGET_BYTES) -> None:
+    """Refuse a run of ``cfg`` with ``n_seeds`` members whose memory would exceed ``budget``.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    n_seeds : int
+        Batch size B (one member per seed).
+    budget : int
+        Bytes.
+
+    Raises
+    ------
+    ResourceLimitError
+        Naming the estimate, the budget and the largest N (dense backend) or
+        number of seeds that fits.
+    """
+    sim, n, dim = cfg.simulation, cfg.agents.n, cfg.agents.dim
+    limit = f"the {_gib(budget)} memory budget"
+    dense = sim.backend == "dense"
+    if dense and dense_step_bytes(1, n, dim) > budget:
+        n_max = math.isqrt(budget // (8 * (dim + 8)))
+        raise ResourceLimitError(
+            f"agents.n = {n} on simulation.backend = \"dense\" needs about {_gib(dense_step_bytes(1, n, dim))} "
+            f"per step for its (N, N) pair arrays, above {limit}; dense fits at most agents.n = {n_max}: "
+            f"use simulation.backend = \"kdtree\" or \"numba\" (neighbour pairs only, no N x N arrays)"
+        )
+    frames = int(round(sim.t_final / sim.dt)) // sim.record_every + 2
+    per_seed = trajectory_bytes(frames, 1, n, dim) + (dense_step_bytes(1, n, dim) if dense else 0)
+    if n_seeds * per_seed > budget:
+        raise ResourceLimitError(
+            f"{n_seeds} seeds need about {_gib(n_seeds * per_seed)} ({frames} recorded frames of {n} agents"
+            f"{' plus the dense pair arrays' if dense else ''}), above {limit}: at most {budget // per_seed} seeds fit; "
+            "run fewer seeds at once or raise simulation.record_every"
+        )
