@@ -90,5 +90,5 @@ def test_rings_with_obstacles_is_rejected():
 
 @pytest.mark.parametrize("key,value", [("leader.velocity", [float("nan"), 0.0]), ("leader.origin", [float("inf"), 0.0])])
 def test_non_finite_leader_vectors_are_rejected(key, value):
-    with pytest.raises(ff.config.ConfigError, match=f"{key} must hold finite numbers"):
+    with pytest.raises(ff.config.ConfigError, match=f"{key}\\[0\\]: must be a finite number; got {value[0]}"):
         get_config("polygon-failures", {key: value})

@@ -85,6 +85,8 @@ def resolve_run(
     """
     overrides = parse_set(sets)
     explicit, span = [int(s) for s in seed or []], _seed_range(seeds)
+    if any(s < 0 for s in explicit):
+        raise BadInput(f"--seed must be >= 0; got {[s for s in explicit if s < 0]}")
     if explicit or span:
         overrides["seed"] = explicit[0] if explicit else span[0]
     cfg = resolve_config(scenario, overrides)
