@@ -11,7 +11,7 @@ backend) and, as an independent reference, by a plain loop of the same terms
   while its status is ``ok``, or the unguarded reference went non-finite while
   the guarded run did not report ``diverged`` (the target is 0);
 * ``diverged`` when the guarded run reports it; the stability warning
-  (:func:`flockform.stability.stability_warning`) is compared with it.
+  (:func:`flockform.engine.stability.stability_warning`) is compared with it.
 
     PYTHONPATH=src python scripts/fuzz_divergence.py --configs 10000 --seed 0
 """
@@ -25,14 +25,14 @@ import time
 
 import numpy as np
 
-from flockform.config import ScenarioConfig
-from flockform.control import AlphaTerm, GammaTerm, StepContext
+from flockform.scenario.config import ScenarioConfig
+from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
 from flockform.engine import simulate
 from flockform.formation import Formation
 from flockform.leader import Stationary
-from flockform.metrics import summarize
+from flockform.metrics.formation import summarize
 from flockform.params import BatchParams, ControllerParams, Gains
-from flockform.stability import leader_dt_limit
+from flockform.engine.stability import leader_dt_limit
 
 
 def unguarded_blows_up(q0, params, dt, n_steps, integrator) -> np.ndarray:

@@ -12,16 +12,16 @@ from hypothesis import strategies as st
 
 from flockform import load_run, run_scenario
 from flockform.cli import main
-from flockform.control import GammaTerm, StepContext
+from flockform.terms.control import GammaTerm, StepContext
 from flockform.engine import DIVERGENCE_BOUND
 from flockform.errors import RunDirError
 from flockform.formation import Formation
 from flockform.io.rundir import run_lock
 from flockform.optimize.problem import FormationProblem, simulate_batch
 from flockform.params import BatchParams
-from flockform.runner import initial_state
-from flockform.scenarios import resolve_config
-from flockform.stability import euler_dt_limit, leader_mode, stability_warning
+from flockform.scenario.runner import initial_state
+from flockform.scenario.builtin import resolve_config
+from flockform.engine.stability import euler_dt_limit, leader_mode, stability_warning
 
 BLOW_UP = {"gains.c2_gamma": 25.0, "simulation.t_final": 10.0}  # dt = 0.1 > 2 / 25
 

@@ -21,8 +21,8 @@ import sys
 
 import typer
 
-from ..config import ConfigError
 from ..errors import NumericalError, RunDirBusyError
+from ..scenario.config import ConfigError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.

@@ -11,12 +11,12 @@ from typing import Any, Optional
 
 import typer
 
-from ..config import ScenarioConfig
+from ..scenario.config import ScenarioConfig
 from ..io.atomic import ensure_dir
+from ..engine.stability import stability_warning
 from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, run_lock, save_results
-from ..resources import MEMORY_BUDGET_BYTES, check_resources
-from ..scenarios import resolve_config, scenario_data, scenario_names
-from ..stability import stability_warning
+from ..scenario.builtin import resolve_config, scenario_data, scenario_names
+from ..scenario.resources import MEMORY_BUDGET_BYTES, check_resources
 from ..trajectory import Trajectory
 from .app import BadInput, Diverged, app
 from .progress import DelayedProgress
@@ -81,7 +81,7 @@ def resolve_run(
     """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed.
 
     With ``memory_budget`` (bytes), a run above it is refused
-    (:func:`flockform.resources.check_resources`) before the seed list is built.
+    (:func:`flockform.scenario.resources.check_resources`) before the seed list is built.
     """
     overrides = parse_set(sets)
     explicit, span = [int(s) for s in seed or []], _seed_range(seeds)
@@ -163,7 +163,7 @@ def run(
     Exits 3 after writing the run when a member diverged (``meta.json`` status ``diverged``).
     """
     from ..plots import write_figures
-    from ..runner import reformation_report, run_scenario
+    from ..scenario.runner import reformation_report, run_scenario
 
     if not (math.isfinite(memory_budget) and memory_budget > 0):
         raise BadInput(f"--memory-budget must be a finite number of GiB > 0; got {memory_budget}")

@@ -46,9 +46,10 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: runs are not locked
     fcntl = None
 
-from ..config import ConfigError, ScenarioConfig, load_config, parse_config
 from ..errors import RunDirBusyError, RunDirError
+from ..scenario.config import ConfigError, ScenarioConfig, load_config, parse_config
 from ..trajectory import Trajectory
+from ..version import __version__
 from .atomic import TMP_MARKER, atomic_write_text, ensure_dir
 from .netcdf import load_trajectory, save_trajectory
 
@@ -164,8 +165,6 @@ def git_provenance() -> dict[str, Any] | None:
 def run_metadata(seeds: Sequence[int], argv: Sequence[str] | None = None, start: str | None = None) -> dict[str, Any]:
     """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit."""
     import numpy as np
-
-    from .. import __version__
 
     git = git_provenance()
     return {
@@ -292,8 +291,6 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
 
 def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict]) -> None:
     """Write ``trajectory.nc`` and ``metrics.json`` into ``out``."""
-    from .. import __version__
-
     out = Path(out)
     attrs = {"flockform_version": __version__, "scenario": cfg.name, "config_toml": config_to_toml(cfg)}
     save_trajectory(out / RUN_FILES["trajectory"], traj, seeds, attrs)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import ResourceLimitError
+from ..errors import ResourceLimitError
 
 __all__ = ["MEMORY_BUDGET_BYTES", "dense_step_bytes", "trajectory_bytes", "check_resources"]
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from .potentials import sigma_norm_scalar, sigmoid_offset
+from ..potentials import sigma_norm_scalar, sigmoid_offset
 
 __all__ = ["euler_dt_limit", "leader_mode", "leader_dt_limit", "stability_warning"]
 
@@ -83,7 +83,7 @@ def leader_mode(c1_gamma: float, c2_gamma: float, a_L: float, b_L: float, eps_L:
 
 
 def leader_dt_limit(cfg) -> float:
-    """The step limit of a :class:`~flockform.config.ScenarioConfig` (its gains, shape and integrator).
+    """The step limit of a :class:`~flockform.scenario.config.ScenarioConfig` (its gains, shape and integrator).
 
     Multi-circle scenarios (``[rings]``) use another leader action; for them
     only the damping of the mode counts (k = 0, limit ``2 / c2γ``).

@@ -2,142 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Callable, Literal, Protocol, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
-from .control import AlphaTerm, ControlTerm, GammaTerm, StepContext
-from .failures import FailureSchedule, FailureSupervisor
-from .formation import Formation
-from .leader import Reference
-from .pairs import make_backend
-from .params import BatchParams
-from .state import State
-from .trajectory import Recorder, Trajectory
+from ..formation import Formation
+from ..leader import Reference
+from ..params import BatchParams
+from ..state import State
+from ..supervisors.base import Supervisor
+from ..supervisors.failures import FailureSchedule, FailureSupervisor
+from ..terms.backends import default_terms
+from ..terms.control import ControlTerm, StepContext
+from ..trajectory import Recorder, Trajectory
+from .checks import Integrator, check_run_arguments, diverged_agents, resolve_formation
 
-__all__ = [
-    "Supervisor",
-    "check_run_arguments",
-    "resolve_formation",
-    "simulate",
-    "default_terms",
-    "INTEGRATORS",
-    "BACKENDS",
-    "DIVERGENCE_BOUND",
-    "diverged_agents",
-]
-
-Integrator = Literal["euler", "semi-implicit"]
-INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
-
-
-class Supervisor(Protocol):
-    """Discrete logic run before every step.
-
-    ``supervisor(t, state, formation) -> (state, formation, events)``; it may
-    change the desired geometry (and, for failures, the alive mask) and
-    returns a list of event dicts, each with ``time_s``, ``batch`` and ``kind``.
-    """
-
-    def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]: ...
-
-
-#: A state component whose magnitude exceeds this bound (or is NaN/inf) makes
-#: its batch member *diverged*: 1e12 m (or m/s) is ten orders of magnitude
-#: beyond any formation flockform simulates, so a state there has blown up
-#: (explicit Euler above its step limit grows geometrically and reaches NaN a
-#: few dozen steps later). Freezing the member there keeps every square far
-#: from overflow, so the pair searches of the other members never see NaN.
-DIVERGENCE_BOUND: float = 1e12
-
-
-def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Agents whose position or velocity is non-finite or beyond :data:`DIVERGENCE_BOUND`.
-
-    Parameters
-    ----------
-    q, p : ndarray, shape (B, N, D)
-
-    Returns
-    -------
-    ndarray of bool, shape (B, N)
-    """
-    ok = (np.abs(q) <= DIVERGENCE_BOUND) & (np.abs(p) <= DIVERGENCE_BOUND)  # False for NaN
-    return ~ok.all(axis=-1)
-
-
-#: Backends of the α term: the pair backends of :mod:`flockform.pairs` and the
-#: compiled term of :mod:`flockform.fast`.
-BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
-
-
-def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
-    """The α and γ terms of eq. 4 with the single-circle leader action.
-
-    Parameters
-    ----------
-    backend : {"dense", "kdtree", "numba"}
-        How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
-        or ``"numba"`` for the compiled :class:`flockform.fast.NumbaAlphaTerm`.
-    """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    if backend == "numba":
-        from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
-
-        return (NumbaAlphaTerm(), GammaTerm())
-    return (AlphaTerm(make_backend(backend)), GammaTerm())
-
-
-def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
-    """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
-    if not isinstance(initial, State):
-        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
-    if initial.t != 0.0:
-        raise ValueError(f"initial.t must be 0: the run's clock, leader and failure times start at 0; got {initial.t}")
-    B, N, D = initial.q.shape
-    if not isinstance(params, BatchParams):
-        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
-    if params.batch_size != B:
-        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
-    if leader.dim != D:
-        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0; got {dt!r}")
-    if not (np.isfinite(t_final) and t_final >= 0):
-        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
-    if int(record_every) != record_every or record_every < 1:
-        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
-    if N < 2:
-        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
-
-
-def resolve_formation(formation: Formation | None, params: BatchParams, batch: int, n_agents: int) -> Formation:
-    """The run's initial formation: ``formation`` checked against the batch, or the default.
-
-    The default has ``d_L`` from ``params`` and N of eq. 8 equal to the number
-    of agents.
-
-    Parameters
-    ----------
-    formation : Formation or None
-    params : BatchParams
-        Fields of shape (B,).
-    batch, n_agents : int
-        B and N of the initial state.
-
-    Returns
-    -------
-    Formation
-        With fields of shape (B,).
-    """
-    if formation is None:
-        return Formation(d_L=params.d_L.copy(), n_agents=np.full(batch, n_agents))
-    if formation.d_L.shape != (batch,):
-        raise ValueError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
-    return formation
+__all__ = ["simulate"]
 
 
 def simulate(
