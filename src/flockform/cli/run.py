@@ -194,7 +194,7 @@ def run(
         where = ", ".join(f"seed {m['seed']} at t = {m['diverged_at_s']:g} s (agent {m['diverged_agent']})" for m in diverged[:3])
         more = f" and {len(diverged) - 3} more" if len(diverged) > 3 else ""
         raise Diverged(
-            f"{len(diverged)} of {len(metrics)} seed(s) diverged: {where}{more}; its state blew up (a position or velocity "
+            f"{len(diverged)} of {len(metrics)} seed(s) diverged: {where}{more}; the state blew up (a position or velocity "
             f"passed 1e12 or became non-finite; fitness_eq15 = inf); results in {out} (meta.json status \"diverged\")"
         )
 
