@@ -218,3 +218,36 @@ def test_fuzz_no_nan_goes_unreported(c1a, c2a, c1g, c2g, dt, n, init_std, integr
     cfg = r.config
     fused = simulate_batch(initial_state(cfg, [0, 1]), BatchParams.from_params(cfg.controller_params, batch=2), cfg, record_every=1, kernel="fused")
     np.testing.assert_array_equal(fused.diverged, traj.diverged)
+
+
+def test_resource_bounds_are_the_hand_computed_ones():
+    from flockform.errors import ResourceLimitError
+    from flockform.scenario.resources import check_resources
+
+    # dense, 2-D, 4 GiB: 8 · N² · (2 + 8) <= 2**32  ->  N <= sqrt(2**32 / 80) = 7327.1
+    cfg = resolve_config("polygon-failures", {"agents.n": 7328, "failures.count": 0, "simulation.record_every": 1000})
+    with pytest.raises(ResourceLimitError, match="dense fits at most agents.n = 7327"):
+        check_resources(cfg, 1)
+    # polygon-failures (N = 8, 1202 frames): 1202 · (8 · 33 + 24) + 8 · 8² · 10 = 351 296 bytes per seed -> 12 226 seeds in 4 GiB
+    cfg = resolve_config("polygon-failures")
+    per_seed = 1202 * (8 * 33 + 24) + 8 * 64 * 10
+    assert per_seed == 351_296 and 2**32 // per_seed == 12_226
+    with pytest.raises(ResourceLimitError, match=f"at most {2**32 // per_seed} seeds fit"):
+        check_resources(cfg, 2**32 // per_seed + 1)
+    check_resources(cfg, 2**32 // per_seed)
+
+
+def test_closest_pair_per_frame_matches_pdist_when_chunked():
+    from scipy.spatial.distance import pdist
+
+    from flockform.metrics.formation import closest_pair_per_frame
+
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(7, 3, 6, 2))
+    alive = rng.random((7, 3, 6)) > 0.3
+    got = closest_pair_per_frame(q, alive, chunk_bytes=1)  # one frame per chunk
+    for t in range(7):
+        for b in range(3):
+            pts = q[t, b, alive[t, b]]
+            want = pdist(pts).min() if len(pts) >= 2 else np.inf
+            assert got[t, b] == pytest.approx(want)

@@ -23,6 +23,7 @@ __all__ = [
     "fitness_eq15",
     "distance_rmse",
     "min_inter_agent_distance",
+    "closest_pair_per_frame",
     "formed_mask",
     "time_to_form",
     "FormationSummary",
@@ -211,10 +212,30 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
     return lead, spac
 
 
+def closest_pair_per_frame(q: np.ndarray, alive: np.ndarray, chunk_bytes: int = 256 * 2**20) -> np.ndarray:
+    """Smallest distance between two alive agents at every frame, ``inf`` when fewer than two.
+
+    Frames are processed in chunks of at most about ``chunk_bytes`` of pair
+    arrays, so memory stays ``O(B N²)`` instead of ``O(T B N²)``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (T, B, N, D)
+    alive : ndarray of bool, shape (T, B, N)
+
+    Returns
+    -------
+    ndarray, shape (T, B)
+    """
+    T, B, N, D = q.shape
+    per_frame = max(8 * B * N * N * (D + 3), 1)
+    step = max(1, chunk_bytes // per_frame)
+    return np.concatenate([pairwise_distances(q[i:i + step], alive[i:i + step]).min(axis=(2, 3)) for i in range(0, T, step)])
+
+
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
     """Smallest distance between two alive agents over all frames, shape (B,)."""
-    dist = pairwise_distances(traj.q, traj.alive)
-    return dist.min(axis=(0, 2, 3))
+    return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 
 def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float = 0.05) -> np.ndarray:

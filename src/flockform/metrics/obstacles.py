@@ -13,7 +13,7 @@ import numpy as np
 
 from ..obstacles import ObstacleField
 from ..trajectory import Trajectory
-from .formation import leader_distances, pairwise_distances, time_to_form
+from .formation import closest_pair_per_frame, leader_distances, time_to_form
 
 if TYPE_CHECKING:
     from ..scenario.config import ScenarioConfig
@@ -44,7 +44,7 @@ def formation_radius(traj: Trajectory) -> np.ndarray:
 def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
     """Smallest inter-agent distance from the first formed frame on, per member (None if never formed)."""
     formed_at = time_to_form(traj)
-    dist = pairwise_distances(traj.q, traj.alive).min(axis=(2, 3))  # (T, B)
+    dist = closest_pair_per_frame(traj.q, traj.alive)  # (T, B)
     return [None if np.isnan(t0) else float(dist[traj.t >= t0 - 1e-9, b].min()) for b, t0 in enumerate(formed_at)]
 
 

@@ -6,6 +6,8 @@ Two estimates, both in bytes of float64 arrays:
   array and about eight ``(B, N, N)`` temporaries (squared distance, σ-norm,
   bump, φ, the two coefficients, the mask, a product):
   ``8 · B · N² · (D + 8)``;
+* the metrics compare all pairs of a frame (eq. 15's shortest rule, the
+  closest pair), on every backend: ``8 · B · N² · (D + 4)`` bytes;
 * the recorded trajectory keeps ``q`` and ``p`` (float64) and ``alive`` (one
   byte) for ``T`` frames, plus three float64 per frame and member:
   ``T · B · (N · (16 D + 1) + 24)``, with ``T = n_steps // record_every + 2``.
@@ -21,7 +23,7 @@ import math
 
 from ..errors import ResourceLimitError
 
-__all__ = ["MEMORY_BUDGET_BYTES", "dense_step_bytes", "trajectory_bytes", "check_resources"]
+__all__ = ["MEMORY_BUDGET_BYTES", "dense_step_bytes", "metrics_bytes", "trajectory_bytes", "check_resources"]
 
 #: Default memory budget of one run: 4 GiB.
 MEMORY_BUDGET_BYTES: int = 4 * 2**30
@@ -34,6 +36,11 @@ def _gib(n: float) -> str:
 def dense_step_bytes(batch: int, n: int, dim: int) -> int:
     """Working memory of one dense-backend step, ``8 · B · N² · (D + 8)`` bytes."""
     return 8 * int(batch) * int(n) ** 2 * (int(dim) + 8)
+
+
+def metrics_bytes(batch: int, n: int, dim: int) -> int:
+    """Pair arrays of the frame metrics, ``8 · B · N² · (D + 4)`` bytes."""
+    return 8 * int(batch) * int(n) ** 2 * (int(dim) + 4)
 
 
 def trajectory_bytes(frames: int, batch: int, n: int, dim: int) -> int:
@@ -68,8 +75,22 @@ def check_resources(cfg, n_seeds: int, budget: int = MEMORY_BUDGET_BYTES) -> Non
             f"per step for its (N, N) pair arrays, above {limit}; dense fits at most agents.n = {n_max}: "
             f"use simulation.backend = \"kdtree\" or \"numba\" (neighbour pairs only, no N x N arrays)"
         )
+    if metrics_bytes(1, n, dim) > budget:
+        n_max = math.isqrt(budget // (8 * (dim + 4)))
+        raise ResourceLimitError(
+            f"agents.n = {n} needs about {_gib(metrics_bytes(1, n, dim))} for the metrics, which compare all N x N "
+            f"pairs of a frame (eq. 15's shortest rule, the closest pair) on every backend, above {limit}; "
+            f"at most agents.n = {n_max} fits"
+        )
     frames = int(round(sim.t_final / sim.dt)) // sim.record_every + 2
-    per_seed = trajectory_bytes(frames, 1, n, dim) + (dense_step_bytes(1, n, dim) if dense else 0)
+    per_seed = trajectory_bytes(frames, 1, n, dim) + (dense_step_bytes(1, n, dim) if dense else metrics_bytes(1, n, dim))
+    if per_seed > budget:
+        raise ResourceLimitError(
+            f"one seed of agents.n = {n} needs about {_gib(per_seed)} ({frames} recorded frames"
+            f"{' plus the dense pair arrays' if dense else ' plus the pair metrics'}), above {limit}: "
+            "lower agents.n, raise simulation.record_every"
+            + (" or use simulation.backend = \"kdtree\" or \"numba\"" if dense else "")
+        )
     if n_seeds * per_seed > budget:
         raise ResourceLimitError(
             f"{n_seeds} seeds need about {_gib(n_seeds * per_seed)} ({frames} recorded frames of {n} agents"
