@@ -251,3 +251,29 @@ def test_closest_pair_per_frame_matches_pdist_when_chunked():
             pts = q[t, b, alive[t, b]]
             want = pdist(pts).min() if len(pts) >= 2 else np.inf
             assert got[t, b] == pytest.approx(want)
+
+
+def test_the_raw_check_covers_tables_it_was_never_told_about():
+    """A table added later (any pydantic model) gets the finite and no-boolean rules with no extra code."""
+    from pydantic import BaseModel, Field
+
+    from flockform.scenario.validation import raw_problems
+
+    class Inner(BaseModel):
+        gain: float = Field(1.0, gt=0, description="a gain")
+        count: int = 1
+
+    class NewTable(BaseModel):
+        inner: Inner | None = None
+        series: list[float] = []
+        pairs: dict[str, tuple[float, float]] = {}
+        flag: bool = False
+
+    data = {"inner": {"gain": math.inf, "count": True}, "series": [1.0, math.nan], "pairs": {"x": [0.0, -math.inf]}, "flag": True}
+    assert raw_problems(data, NewTable) == [
+        "inner.gain: must be a finite number; got inf (a gain; allowed: > 0)",
+        "inner.count: must be a number, not a boolean; got true",
+        "series[1]: must be a finite number; got nan",
+        "pairs.x[1]: must be a finite number; got -inf",
+    ]
+    assert raw_problems({"inner": {"gain": 2.0}, "series": [1.0], "flag": False}, NewTable) == []

@@ -43,7 +43,7 @@ from ..optimize.settings import OptimizeConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.scaling import ScalingConfig
 from .features.rings_config import RingsConfig
-from .validation import describe_field, field_info_at, raw_problems
+from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
     "SimulationConfig",
@@ -225,18 +225,7 @@ def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:
 
     Optional tables (``ObstaclesConfig | None``) and lists of tables are looked through.
     """
-    parent = field_info_at(ScenarioConfig, loc[:-1]) if len(loc) > 1 else None
-    model: Any = ScenarioConfig
-    if len(loc) > 1:
-        from .validation import _unwrap
-
-        model = _unwrap(parent.annotation, {}) if parent is not None else None
-        while model is not None and not (isinstance(model, type) and issubclass(model, BaseModel)) and getattr(model, "__args__", None):
-            model = _unwrap(model.__args__[0], {})
-        if not (isinstance(model, type) and issubclass(model, BaseModel)):
-            model = None
-    info = field_info_at(ScenarioConfig, loc) if loc else None
-    return model, info
+    return model_at(ScenarioConfig, tuple(loc[:-1])), (field_info_at(ScenarioConfig, tuple(loc)) if loc else None)
 
 
 def format_validation_error(err: ValidationError, source: str = "config") -> str:

@@ -24,7 +24,7 @@ import annotated_types
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-__all__ = ["raw_problems", "allowed_range", "field_info_at", "describe_field"]
+__all__ = ["raw_problems", "allowed_range", "field_info_at", "model_at", "describe_field"]
 
 
 def _unwrap(ann: Any, value: Any = None) -> Any:
@@ -69,20 +69,41 @@ def describe_field(info: FieldInfo | None) -> str:
 
 
 def field_info_at(model: type[BaseModel], loc: tuple) -> FieldInfo | None:
-    """The field info of the dotted location ``loc`` under ``model`` (None if it is not a field)."""
+    """The field info of the dotted location ``loc`` under ``model`` (None if it is not a field).
+
+    A location inside a list or tuple field (``obstacles.circles.0``, ``failures.window.1``)
+    gives the list field's info.
+    """
+    keys = [i for i, part in enumerate(loc) if not isinstance(part, int)]
+    if not keys:
+        return None
+    last = keys[-1]
+    holder = model_at(model, tuple(loc[:last]))
+    return holder.model_fields.get(str(loc[last])) if holder is not None else None
+
+
+def _element(ann: Any) -> Any:
+    """The element annotation of ``list[X]``, ``tuple[X, ...]``/``tuple[X, Y]`` (first) or ``dict[K, X]``."""
+    origin, args = get_origin(ann), get_args(ann)
+    if origin in (list, tuple) and args:
+        return _unwrap(args[0], {})
+    if origin is dict and len(args) == 2:
+        return _unwrap(args[1], {})
+    return None
+
+
+def model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    """The model (table) at the location ``loc`` under ``model``, looking through optional tables and lists."""
     current: Any = model
-    info = None
     for part in loc:
-        if isinstance(part, int) or not _is_model(current):
-            if get_origin(current) in (list, tuple, dict) and get_args(current):
-                current = _unwrap(get_args(current)[-1 if get_origin(current) is dict else 0])
-                continue
-            return info if isinstance(part, int) else None
-        info = current.model_fields.get(str(part))
-        if info is None:
+        if _is_model(current) and not isinstance(part, int):
+            info = current.model_fields.get(str(part))
+            current = _unwrap(info.annotation, {}) if info is not None else None
+        else:
+            current = _element(current)
+        if current is None:
             return None
-        current = _unwrap(info.annotation)
-    return info
+    return current if _is_model(current) else None
 
 
 def _show(value: Any) -> str:
