@@ -45,7 +45,7 @@ def euler_dt_limit(damping: float, stiffness: float, integrator: str = "euler") 
     Returns
     -------
     float
-        The supremum of the stable steps (``inf`` when c = k = 0 is excluded: c > 0).
+        The supremum of the stable steps: the scheme is stable for every dt below it.
     """
     c, k = float(damping), float(stiffness)
     if not (c > 0 and k >= 0 and math.isfinite(c) and math.isfinite(k)):
