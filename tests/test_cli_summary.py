@@ -44,6 +44,11 @@ def test_features_add_their_headline_metric():
     assert "not settled at the end" in summary_line(BASE | {"formed": True, "time_to_form_s": 3.0, "settled": False, "time_to_settle_s": None})
 
 
+def test_a_diverged_member_leads_its_line():
+    line = summary_line(BASE | {"formed": False, "time_to_form_s": None, "status": "diverged", "diverged_at_s": 3.2, "diverged_agent": 4})
+    assert line.startswith("seed 7: DIVERGED at t = 3.2 s (agent 4); never formed;")
+
+
 def test_run_prints_the_obstacle_clearance(tmp_path, capsys):
     assert main(["run", "obstacles-moving-leader", "--out", str(tmp_path / "r"), "--no-figures", "--set", "simulation.t_final=1"]) == 0
     line = capsys.readouterr().out.splitlines()[0]

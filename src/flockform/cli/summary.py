@@ -80,6 +80,8 @@ def summary_line(m: dict[str, Any], scaling: bool = False) -> str:
     str
     """
     words = [_rings_words(m), _formed_words(m, "ring shape")] if "rings_complete" in m else [_formed_words(m)]
+    if m.get("status", "ok") == "diverged":
+        words.insert(0, f"DIVERGED at t = {m['diverged_at_s']:g} s (agent {m['diverged_agent']})")
     settled = _settled_words(m)
     if settled is not None:
         words.append(settled)
