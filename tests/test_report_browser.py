@@ -66,7 +66,7 @@ def test_each_viewer_plays(page):
     browser, *_ = page
     n = browser.evaluate("window.flockformViewers.length")
     for i in range(n):
-        browser.evaluate(f"(() => {{ const v = window.flockformViewers[{i}]; v.pause(); v.setFrame(0); v.speed = 16; "
+        browser.evaluate(f"(() => {{ const v = window.flockformViewers[{i}]; v.pause(); v.setFrame(0); v.speed = 4; "
                          f"v.root.querySelector('.ff-play').click(); }})()")
         frame = browser.evaluate(f"new Promise(r => setTimeout(() => r(window.flockformViewers[{i}].frame), 700))")
         assert frame > 0, f"viewer {i} did not advance"
