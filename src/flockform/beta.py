@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 
 from .control import StepContext
+from .law import Variant
 from .obstacles import ObstacleField, ObstaclesConfig
 from .potentials import rho_h, sigma1, sigma_norm_scalar
 
@@ -135,14 +136,27 @@ class BetaTerm:
 
     Returns accelerations of shape (B, N, D); zero for agents farther than d′
     from every obstacle surface (φ_β and b_{i,k} vanish there).
+
+    Attributes
+    ----------
+    field : ObstacleField
+    settings : BetaSettings
+    velocity : {"paper", "authors"}
+        ``model.beta_velocity``: the velocity sum uses the projected β-agent
+        velocity ``p̂_{i,k}`` (``paper``, OS06 eq. 40) or ``p̂_{i,k} = 0``, i.e.
+        pure damping ``−c2β Σ_k b_{i,k} p_i`` (``authors``).
     """
 
     field: ObstacleField
     settings: BetaSettings = BetaSettings()
+    velocity: Variant = "paper"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         inter = beta_interaction(self.field, self.settings, ctx)
         prm = ctx.params
         gradient = np.einsum("bnk,bnkd->bnd", inter.phi / inter.s, inter.rel)
-        damping = np.einsum("bnk,bnkd->bnd", inter.b, inter.p_hat - ctx.p[:, :, None, :])
+        if self.velocity == "authors":
+            damping = -inter.b.sum(axis=2)[..., None] * ctx.p
+        else:
+            damping = np.einsum("bnk,bnkd->bnd", inter.b, inter.p_hat - ctx.p[:, :, None, :])
         return prm.c1_beta[:, None, None] * gradient + prm.c2_beta[:, None, None] * damping

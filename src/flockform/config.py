@@ -6,6 +6,8 @@ A scenario file has these tables (every key optional unless noted)::
     description = "..."
     seed = 0
 
+    [model]        law = "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
+                   failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
@@ -33,6 +35,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .law import ModelConfig
 from .obstacles import ObstaclesConfig
 from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
@@ -144,6 +147,7 @@ class ScenarioConfig(BaseModel):
     name: str = "custom"
     description: str = ""
     seed: int = Field(0, ge=0, description="random seed, >= 0")
+    model: ModelConfig = Field(default_factory=ModelConfig)
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
     agents: AgentsConfig = Field(default_factory=AgentsConfig)
     gains: Gains = Field(default_factory=Gains)

@@ -15,9 +15,10 @@ import numpy as np
 
 from .formation import Formation
 from .geometry import interaction_range
+from .law import Variant
 from .pairs import DensePairs, PairBackend
 from .params import BatchParams
-from .potentials import phi, phi_alpha_L, rho_h, sigma_norm_scalar
+from .potentials import phi, phi_L, phi_alpha_L, rho_h, sigma_norm_scalar
 
 __all__ = [
     "StepContext",
@@ -76,12 +77,26 @@ class LeaderAction(Protocol):
     def __call__(self, z: np.ndarray, t: float, ctx: StepContext) -> np.ndarray: ...
 
 
+@dataclass(frozen=True)
 class SingleCircleAction:
-    """φ_αL(z) = φ_L(z − d_αL) without cut-off (eq. 5, Assumptions 1–2)."""
+    """φ_αL(z) = φ_L(z − d_αL) without cut-off (eq. 5, Assumptions 1–2).
+
+    Attributes
+    ----------
+    sigmoid : {"paper", "authors"}
+        ``model.leader_sigmoid``: the sigmoid argument is
+        ``a_σL (z − d_αL)/d_αL + c_L`` (Assumption 2, ``paper``) or
+        ``(z − d_αL)/d_L + c_L`` with the current Euclidean d_L (``authors``).
+    """
+
+    sigmoid: Variant = "paper"
 
     def __call__(self, z: np.ndarray, t: float, ctx: StepContext) -> np.ndarray:
         prm = ctx.params
         d_alpha_L = sigma_norm_scalar(ctx.formation.d_L, prm.eps_L)[:, None]
+        if self.sigmoid == "authors":
+            # φ_L(u) with the slope a_σL/d_αL of Assumption 2 replaced by 1/d_L
+            return phi_L(z - d_alpha_L, prm.a_L[:, None], prm.b_L[:, None], ctx.formation.d_L[:, None], 1.0)
         return phi_alpha_L(z, d_alpha_L, prm.a_L[:, None], prm.b_L[:, None], prm.a_sigma_L[:, None])
 
 
@@ -91,7 +106,9 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     With ``z = ‖q_j − q_i‖_σ`` and ``s = sqrt(1 + ε‖q_j − q_i‖²)``:
 
     * gradient coefficient ``c1α φ_α(z) / s``, so that multiplying by
-      ``q_j − q_i`` gives ``c1α φ_α(z) n_ij`` (eq. 5);
+      ``q_j − q_i`` gives ``c1α φ_α(z) n_ij`` (eq. 5); the sigmoid inside
+      ``φ_α`` is evaluated at ``(z − d_α) / w`` with ``w = 1`` as printed in
+      eq. 5, or ``w = d`` for the authors' ``model.alpha_sigmoid``;
     * consensus coefficient ``c2α a_ij(q)`` with ``a_ij = ρ_h(z / r_α)`` (eq. 5).
 
     The bump ``ρ_h(z / r_α)`` is computed once and shared by both, since
@@ -100,8 +117,8 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     Parameters
     ----------
     sq : ndarray, any shape
-    prm : mapping with keys ``eps, d_alpha, r_alpha, a, b, h, c1, c2``, each
-        broadcastable to ``sq``.
+    prm : mapping with keys ``eps, d_alpha, r_alpha, a, b, h, c1, c2`` and
+        ``width`` (the divisor w above), each broadcastable to ``sq``.
 
     Returns
     -------
@@ -110,7 +127,7 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     s = np.sqrt(1.0 + prm["eps"] * sq)
     z = (s - 1.0) / prm["eps"]
     bump = rho_h(z / prm["r_alpha"], prm["h"])
-    c_q = prm["c1"] * bump * phi(z - prm["d_alpha"], prm["a"], prm["b"]) / s
+    c_q = prm["c1"] * bump * phi((z - prm["d_alpha"]) / prm["width"], prm["a"], prm["b"]) / s
     c_p = prm["c2"] * bump
     return c_q, c_p
 
@@ -122,9 +139,17 @@ class AlphaTerm:
     The sums run over sensed neighbours j with ``‖q_j − q_i‖ < r`` (eq. 1);
     outside that range ρ_h makes both terms zero, so a backend may skip those
     pairs. ``d_α = ‖d‖_σ`` and ``r_α = ‖κ d‖_σ`` follow the formation's current d.
+
+    Attributes
+    ----------
+    backend : PairBackend
+    sigmoid : {"paper", "authors"}
+        ``model.alpha_sigmoid``: ``φ(z − d_α)`` as printed in eq. 5, or the
+        authors' ``φ((z − d_α)/d)`` with the current Euclidean spacing d.
     """
 
     backend: PairBackend = DensePairs()
+    sigmoid: Variant = "paper"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         prm = ctx.params
@@ -139,6 +164,7 @@ class AlphaTerm:
             "h": prm.h,
             "c1": prm.c1_alpha,
             "c2": prm.c2_alpha,
+            "width": d if self.sigmoid == "authors" else np.ones_like(d),
         }
         return self.backend.pair_sum(ctx.q, ctx.p, ctx.sensed, alpha_law, law_params, r)
 

@@ -6,9 +6,10 @@ from typing import Callable, Literal, Protocol, Sequence
 
 import numpy as np
 
-from .control import AlphaTerm, ControlTerm, GammaTerm, StepContext
+from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction, StepContext
 from .failures import FailureSchedule, FailureSupervisor
 from .formation import Formation
+from .law import LawOptions
 from .leader import Reference
 from .pairs import make_backend
 from .params import BatchParams
@@ -37,7 +38,7 @@ class Supervisor(Protocol):
 BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
 
 
-def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
+def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tuple[ControlTerm, ...]:
     """The α and γ terms of eq. 4 with the single-circle leader action.
 
     Parameters
@@ -45,14 +46,18 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
     backend : {"dense", "kdtree", "numba"}
         How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
         or ``"numba"`` for the compiled :class:`flockform.fast.NumbaAlphaTerm`.
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
+        the paper's law by default.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
     if backend == "numba":
         from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
 
-        return (NumbaAlphaTerm(), GammaTerm())
-    return (AlphaTerm(make_backend(backend)), GammaTerm())
+        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid), gamma)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid), gamma)
 
 
 def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:

@@ -2,7 +2,10 @@
 
 A :class:`FailureSchedule` gives, for every batch member and agent, the time it
 fails (``inf`` for never). At that time the agent stops: it receives no control
-and its velocity is set to zero. After ``detection_delay`` seconds the failure
+and its velocity is set to zero, before the step (``timing = "paper"``) or after
+it (``timing = "authors"``, as in the authors' MATLAB code: the agent moves once
+more with its old velocity and, in ``frozen`` mode, its neighbours see that
+velocity once). After ``detection_delay`` seconds the failure
 is detected and N in eq. 8 is lowered, so the desired spacing d and the range
 r = κd grow (Assumption 3).
 
@@ -24,6 +27,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from .formation import Formation
+from .law import Variant
 from .seeding import child_seeds
 from .state import State
 
@@ -100,11 +104,16 @@ class FailureSchedule:
     detection_delay : float
         Seconds between a failure and its detection (the eq. 8 update).
     mode : {"removed", "frozen"}
+    timing : {"paper", "authors"}
+        ``model.failure_timing``: zero the failed agent's velocity before its
+        failure step (``paper``) or leave it for that one step (``authors``;
+        the engine zeroes it after the step, as for every failed agent).
     """
 
     fail_time: np.ndarray
     detection_delay: float = 0.0
     mode: FailureMode = "removed"
+    timing: Variant = "paper"
 
     def __post_init__(self) -> None:
         ft = np.asarray(self.fail_time, dtype=float)
@@ -119,6 +128,8 @@ class FailureSchedule:
             raise ValueError(f"detection_delay must be a finite number >= 0; got {self.detection_delay!r}")
         if self.mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}; got {self.mode!r}")
+        if self.timing not in ("paper", "authors"):
+            raise ValueError(f"timing must be 'paper' or 'authors'; got {self.timing!r}")
         object.__setattr__(self, "fail_time", ft)
         object.__setattr__(self, "detection_delay", float(self.detection_delay))
 
@@ -216,7 +227,8 @@ class FailureSupervisor:
             for b, i in zip(*np.nonzero(newly)):
                 events.append({"time_s": t, "batch": int(b), "agent": int(i), "kind": "fail"})
             alive = state.alive & ~failed_now
-            p = np.where(alive[..., None], state.p, 0.0)
+            keep = state.alive if self.schedule.timing == "authors" else alive
+            p = np.where(keep[..., None], state.p, 0.0)
             state = State(q=state.q, p=p, alive=alive, t=state.t)
         n_detected = np.sum(self.schedule.detect_time <= t, axis=1)
         delta = n_detected - self._applied

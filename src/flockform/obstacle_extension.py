@@ -106,7 +106,7 @@ class ObstacleExtension:
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
-        parts.terms.append(BetaTerm(field, settings))
+        parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
         if cfg.scaling is not None and cfg.scaling.enabled:
             params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
             parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Protocol, Sequence
 
@@ -57,11 +57,12 @@ def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedu
     """The failure schedule of every seed (random draws or the listed events)."""
     f = cfg.failures
     n = cfg.agents.n
+    timing = cfg.model.options.failure_timing
     if f.events:
-        return FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode)
+        return replace(FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode), timing=timing)
     rngs = _member_rngs(seeds)
     ft = np.stack([random_failure_times(n, f.count, f.window, r_fail, f.min_separation) for _, r_fail in rngs])
-    return FailureSchedule(ft, f.detection_delay, f.mode)
+    return FailureSchedule(ft, f.detection_delay, f.mode, timing)
 
 
 @dataclass
@@ -194,7 +195,7 @@ def run_scenario(
     sim = cfg.simulation
     state = initial_state(cfg, seeds)
     parts = SimulationParts(
-        terms=list(default_terms(sim.backend)),
+        terms=list(default_terms(sim.backend, cfg.model.options)),
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
     )

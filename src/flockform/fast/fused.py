@@ -16,6 +16,7 @@ from numba import njit, prange
 
 from ..engine import Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
+from ..law import LawOptions
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
@@ -92,6 +93,7 @@ def simulate_fused(
     formation: Formation | None = None,
     record_every: int = 1,
     parallel: bool = True,
+    law: LawOptions = LawOptions(),
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -121,6 +123,9 @@ def simulate_fused(
     parallel : bool
         Spread batch members over numba's threads (``numba.set_num_threads``);
         False runs on one thread, for callers that already run one process per core.
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` apply (the kernel has no
+        β term and no failures).
 
     Returns
     -------
@@ -142,7 +147,7 @@ def simulate_fused(
     T = int(kept.sum())
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
-    coeffs = member_coefficients(params, formation.spacing, formation.d_L)
+    coeffs = member_coefficients(params, formation.spacing, formation.d_L, law)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel else 1)
     try:

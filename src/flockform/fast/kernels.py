@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import interaction_range
+from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
 
@@ -26,14 +27,16 @@ __all__ = ["member_coefficients", "alpha_member", "gamma_member", "N_COEFFS"]
 # Layout of the per-member coefficient vector.
 I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = range(10)
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
-N_COEFFS = 18
+# Law switches (flockform.law): the α sigmoid's divisor w and the leader sigmoid's divisor.
+I_ALPHA_W, I_L_DIV = 18, 19
+N_COEFFS = 20
 
 #: Relative slack on the Euclidean pre-test ``‖q_j − q_i‖² < r²``; the exact
 #: cut-off is then the bump's own ``z / r_α > 1`` test, as in eq. 6.
 _CUTOFF_SLACK = 1.0 + 1e-9
 
 
-def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray) -> np.ndarray:
+def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray, law: LawOptions = LawOptions()) -> np.ndarray:
     """Per-member scalars of the α and γ terms, shape ``(B, N_COEFFS)``.
 
     Parameters
@@ -44,8 +47,14 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         ``r_α = ‖r‖_σ`` (text below eq. 7).
     d_L : ndarray, shape (B,)
         Desired leader distance; ``d_αL = ‖d_L‖_σ`` with ε_L.
+    law : LawOptions
+        ``alpha_sigmoid`` sets the α sigmoid's divisor (1, or d for the
+        authors); ``leader_sigmoid`` the leader slope ``a_σL / d_αL`` (paper)
+        or ``1 / d_L`` (authors).
     """
     r = interaction_range(spacing, params.kappa)
+    authors_leader = law.leader_sigmoid == "authors"
+    d_alpha_L = sigma_norm_scalar(d_L, params.eps_L)
     cols = {
         I_EPS: params.eps,
         I_D_ALPHA: sigma_norm_scalar(spacing, params.eps),
@@ -58,13 +67,15 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C2A: params.c2_alpha,
         I_C_OFF: sigmoid_offset(params.a, params.b),
         I_EPS_L: params.eps_L,
-        I_D_ALPHA_L: sigma_norm_scalar(d_L, params.eps_L),
+        I_D_ALPHA_L: d_alpha_L,
         I_A_L: params.a_L,
         I_B_L: params.b_L,
-        I_A_SIGMA_L: params.a_sigma_L,
+        I_A_SIGMA_L: 1.0 if authors_leader else params.a_sigma_L,
         I_C_L: sigmoid_offset(params.a_L, params.b_L),
         I_C1G: params.c1_gamma,
         I_C2G: params.c2_gamma,
+        I_ALPHA_W: spacing if law.alpha_sigmoid == "authors" else 1.0,
+        I_L_DIV: d_L if authors_leader else d_alpha_L,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -79,7 +90,8 @@ def alpha_member(q, p, sensed, c, out):
     ``u_i += Σ_j c1α φ_α(z_ij) n_ij + c2α a_ij (p_j − p_i)`` over sensed pairs
     within ``r`` (eq. 1), with ``z_ij = ‖q_j − q_i‖_σ``, ``n_ij = (q_j − q_i)/s``,
     ``s = sqrt(1 + ε‖q_j − q_i‖²)`` (eq. 5), ``a_ij = ρ_h(z_ij / r_α)`` (eqs. 5–6)
-    and ``φ_α(z) = ρ_h(z / r_α) φ(z − d_α)`` (eq. 5). The pair term is
+    and ``φ_α(z) = ρ_h(z / r_α) φ((z − d_α)/w)`` (eq. 5; ``w = 1`` as printed,
+    ``w = d`` for the authors' ``model.alpha_sigmoid``). The pair term is
     antisymmetric, so each unordered pair is evaluated once.
 
     Parameters
@@ -100,6 +112,7 @@ def alpha_member(q, p, sensed, c, out):
     c1 = c[I_C1A]
     c2 = c[I_C2A]
     c_off = c[I_C_OFF]
+    width = c[I_ALPHA_W]
     for i in range(n):
         if not sensed[i]:
             continue
@@ -121,7 +134,7 @@ def alpha_member(q, p, sensed, c, out):
                 bump = 1.0
             else:
                 bump = 0.5 * (1.0 + math.cos(math.pi * (x - h) / (1.0 - h)))
-            w = z - d_alpha + c_off  # φ, eq. 5: ½[(a+b) σ1(z − d_α + c) + (a − b)]
+            w = (z - d_alpha) / width + c_off  # φ, eq. 5: ½[(a+b) σ1((z − d_α)/w + c) + (a − b)]
             phi = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
             c_q = c1 * bump * phi / s
             c_p = c2 * bump
@@ -137,7 +150,9 @@ def gamma_member(q, p, q_r, p_r, c, out):
 
     ``u_i += −c1γ φ_αL(‖q_i − q_r‖_σ) n_{i,r} − c2γ (p_i − p_r)`` with the σ-norm
     in ε_L, ``n_{i,r} = (q_i − q_r)/sqrt(1 + ε_L‖q_i − q_r‖²)`` (DESIGN §1) and
-    the single-circle ``φ_αL(z) = φ_L(z − d_αL)`` (eq. 5, Assumptions 1–2).
+    the single-circle ``φ_αL(z) = φ_L(z − d_αL)`` (eq. 5, Assumptions 1–2), whose
+    sigmoid argument is ``slope (z − d_αL)/div + c_L`` with ``slope/div`` equal to
+    ``a_σL/d_αL`` (Assumption 2) or the authors' ``1/d_L``.
 
     Parameters
     ----------
@@ -153,6 +168,7 @@ def gamma_member(q, p, q_r, p_r, c, out):
     amb = c[I_A_L] - c[I_B_L]
     slope = c[I_A_SIGMA_L]
     c_L = c[I_C_L]
+    div = c[I_L_DIV]
     c1 = c[I_C1G]
     c2 = c[I_C2G]
     for i in range(n):
@@ -162,7 +178,7 @@ def gamma_member(q, p, q_r, p_r, c, out):
             sq += rel * rel
         s = math.sqrt(1.0 + eps_L * sq)
         z = (s - 1.0) / eps_L
-        w = slope * (z - d_aL) / d_aL + c_L  # φ_L with Assumption 2's slope
+        w = slope * (z - d_aL) / div + c_L  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
         action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
         g = c1 * action / s
         for k in range(dim):

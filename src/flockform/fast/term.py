@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..control import StepContext
+from ..law import LawOptions, Variant
 from .kernels import alpha_member, member_coefficients
 
 __all__ = ["NumbaAlphaTerm"]
@@ -32,13 +33,16 @@ class NumbaAlphaTerm:
 
     Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
     sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
-    formation's current spacing (eq. 8).
+    formation's current spacing (eq. 8). ``sigmoid`` is ``model.alpha_sigmoid``
+    (:class:`flockform.control.AlphaTerm`).
     """
 
+    sigmoid: Variant = "paper"
     name = "numba"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
-        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L)
+        law = LawOptions(alpha_sigmoid=self.sigmoid)
+        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L, law)
         q = np.ascontiguousarray(ctx.q, dtype=np.float64)
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)
         sensed = np.ascontiguousarray(ctx.sensed, dtype=np.bool_)

@@ -80,10 +80,13 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
         if resolve_kernel(kernel) == "fused":
             from ..fast import simulate_fused
 
-            return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
+            return simulate_fused(
+                state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every,
+                law=cfg.model.options,
+            )
         return simulate(
             state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
-            terms=default_terms(sim.backend), record_every=record_every,
+            terms=default_terms(sim.backend, cfg.model.options), record_every=record_every,
         )
 
 

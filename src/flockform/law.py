@@ -1,0 +1,97 @@
+"""Which version of the control law of eq. 4 a run uses: the ``[model]`` table.
+
+The paper prints one law; the first author's published MATLAB scripts compute
+a slightly different one (docs/authors.md). Each difference is a *deviation*
+that can be switched on its own; a *law* is a named bundle of deviations.
+
+:data:`LAWS` is the one list of laws. ``model.law`` accepts its keys, the CLI
+help and the docs list them from here; a new law is one more entry (and, if it
+needs a new deviation, one more field of :class:`LawOptions` whose default is
+the paper's behaviour).
+
+The four deviations, each ``"paper"`` or ``"authors"``:
+
+``alpha_sigmoid``
+    Argument of the α sigmoid inside ``φ_α`` (eq. 5). ``paper``:
+    ``σ1(z − d_α + c)``; ``authors``: ``σ1((z − d_α)/d + c)`` with d the
+    current Euclidean spacing of eq. 8 (the α stiffness drops by the factor d).
+``leader_sigmoid``
+    Argument of the leader sigmoid ``φ_L`` (eq. 5, Assumption 2). ``paper``:
+    ``a_σL (z − d_αL)/d_αL + c_L``; ``authors``: ``(z − d_αL)/d_L + c_L`` with
+    the current Euclidean d_L (so the slope follows 1/d_L when d_L changes).
+``beta_velocity``
+    Velocity part of the β term (eq. 4). ``paper``:
+    ``c2β Σ b_ik (p̂_ik − p_i)`` with the projected β-agent velocity ``p̂``;
+    ``authors``: ``p̂ = 0``, i.e. pure damping ``−c2β Σ b_ik p_i``.
+``failure_timing``
+    When a failed agent's velocity is zeroed (Assumption 3). ``paper``: before
+    the step, so it does not move at its failure step; ``authors``: after it,
+    so it moves once more with its old velocity and (in ``frozen`` failure
+    mode) its neighbours see that velocity once. N of eq. 8 drops in the
+    failure step in both (with ``failures.detection_delay = 0``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+__all__ = ["Variant", "LawOptions", "LAWS", "DEVIATIONS", "ModelConfig", "law_names"]
+
+Variant = Literal["paper", "authors"]
+
+
+@dataclass(frozen=True)
+class LawOptions:
+    """The resolved deviations of one run (module docstring), each ``"paper"`` or ``"authors"``."""
+
+    alpha_sigmoid: Variant = "paper"
+    leader_sigmoid: Variant = "paper"
+    beta_velocity: Variant = "paper"
+    failure_timing: Variant = "paper"
+
+
+#: Names of the deviations, in the order of the docs.
+DEVIATIONS: tuple[str, ...] = tuple(f.name for f in fields(LawOptions))
+
+#: The laws ``model.law`` accepts. Add a law here (one entry).
+LAWS: dict[str, LawOptions] = {
+    "paper": LawOptions(),
+    "authors": LawOptions(**{name: "authors" for name in DEVIATIONS}),
+}
+
+
+def law_names() -> tuple[str, ...]:
+    """The accepted values of ``model.law``, in registry order."""
+    return tuple(LAWS)
+
+
+class ModelConfig(BaseModel):
+    """The ``[model]`` table: ``law`` picks a bundle, each deviation key overrides one item.
+
+    ``law = "authors"`` with ``beta_velocity = "paper"`` is the authors' law
+    with the paper's β velocity term, for instance.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    law: str = Field("paper", description="control law bundle: one of the names in flockform.law.LAWS")
+    alpha_sigmoid: Variant | None = Field(None, description="α sigmoid argument: 'paper' (z − d_α + c) or 'authors' ((z − d_α)/d + c)")
+    leader_sigmoid: Variant | None = Field(None, description="leader sigmoid argument: 'paper' (a_σL(z − d_αL)/d_αL + c_L) or 'authors' ((z − d_αL)/d_L + c_L)")
+    beta_velocity: Variant | None = Field(None, description="β velocity term: 'paper' (p̂ projected) or 'authors' (p̂ = 0, pure damping)")
+    failure_timing: Variant | None = Field(None, description="failed agent's velocity zeroed 'paper' (before its failure step) or 'authors' (after it)")
+
+    @field_validator("law")
+    @classmethod
+    def _known_law(cls, value: str) -> str:
+        if value not in LAWS:
+            raise ValueError(f"model.law must be one of {', '.join(repr(n) for n in LAWS)}; got {value!r}")
+        return value
+
+    @property
+    def options(self) -> LawOptions:
+        """The law's deviations with this table's per-item overrides applied."""
+        overrides = {name: getattr(self, name) for name in DEVIATIONS if getattr(self, name) is not None}
+        return replace(LAWS[self.law], **overrides)
