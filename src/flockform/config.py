@@ -10,6 +10,8 @@ A scenario file has these tables (every key optional unless noted)::
                    failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
+    [initial]      kind = "normal" | "file" | "inline", path, velocities_path, positions,
+                   velocities (flockform.initial)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
@@ -33,8 +35,10 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .initial import InitialConfig
 from .law import ModelConfig
 from .obstacles import ObstaclesConfig
 from .optimize.settings import OptimizeConfig
@@ -150,6 +154,7 @@ class ScenarioConfig(BaseModel):
     model: ModelConfig = Field(default_factory=ModelConfig)
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
     agents: AgentsConfig = Field(default_factory=AgentsConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
     gains: Gains = Field(default_factory=Gains)
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
@@ -173,7 +178,13 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        for key in ("positions", "velocities"):
+            given = getattr(self.initial, key)
+            if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
+                raise ValueError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
         if self.rings is not None:
+            if self.rings.init == "annulus" and self.initial.kind != "normal":
+                raise ValueError("initial.kind and rings.init = 'annulus' both set the start: keep one")
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
             if self.obstacles is not None or self.scaling is not None:
                 raise ValueError(

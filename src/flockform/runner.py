@@ -8,10 +8,11 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
-from .config import LeaderConfig, ScenarioConfig
+from .config import ConfigError, LeaderConfig, ScenarioConfig
 from .engine import default_terms, simulate
 from .failures import FailureSchedule, random_failure_times
 from .formation import Formation
+from .initial import build_initial_state, member_rngs
 from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
 from .metrics import formed_mask, summarize
 from .params import BatchParams
@@ -31,26 +32,24 @@ def build_leader(cfg: LeaderConfig) -> Reference:
     return Waypoints(np.array(cfg.times), np.array(cfg.points))
 
 
-def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
-    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed)."""
-    out = []
-    for s in seeds:
-        init_ss, fail_ss = np.random.SeedSequence(int(s)).spawn(2)
-        out.append((np.random.default_rng(init_ss), np.random.default_rng(fail_ss)))
-    return out
-
-
 def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
-    """Initial positions ~ N(0, init_std²) per coordinate, zero velocities; shape (len(seeds), N, D).
+    """The start of every seed, shape (len(seeds), N, D), by ``[initial] kind`` (:mod:`flockform.initial`).
 
-    Each seed gets its own ``SeedSequence(seed)``, split into an initial-state
-    and a failure stream; so a scenario's seed maps to a start differently
-    from :meth:`flockform.State.random_normal` (which spawns one child per
-    batch member from a single seed).
+    The default ``normal`` draws positions ~ N(0, init_std²) per coordinate with
+    zero velocities. Each seed gets its own ``SeedSequence(seed)``, split into
+    an initial-state and a failure stream; so a scenario's seed maps to a start
+    differently from :meth:`flockform.State.random_normal` (which spawns one
+    child per batch member from a single seed).
+
+    Raises
+    ------
+    ConfigError
+        A start file that cannot be read, or a start of the wrong shape.
     """
-    rngs = _member_rngs(seeds)
-    q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
-    return State.at_rest(q)
+    try:
+        return build_initial_state(cfg, seeds)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
 
 def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
@@ -60,7 +59,7 @@ def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedu
     timing = cfg.model.options.failure_timing
     if f.events:
         return replace(FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode), timing=timing)
-    rngs = _member_rngs(seeds)
+    rngs = member_rngs(seeds)
     ft = np.stack([random_failure_times(n, f.count, f.window, r_fail, f.min_separation) for _, r_fail in rngs])
     return FailureSchedule(ft, f.detection_delay, f.mode, timing)
 
