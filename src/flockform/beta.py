@@ -43,6 +43,9 @@ class BetaSettings:
         at ``nominal_spacing``.
     nominal_spacing : ndarray, shape (B,), optional
         d at t = 0; required when ``spacing == "nominal"``.
+    d_prime : float, optional
+        A fixed d′ in length units; when set, ``d_prime_ratio`` and
+        ``spacing`` are not used.
     """
 
     d_prime_ratio: float = 0.6
@@ -50,6 +53,7 @@ class BetaSettings:
     h_beta: float = 0.9
     spacing: Literal["current", "nominal"] = "current"
     nominal_spacing: np.ndarray | None = None
+    d_prime: float | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.d_prime_ratio < 2:
@@ -60,16 +64,21 @@ class BetaSettings:
             raise ValueError(f"h_beta must be in (0, 1); got {self.h_beta}")
         if self.spacing not in ("current", "nominal"):
             raise ValueError(f"spacing must be 'current' or 'nominal'; got {self.spacing!r}")
+        if self.d_prime is not None and not (np.isfinite(self.d_prime) and self.d_prime > 0):
+            raise ValueError(f"d_prime must be a finite number > 0; got {self.d_prime}")
         if self.spacing == "nominal" and self.nominal_spacing is None:
             raise ValueError("nominal_spacing is required when spacing == 'nominal'")
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, nominal_spacing: np.ndarray) -> "BetaSettings":
         """Settings of an ``[obstacles]`` table; ``nominal_spacing`` (B,) is d at t = 0."""
-        return cls(cfg.d_prime_ratio, cfg.r_prime_ratio, cfg.h_beta, cfg.spacing, np.asarray(nominal_spacing, dtype=float))
+        return cls(cfg.d_prime_ratio, cfg.r_prime_ratio, cfg.h_beta, cfg.spacing, np.asarray(nominal_spacing, dtype=float), cfg.d_prime)
 
     def ranges(self, spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(d′, r′)``, each of shape (B,), for the current spacing d(t) of shape (B,)."""
+        if self.d_prime is not None:
+            d_prime = np.full(np.shape(spacing), float(self.d_prime))
+            return d_prime, self.r_prime_ratio * d_prime
         d = self.nominal_spacing if self.spacing == "nominal" else spacing
         d_prime = self.d_prime_ratio * np.asarray(d, dtype=float)
         return d_prime, self.r_prime_ratio * d_prime

@@ -147,10 +147,15 @@ class ObstaclesConfig(BaseModel):
     circles: list[CircleConfig] = Field(default_factory=list)
     walls: list[WallConfig] = Field(default_factory=list)
     d_prime_ratio: float = Field(0.6, gt=0, lt=2, description="d′ = d_prime_ratio · d, 0 < ratio < 2")
+    d_prime: float | None = Field(None, gt=0, description="a fixed d′ in length units, > 0 (the authors' scripts use 3); replaces d_prime_ratio and spacing")
     r_prime_ratio: float = Field(1.2, gt=1, lt=2, description="r′ = r_prime_ratio · d′, 1 < ratio < 2")
     h_beta: float = Field(0.9, gt=0, lt=1, description="bump parameter h of the β interaction, 0 < h_beta < 1")
     spacing: Literal["current", "nominal"] = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
+
+    def d_prime_at(self, spacing: float) -> float:
+        """d′ at the spacing d: the fixed ``d_prime`` if set, else ``d_prime_ratio · d``."""
+        return float(self.d_prime) if self.d_prime is not None else self.d_prime_ratio * float(spacing)
 
     @model_validator(mode="after")
     def _valid_field(self) -> "ObstaclesConfig":

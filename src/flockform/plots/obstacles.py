@@ -98,7 +98,7 @@ def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
     """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread."""
     from ..runner import build_leader
 
-    d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
+    d_prime = cfg.obstacles.d_prime_at(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
     _draw_field(ax, cfg, 0.0, d_prime)
     leader = build_leader(cfg.leader)
     times = np.linspace(0.0, cfg.simulation.t_final, 200)

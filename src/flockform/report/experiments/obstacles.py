@@ -35,8 +35,9 @@ _READINGS = (
 def _beta_reading(cfg) -> Reading:
     """The β-agent settings this scenario runs with (the paper gives no d′ or r′)."""
     o = cfg.obstacles
+    d_prime = f"d′ = {o.d_prime:g}" if o.d_prime is not None else f"d′ = {o.d_prime_ratio:g} d"
     return Reading(f"β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: this scenario "
-                   f"uses d′ = {o.d_prime_ratio:g} d, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}.", "docs/report.md#beta-agents")
+                   f"uses {d_prime}, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}.", "docs/report.md#beta-agents")
 
 
 def _scaling_reading(cfg) -> Reading:
@@ -51,11 +52,11 @@ def static_circles(cfg) -> list[dict]:
     """Static circular obstacles of a config as ``{"x", "y", "R", "range"}``.
 
     ``range`` is the radius around the centre within which an agent has a β-neighbour at the nominal
-    spacing: ``R + r′`` with ``r′ = r_prime_ratio · d_prime_ratio · d`` and d from eq. 8.
+    spacing: ``R + r′`` with ``r′ = r_prime_ratio · d′``, d′ from :meth:`ObstaclesConfig.d_prime_at` and d from eq. 8.
     """
     obs = cfg.obstacles
     d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
-    r_prime = obs.r_prime_ratio * obs.d_prime_ratio * d
+    r_prime = obs.r_prime_ratio * obs.d_prime_at(d)
     return [{"x": c.center[0], "y": c.center[1], "R": c.radius, "range": c.radius + r_prime} for c in obs.circles if c.center is not None]
 
 
