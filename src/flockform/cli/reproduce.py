@@ -10,6 +10,7 @@ from typing import Optional
 import typer
 
 from ..io.atomic import ensure_dir
+from ..law import LAWS
 from .app import BadInput, app
 
 
@@ -20,8 +21,9 @@ def reproduce(
     out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output directory for report.html, results.json and figures/."),
     only: Optional[list[str]] = typer.Option(None, "--only", help="Run only this experiment (repeatable); see --list."),
     list_: bool = typer.Option(False, "--list", help="List the experiments and whether this build can run them, then exit."),
+    law: Optional[list[str]] = typer.Option(None, "--law", help="Run under this model.law only (repeatable); default: every law (" + ", ".join(LAWS) + ")."),
 ) -> None:
-    """Run the paper's experiments and write a self-contained report (report.html)."""
+    """Run the paper's experiments under each control law and write a self-contained report (report.html)."""
     from ..report import experiment_names, get_experiment
     from ..report import reproduce as run_reproduce
 
@@ -33,6 +35,9 @@ def reproduce(
     unknown = [n for n in only or [] if n not in experiment_names()]
     if unknown:
         raise BadInput(f"--only: unknown experiment(s) {', '.join(unknown)}; choose from: {', '.join(experiment_names())}")
+    bad_law = [x for x in law or [] if x not in LAWS]
+    if bad_law:
+        raise BadInput(f"--law must be one of {', '.join(LAWS)}; got {bad_law[0]!r}")
     ensure_dir(out, "--out")
     summary = run_reproduce(
         out,
@@ -40,6 +45,7 @@ def reproduce(
         only=only or None,
         command=shlex.join((ctx.obj or {}).get("argv", sys.argv)),
         log=lambda msg: typer.echo(msg, err=True),
+        laws=law or None,
     )
     typer.echo(f"report: {summary.report}")
     typer.echo(f"{'quick' if quick else 'full'} run took {summary.total_seconds:.1f} s")

@@ -268,9 +268,18 @@ def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, ou
     return result | {"history": list(history)}
 
 
+def _drop_none(value: Any) -> Any:
+    """``value`` without the ``None`` entries of its nested tables (TOML has no null)."""
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_drop_none(v) for v in value]
+    return value
+
+
 def best_scenario_toml(spec: RunSpec, best, fitness: float) -> str:
     """The tuned scenario as TOML for ``flockform run``: the run's config with the best gains and shape."""
-    data = {k: v for k, v in spec.config.items() if k != "optimize" and v is not None}
+    data = _drop_none({k: v for k, v in spec.config.items() if k != "optimize"})
     data["name"] = f"{spec.config['name']}-{spec.algorithm}-seed{spec.seed}"
     data["description"] = (
         f"Gains tuned by {spec.algorithm.upper()} (seed {spec.seed}) on scenario {spec.config['name']}: "

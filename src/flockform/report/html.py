@@ -33,6 +33,10 @@ class ExperimentOutcome:
         Why it is unavailable, or the error message.
     seconds : float
         Wall time of the run.
+    law : str or None
+        ``model.law`` the experiment ran with (``None``: each scenario's own).
+    laws : tuple of ExperimentOutcome
+        The same experiment run under the other laws, shown beside this one.
     """
 
     experiment: Experiment
@@ -40,6 +44,8 @@ class ExperimentOutcome:
     result: ExperimentResult | None = None
     reason: str = ""
     seconds: float = 0.0
+    law: str | None = None
+    laws: tuple["ExperimentOutcome", ...] = ()
 
     def __post_init__(self) -> None:
         if self.status not in ("ok", "unavailable", "error"):
@@ -51,6 +57,31 @@ def _table(table: Table) -> str:
     body = "".join("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in row) + "</tr>" for row in table.rows)
     note = f"<p class='meta'>{escape(table.note)}</p>" if table.note else ""
     return f"<h4>{escape(table.title)}</h4><table><tr>{head}</tr>{body}</table>{note}"
+
+
+def _law_cells(claim: Claim, index: int, other: "ExperimentOutcome") -> str:
+    """Ours and held/not held of the same claim under another law (matched by text, else by position)."""
+    if other.status != "ok" or other.result is None:
+        return f"<td colspan='2' class='meta'>{escape(other.status)}: {escape(other.reason)}</td>"
+    same = [c for c in other.result.claims if c.text == claim.text]
+    match = same[0] if same else (other.result.claims[index] if index < len(other.result.claims) else None)
+    if match is None:
+        return "<td colspan='2' class='meta'>no such claim</td>"
+    word, cls = ("held", "held") if match.held else ("not held", "not-held")
+    return f"<td>{escape(match.ours)}</td><td class='{cls}'>{word}</td>"
+
+
+def _law_claims(out: "ExperimentOutcome") -> str:
+    claims = out.result.claims
+    heads = "".join(f"<th>Ours ({escape(str(o.law))} law)</th><th>Result ({escape(str(o.law))})</th>" for o in (out, *out.laws))
+    rows = "".join(
+        f"<tr><td>{escape(c.text)}</td><td>{escape(c.paper)}</td><td>{escape(c.ours)}</td>"
+        f"<td class='{'held' if c.held else 'not-held'}'>{'held' if c.held else 'not held'}</td>"
+        + "".join(_law_cells(c, i, o) for o in out.laws)
+        + f"<td class='meta'>{escape(c.criterion)}</td></tr>"
+        for i, c in enumerate(claims)
+    )
+    return f"<h4>Claims, per law (model.law)</h4><table class='claims'><tr><th>Claim of the paper</th><th>Paper</th>{heads}<th>Criterion</th></tr>{rows}</table>"
 
 
 def _claims(claims: Sequence[Claim]) -> str:
@@ -79,14 +110,16 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
         return "".join(parts)
     res = out.result
     assert res is not None
-    parts.append(f"<p class='meta'>ran in {out.seconds:.1f} s</p>")
+    ran = "".join(f"; {x.law} law {x.seconds:.1f} s" for x in out.laws)
+    law = f" ({out.law} law{ran}; figures and tables from the {out.law} law)" if out.laws else ""
+    parts.append(f"<p class='meta'>ran in {out.seconds:.1f} s{law}</p>")
     for fig in res.figures:
         data = base64.b64encode(fig.png).decode("ascii")
         parts.append(f"<figure><img alt='{escape(fig.name)}' src='data:image/png;base64,{data}'>"
                      f"<figcaption>{escape(fig.caption)} (file figures/{escape(exp.name)}/{escape(fig.name)}.png)</figcaption></figure>")
     parts.extend(_table(t) for t in res.tables)
     if res.claims:
-        parts.append(_claims(res.claims))
+        parts.append(_law_claims(out) if out.laws else _claims(res.claims))
     if res.readings:
         items = "".join(f"<li>{escape(r.text)} <a href='{escape(_doc_href(r.doc, docs_root))}'>{escape(r.doc)}</a></li>" for r in res.readings)
         parts.append(f"<h4>Readings of the paper</h4><ul>{items}</ul>")
@@ -99,18 +132,20 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
     return "".join(parts)
 
 
+def _status(o: ExperimentOutcome) -> str:
+    if o.status == "ok" and o.result is not None:
+        return f"{sum(c.held for c in o.result.claims)} of {len(o.result.claims)} claims held"
+    return "not available in this build" if o.status == "unavailable" else "failed"
+
+
 def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
     rows = []
     for o in outcomes:
-        if o.status == "ok" and o.result is not None:
-            n_held = sum(c.held for c in o.result.claims)
-            status = f"{n_held} of {len(o.result.claims)} claims held"
-        elif o.status == "unavailable":
-            status = "not available in this build"
-        else:
-            status = "failed"
+        status = _status(o)
+        if o.laws:
+            status = "; ".join(f"{x.law} law: {_status(x)}" for x in (o, *o.laws))
         rows.append(f"<tr><td><a href='#{escape(o.experiment.name)}'>{escape(o.experiment.paper_ref)}</a></td>"
-                    f"<td>{escape(o.experiment.title)}</td><td>{escape(status)}</td><td>{o.seconds:.1f}</td></tr>")
+                    f"<td>{escape(o.experiment.title)}</td><td>{escape(status)}</td><td>{o.seconds + sum(x.seconds for x in o.laws):.1f}</td></tr>")
     return ("<table><tr><th>Paper</th><th>Experiment</th><th>Outcome</th><th>Time [s]</th></tr>" + "".join(rows) + "</table>")
 
 

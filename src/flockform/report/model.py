@@ -33,6 +33,9 @@ class Budget:
     optimiser_kernel : str
         Simulation kernel of the optimiser (``"auto"``, ``"numpy"``, ``"fused"``); tiny
         runs use ``"numpy"`` to skip the compiled kernel's one-off compilation.
+    law : str or None
+        ``model.law`` to run every scenario with (a name of :data:`flockform.law.LAWS`);
+        ``None`` keeps each scenario's own.
     """
 
     seeds: tuple[int, ...] | None = None
@@ -41,8 +44,13 @@ class Budget:
     time_scale: float = 1.0
     jobs: int = 2
     optimiser_kernel: str = "auto"
+    law: str | None = None
 
     def __post_init__(self) -> None:
+        from ..law import LAWS
+
+        if self.law is not None and self.law not in LAWS:
+            raise ValueError(f"law must be one of {', '.join(LAWS)}; got {self.law!r}")
         if self.jobs < 1:
             raise ValueError(f"jobs must be >= 1; got {self.jobs}")
         if self.optimiser_population is not None and self.optimiser_population < 2:

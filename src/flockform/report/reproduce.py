@@ -14,6 +14,7 @@ import platform
 import sys
 import time
 from dataclasses import asdict, dataclass
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -21,6 +22,7 @@ from typing import Any, Callable, Sequence
 from .. import __version__
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import dumps_finite, git_provenance
+from ..law import LAWS
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
 from .model import Budget
@@ -45,8 +47,8 @@ class ReproduceSummary:
 
     @property
     def failed(self) -> list[str]:
-        """Names of experiments that raised."""
-        return [o.experiment.name for o in self.outcomes if o.status == "error"]
+        """Names of experiments that raised (under any law)."""
+        return [o.experiment.name for o in self.outcomes if "error" in (o.status, *(x.status for x in o.laws))]
 
 
 def _git_commit() -> str | None:
@@ -65,29 +67,47 @@ def _docs_root(out: Path) -> str | None:
 
 def _run_one(name: str, budget: Budget, log: Callable[[str], None]) -> ExperimentOutcome:
     exp = get_experiment(name)
+    law = budget.law
+    label = f"{exp.paper_ref} {exp.name}" + ("" if law is None else f" [{law} law]")
     reason = exp.unavailable()
     if reason is not None:
-        log(f"{exp.paper_ref} {exp.name}: not available in this build ({reason})")
-        return ExperimentOutcome(exp, "unavailable", reason=reason)
-    log(f"{exp.paper_ref} {exp.name}: running")
+        log(f"{label}: not available in this build ({reason})")
+        return ExperimentOutcome(exp, "unavailable", reason=reason, law=law)
+    log(f"{label}: running")
     start = time.perf_counter()
     try:
         result = exp.run(budget)
     except Exception as err:  # noqa: BLE001 - one failed experiment is reported, the others still run
         seconds = time.perf_counter() - start
-        log(f"{exp.paper_ref} {exp.name}: FAILED after {seconds:.1f} s: {type(err).__name__}: {err}")
-        return ExperimentOutcome(exp, "error", reason=f"{type(err).__name__}: {err}", seconds=seconds)
+        log(f"{label}: FAILED after {seconds:.1f} s: {type(err).__name__}: {err}")
+        return ExperimentOutcome(exp, "error", reason=f"{type(err).__name__}: {err}", seconds=seconds, law=law)
     seconds = time.perf_counter() - start
     held = sum(c.held for c in result.claims)
-    log(f"{exp.paper_ref} {exp.name}: {held}/{len(result.claims)} claims held ({seconds:.1f} s)")
-    return ExperimentOutcome(exp, "ok", result=result, seconds=seconds)
+    log(f"{label}: {held}/{len(result.claims)} claims held ({seconds:.1f} s)")
+    return ExperimentOutcome(exp, "ok", result=result, seconds=seconds, law=law)
+
+
+def _run_laws(name: str, budget: Budget, laws: Sequence[str], log: Callable[[str], None]) -> ExperimentOutcome:
+    """Run one experiment under every law; the first law's outcome carries the others in ``laws``."""
+    if not laws:
+        return _run_one(name, budget, log)
+    runs = [_run_one(name, replace(budget, law=law), log) for law in laws]
+    if runs[0].status == "unavailable":
+        return runs[0]
+    return replace(runs[0], laws=tuple(runs[1:]))
 
 
 def _results_json(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any]) -> bytes:
     items = []
     for o in outcomes:
         entry: dict[str, Any] = {"name": o.experiment.name, "title": o.experiment.title, "paper_ref": o.experiment.paper_ref,
-                                 "status": o.status, "reason": o.reason, "seconds": o.seconds}
+                                 "status": o.status, "reason": o.reason, "seconds": o.seconds, "law": o.law}
+        if o.laws:
+            entry["other_laws"] = [
+                {"law": x.law, "status": x.status, "reason": x.reason, "seconds": x.seconds}
+                | ({"claims": [asdict(c) for c in x.result.claims], "records": x.result.records} if x.result is not None else {})
+                for x in o.laws
+            ]
         if o.result is not None:
             entry |= {
                 "claims": [asdict(c) for c in o.result.claims],
@@ -107,6 +127,7 @@ def reproduce(
     budget: Budget | None = None,
     command: str | None = None,
     log: Callable[[str], None] = lambda msg: None,
+    laws: Sequence[str] | None = None,
 ) -> ReproduceSummary:
     """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
 
@@ -123,7 +144,12 @@ def reproduce(
     command : str, optional
         Command line recorded in the report.
     log : callable
-        Receives one progress line per experiment.
+        Receives one progress line per experiment and law.
+    laws : sequence of str, optional
+        The ``model.law`` values to run every experiment under (default: every
+        law of :data:`flockform.law.LAWS`, the paper's first); the report shows
+        held / not held per law beside the paper's claims, and the figures of
+        the first law. An empty sequence runs each scenario with its own law.
 
     Returns
     -------
@@ -132,11 +158,15 @@ def reproduce(
     names = experiment_names() if only is None else list(only)
     for n in names:
         get_experiment(n)
+    laws = tuple(LAWS) if laws is None else tuple(laws)
+    unknown = [law for law in laws if law not in LAWS]
+    if unknown:
+        raise ValueError(f"laws: unknown law {unknown[0]!r}; choose from {', '.join(LAWS)}")
     chosen = budget if budget is not None else (QUICK if quick else FULL)
     out = Path(out)
     started = datetime.now(timezone.utc)
     t0 = time.perf_counter()
-    outcomes = tuple(_run_one(n, chosen, log) for n in names)
+    outcomes = tuple(_run_laws(n, chosen, laws, log) for n in names)
     for o in outcomes:
         for fig in o.result.figures if o.result is not None else ():
             atomic_write_bytes(out / "figures" / o.experiment.name / f"{fig.name}.png", fig.png)
@@ -148,6 +178,7 @@ def reproduce(
         "git_commit": _git_commit(),
         "mode": "custom" if budget is not None else ("quick" if quick else "full"),
         "budget": asdict(chosen),
+        "laws": list(laws),
         "command": command or " ".join(sys.argv),
         "started": started.isoformat(timespec="seconds"),
         "total_seconds": round(total, 1),

@@ -19,13 +19,15 @@ def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None =
     name : str
         Built-in scenario.
     budget : Budget
-        ``seeds`` (default: the scenario's own seed) and ``time_scale`` (fraction of
-        ``simulation.t_final``).
+        ``seeds`` (default: the scenario's own seed), ``time_scale`` (fraction of
+        ``simulation.t_final``) and ``law`` (``model.law``, default the scenario's own).
     overrides : dict, optional
         Further dotted overrides.
     """
-    cfg = get_config(name, overrides)
     extra = dict(overrides or {})
+    if budget.law is not None:
+        extra["model.law"] = budget.law
+    cfg = get_config(name, extra)
     if budget.time_scale < 1.0:
         extra["simulation.t_final"] = cfg.simulation.t_final * budget.time_scale
     seeds = list(budget.seeds) if budget.seeds is not None else [cfg.seed]

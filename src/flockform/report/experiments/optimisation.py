@@ -47,9 +47,10 @@ def table_1(budget: Budget) -> ExperimentResult:
     from ...optimize.tasks import run_tasks
     from ...scenarios import get_config
 
-    overrides = None
+    overrides = {} if budget.law is None else {"model.law": budget.law}
     if budget.time_scale < 1.0:
-        overrides = {"simulation.t_final": get_config("optimize-1").simulation.t_final * budget.time_scale}
+        overrides["simulation.t_final"] = get_config("optimize-1").simulation.t_final * budget.time_scale
+    overrides = overrides or None
     specs = table1_specs(seed=0, iterations=budget.optimiser_iterations, population=budget.optimiser_population,
                          overrides=overrides, kernel=budget.optimiser_kernel)
     with tempfile.TemporaryDirectory(prefix="ff-table1-") as tmp:
