@@ -5,4 +5,4 @@ One module per paper section. Each module registers its experiments with
 missing from the build is listed as "not available in this build".
 """
 
-from . import functions, optimisation, polygon, obstacles, rings  # noqa: F401
+from . import authors, functions, optimisation, polygon, obstacles, rings  # noqa: F401
