@@ -25,7 +25,7 @@ Rates carry a 95 % Wilson interval. Usage::
 
     python scripts/authors_study.py polygon   [--seeds 1000]
     python scripts/authors_study.py chatter   [--seeds 1000]
-    python scripts/authors_study.py obstacles [--seeds 1000] [--set key=value ...]
+    python scripts/authors_study.py obstacles [--seeds 1000] [--first-seed 0] [--set key=value ...]
 """
 
 from __future__ import annotations
@@ -121,13 +121,13 @@ def chatter(seeds: int) -> None:
     _chatter_runs("polygon-failures", common, seeds)
 
 
-def obstacles(seeds: int, extra: dict) -> None:
-    print(f"## authors-obstacles, seeds 0..{seeds - 1}{', ' + str(extra) if extra else ''}")
+def obstacles(seeds: int, extra: dict, first: int = 0) -> None:
+    print(f"## authors-obstacles, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
     print("| law | min clearance > 0 | smallest clearance | formed at the end | time [s] |")
     print("|---|---|---|---|---|")
     for law in LAW_NAMES:
         t0 = time.perf_counter()
-        res = run_scenario("authors-obstacles", seeds=range(seeds), overrides=extra | {"model.law": law})
+        res = run_scenario("authors-obstacles", seeds=range(first, first + seeds), overrides=extra | {"model.law": law})
         clear = np.array([m["min_obstacle_clearance"] for m in res.metrics])
         formed = sum(m["formed"] for m in res.metrics)
         print(f"| {law} | {rate(int((clear > 0).sum()), seeds)} | {clear.min():.3f} | {formed}/{seeds} | {time.perf_counter() - t0:.0f} |")
@@ -137,17 +137,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("study", choices=["polygon", "chatter", "obstacles"])
     ap.add_argument("--seeds", type=int, default=1000, help="seeds 0..S-1 (default 1000)")
+    ap.add_argument("--first-seed", type=int, default=0, help="obstacles: first seed (tuning runs use >= 1000000)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="obstacles: a dotted override, TOML value")
     args = ap.parse_args()
     extra = {k: tomllib.loads(f"v = {v}")["v"] for k, v in (s.split("=", 1) for s in args.set)}
     print(f"flockform {ff.__version__}: python scripts/authors_study.py {args.study} --seeds {args.seeds}"
-          + "".join(f" --set {s}" for s in args.set) + "\n")
+          + (f" --first-seed {args.first_seed}" if args.first_seed else "") + "".join(f" --set {s}" for s in args.set) + "\n")
     if args.study == "polygon":
         polygon(args.seeds)
     elif args.study == "chatter":
         chatter(args.seeds)
     else:
-        obstacles(args.seeds, extra)
+        obstacles(args.seeds, extra, args.first_seed)
 
 
 if __name__ == "__main__":
