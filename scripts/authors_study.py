@@ -38,13 +38,13 @@ import tomllib
 import numpy as np
 
 import flockform as ff
-from flockform.fast import simulate_fused
+from flockform.engine.fused import simulate_fused
 from flockform.law import LAWS
 from flockform.leader import Stationary
-from flockform.metrics import formed_mask
+from flockform.metrics.formation import formed_mask
 from flockform.params import BatchParams
-from flockform.runner import initial_state, run_scenario
-from flockform.scenarios import get_config
+from flockform.scenario.runner import initial_state, run_scenario
+from flockform.scenario.builtin import get_config
 
 LAW_NAMES = ("paper", "authors")
 DIST_TOL, SPEED_TOL = 1e-9, 1e-6

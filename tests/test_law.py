@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from flockform.beta import BetaSettings, BetaTerm
-from flockform.config import ConfigError, parse_config
-from flockform.control import AlphaTerm, GammaTerm, SingleCircleAction, StepContext
-from flockform.engine import default_terms, simulate
-from flockform.failures import FailureSchedule
-from flockform.fast import NumbaAlphaTerm, simulate_fused
+from flockform.terms.beta import BetaSettings, BetaTerm
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.terms.control import AlphaTerm, GammaTerm, SingleCircleAction, StepContext
+from flockform.engine import simulate
+from flockform.engine.fused import simulate_fused
+from flockform.terms.alpha_numba import NumbaAlphaTerm
+from flockform.terms.backends import default_terms
+from flockform.supervisors.failures import FailureSchedule
 from flockform.formation import Formation
 from flockform.law import DEVIATIONS, LAWS, LawOptions, ModelConfig
 from flockform.leader import Stationary, StationaryThenConstant
@@ -64,7 +66,7 @@ def test_bad_model_values_name_the_field_and_the_choices():
 
 
 def test_paper_scenarios_keep_the_paper_law():
-    from flockform.scenarios import get_config, scenario_names
+    from flockform.scenario.builtin import get_config, scenario_names
 
     for name in scenario_names():
         if not name.startswith("authors-"):

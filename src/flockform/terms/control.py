@@ -13,12 +13,12 @@ from typing import Mapping, Protocol
 
 import numpy as np
 
-from .formation import Formation
-from .geometry import interaction_range
-from .law import Variant
-from .pairs import DensePairs, PairBackend
-from .params import BatchParams
-from .potentials import phi, phi_L, phi_alpha_L, rho_h, sigma_norm_scalar
+from ..formation import Formation
+from ..geometry import interaction_range
+from ..law import Variant
+from ..pairs import DensePairs, PairBackend
+from ..params import BatchParams
+from ..potentials import phi, phi_L, phi_alpha_L, rho_h, sigma_norm_scalar
 
 __all__ = [
     "StepContext",

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .state import State
+from ..state import State
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import ScenarioConfig
@@ -43,7 +43,7 @@ class InitialConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    kind: str = Field("normal", description="start distribution: one of the names in flockform.initial.INITIAL_KINDS")
+    kind: str = Field("normal", description="start distribution: one of the names in flockform.scenario.initial.INITIAL_KINDS")
     path: str | None = Field(None, description="kind = 'file': .npy or .csv file of positions, shape (N, D) or (M, N, D)")
     velocities_path: str | None = Field(None, description="kind = 'file': optional .npy or .csv file of velocities, shape as path")
     positions: list | None = Field(None, description="kind = 'inline': positions, shape (N, D) or (M, N, D)")
