@@ -241,3 +241,31 @@ def test_report_records_no_commit_when_flockform_is_not_tracked(monkeypatch):
 
     monkeypatch.setattr(subprocess, "run", fake_run)
     assert reproduce_module._git_commit() is None
+
+
+def test_report_shows_held_or_not_held_per_law(small_report):
+    from flockform.law import LAWS
+
+    summary, out = small_report
+    results = json.loads((out / "results.json").read_text())
+    assert results["meta"]["laws"] == list(LAWS)
+    poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
+    assert poly["law"] == "paper" and [x["law"] for x in poly["other_laws"]] == list(LAWS)[1:]
+    authors = poly["other_laws"][0]
+    assert authors["status"] == "ok" and authors["records"]["config"]["model"]["law"] == "authors"
+    assert len(authors["claims"]) == len(poly["claims"])
+    html = summary.report.read_text(encoding="utf-8")
+    assert "<th>Result (paper)</th><th>Ours (authors law)</th><th>Result (authors)</th>" in html
+    assert "paper law: " in html and "; authors law: " in html
+
+
+def test_reproduce_with_one_law_and_a_bad_law(tmp_path, capsys):
+    from flockform.law import LAWS
+
+    summary = reproduce(tmp_path / "one", budget=SHORT, only=["action-functions"], laws=["authors"])
+    o = summary.outcomes[0]
+    assert o.law == "authors" and o.laws == ()
+    with pytest.raises(ValueError, match="unknown law 'robustest'"):
+        reproduce(tmp_path / "bad", budget=SHORT, only=["action-functions"], laws=["robustest"])
+    assert main(["reproduce", "--law", "nope", "--out", str(tmp_path / "x")]) == 2
+    assert f"--law must be one of {', '.join(LAWS)}; got 'nope'" in capsys.readouterr().err
