@@ -16,7 +16,8 @@ Euler, dt = 0.1):
     ``formed`` rate at the final time (flockform.metrics.formed_mask: every
     agent within 2 % of d_L, every angular gap within 5 % of d) and the chatter
     amplitude, the largest |‖q_i − q_r‖ − d_L| over the last 20 s (median and
-    maximum over seeds). Uses the fused kernel.
+    maximum over seeds); also the paper's law with only the α or only the
+    leader sigmoid switched to the authors'. Uses the fused kernel.
 ``obstacles``
     ``authors-obstacles`` over ``--seeds`` seeds: seeds whose minimum obstacle
     clearance stays > 0.
@@ -39,7 +40,7 @@ import numpy as np
 
 import flockform as ff
 from flockform.engine.fused import simulate_fused
-from flockform.law import LAWS
+from flockform.law import LAWS, LawOptions
 from flockform.leader import Stationary
 from flockform.metrics.formation import formed_mask
 from flockform.params import BatchParams
@@ -100,10 +101,14 @@ def _chatter_runs(name: str, overrides: dict, seeds: int) -> None:
     cfg = get_config(name, overrides)
     state = initial_state(cfg, range(seeds))
     params = BatchParams.from_params(cfg.controller_params, batch=seeds)
-    for law in LAW_NAMES:
+    variants = {name: LAWS[name] for name in LAW_NAMES} | {
+        "paper + authors' alpha_sigmoid": LawOptions(alpha_sigmoid="authors"),
+        "paper + authors' leader_sigmoid": LawOptions(leader_sigmoid="authors"),
+    }
+    for law, options in variants.items():
         t0 = time.perf_counter()
         traj = simulate_fused(state, params, Stationary(np.zeros(2)), t_final=cfg.simulation.t_final, dt=0.1,
-                              integrator="euler", record_every=10, law=LAWS[law])
+                              integrator="euler", record_every=10, law=options)
         formed = formed_mask(traj)[-1]
         last = traj.t >= traj.t[-1] - 20.0 - 1e-9
         dist = np.linalg.norm(traj.q[last] - traj.leader_q[last][:, None, None, :], axis=-1)
