@@ -13,7 +13,7 @@ Euler, dt = 0.1):
 ``chatter``
     N = 8, no failures, leader at rest, 120 s, over ``--seeds`` seeds, for the
     authors' polygon parameters and for the paper's Sec. III-B gains: the
-    ``formed`` rate at the final time (flockform.metrics.formed_mask: every
+    ``formed`` rate at the final time (flockform.metrics.formation.formed_mask: every
     agent within 2 % of d_L, every angular gap within 5 % of d) and the chatter
     amplitude, the largest |‖q_i − q_r‖ − d_L| over the last 20 s (median and
     maximum over seeds); also the paper's law with only the α or only the
