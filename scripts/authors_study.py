@@ -18,15 +18,17 @@ Euler, dt = 0.1):
     amplitude, the largest |‖q_i − q_r‖ − d_L| over the last 20 s (median and
     maximum over seeds); also the paper's law with only the α or only the
     leader sigmoid switched to the authors'. Uses the fused kernel.
-``obstacles``
-    ``authors-obstacles`` over ``--seeds`` seeds: seeds whose minimum obstacle
-    clearance stays > 0.
+``obstacles``, ``scaling``
+    ``authors-obstacles`` (``authors-size-scaling``) over ``--seeds`` seeds:
+    seeds whose minimum obstacle clearance stays > 0 (and, with scaling, that
+    both expand and shrink).
 
 Rates carry a 95 % Wilson interval. Usage::
 
     python scripts/authors_study.py polygon   [--seeds 1000]
     python scripts/authors_study.py chatter   [--seeds 1000]
     python scripts/authors_study.py obstacles [--seeds 1000] [--first-seed 0] [--set key=value ...]
+    python scripts/authors_study.py scaling   [--seeds 1000]
 """
 
 from __future__ import annotations
@@ -126,21 +128,23 @@ def chatter(seeds: int) -> None:
     _chatter_runs("polygon-failures", common, seeds)
 
 
-def obstacles(seeds: int, extra: dict, first: int = 0) -> None:
-    print(f"## authors-obstacles, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
-    print("| law | min clearance > 0 | smallest clearance | formed at the end | time [s] |")
-    print("|---|---|---|---|---|")
+def obstacles(seeds: int, extra: dict, first: int = 0, name: str = "authors-obstacles") -> None:
+    print(f"## {name}, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
+    print("| law | min clearance > 0 | smallest clearance | formed at the end | expanded and shrank | time [s] |")
+    print("|---|---|---|---|---|---|")
     for law in LAW_NAMES:
         t0 = time.perf_counter()
-        res = run_scenario("authors-obstacles", seeds=range(first, first + seeds), overrides=extra | {"model.law": law})
+        res = run_scenario(name, seeds=range(first, first + seeds), overrides=extra | {"model.law": law})
         clear = np.array([m["min_obstacle_clearance"] for m in res.metrics])
         formed = sum(m["formed"] for m in res.metrics)
-        print(f"| {law} | {rate(int((clear > 0).sum()), seeds)} | {clear.min():.3f} | {formed}/{seeds} | {time.perf_counter() - t0:.0f} |")
+        both = sum({"expand", "shrink"} <= {e["kind"] for e in m["scaling_events"]} for m in res.metrics)
+        print(f"| {law} | {rate(int((clear > 0).sum()), seeds)} | {clear.min():.3f} | {formed}/{seeds} | {both}/{seeds} | "
+              f"{time.perf_counter() - t0:.0f} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("study", choices=["polygon", "chatter", "obstacles"])
+    ap.add_argument("study", choices=["polygon", "chatter", "obstacles", "scaling"])
     ap.add_argument("--seeds", type=int, default=1000, help="seeds 0..S-1 (default 1000)")
     ap.add_argument("--first-seed", type=int, default=0, help="obstacles: first seed (tuning runs use >= 1000000)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="obstacles: a dotted override, TOML value")
@@ -152,8 +156,10 @@ def main() -> None:
         polygon(args.seeds)
     elif args.study == "chatter":
         chatter(args.seeds)
-    else:
+    elif args.study == "obstacles":
         obstacles(args.seeds, extra, args.first_seed)
+    else:
+        obstacles(args.seeds, extra, args.first_seed, name="authors-size-scaling")
 
 
 if __name__ == "__main__":
