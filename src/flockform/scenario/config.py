@@ -6,14 +6,18 @@ A scenario file has these tables (every key optional unless noted)::
     description = "..."
     seed = 0
 
+    [model]        law = "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
+                   failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
+    [initial]      kind = "normal" | "file" | "inline", path, velocities_path, positions,
+                   velocities (flockform.initial)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
-    [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
+    [obstacles]    circles, walls, d_prime_ratio, d_prime, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.scenario.features.rings_config)
@@ -35,14 +39,17 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError
+from ..law import ModelConfig
 from ..obstacles import ObstaclesConfig
 from ..optimize.settings import OptimizeConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.scaling import ScalingConfig
 from .features.rings_config import RingsConfig
+from .initial import InitialConfig
 from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
@@ -157,8 +164,10 @@ class ScenarioConfig(BaseModel):
     name: str = "custom"
     description: str = ""
     seed: int = Field(0, ge=0, description="random seed, >= 0")
+    model: ModelConfig = Field(default_factory=ModelConfig)
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
     agents: AgentsConfig = Field(default_factory=AgentsConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
     gains: Gains = Field(default_factory=Gains)
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
@@ -205,7 +214,13 @@ class ScenarioConfig(BaseModel):
             raise ValueError("scaling: a [scaling] table needs an [obstacles] table (the radius reacts to obstacles)")
         if self.obstacles is not None and self.obstacles.dim != dim:
             raise ValueError(f"obstacles: the obstacles are {self.obstacles.dim}-D but agents.dim = {dim} (allowed: obstacles of dimension agents.dim)")
+        for key in ("positions", "velocities"):
+            given = getattr(self.initial, key)
+            if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
+                raise ValueError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
         if self.rings is not None:
+            if self.rings.init == "annulus" and self.initial.kind != "normal":
+                raise ValueError("initial.kind and rings.init = 'annulus' both set the start: keep one")
             self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
             if self.obstacles is not None or self.scaling is not None:
                 raise ValueError(
