@@ -281,7 +281,7 @@ def test_an_interrupted_run_leaves_a_partial_report_and_resume_skips_finished_ex
         return ExperimentResult(claims=(Claim("x", "1", "1", True),))
 
     with pytest.raises(KeyboardInterrupt):
-        reproduce(tmp_path, budget=SHORT, only=["counted", "stops", "action-functions"])
+        reproduce(tmp_path, budget=SHORT, only=["counted", "stops", "action-functions"], laws=["paper"])
     html = (tmp_path / "report.html").read_text(encoding="utf-8")
     assert "id='counted'" in html and "Not run yet" in html  # written after the first experiment
     results = json.loads((tmp_path / "results.json").read_text())
@@ -289,7 +289,7 @@ def test_an_interrupted_run_leaves_a_partial_report_and_resume_skips_finished_ex
     assert [e["status"] for e in results["experiments"]] == ["ok", "pending", "pending"]
 
     logs, steps = [], []
-    summary = reproduce(tmp_path, budget=SHORT, only=["counted", "action-functions"], resume=True, log=logs.append,
+    summary = reproduce(tmp_path, budget=SHORT, only=["counted", "action-functions"], laws=["paper"], resume=True, log=logs.append,
                         progress=lambda name, k, n: steps.append((name, k, n)))
     assert calls == ["counted", "stops"]  # "counted" was not run again
     assert any("counted: finished in an earlier run" in line for line in logs)
@@ -298,7 +298,7 @@ def test_an_interrupted_run_leaves_a_partial_report_and_resume_skips_finished_ex
     assert json.loads((tmp_path / "results.json").read_text())["meta"]["status"] == "complete"
     # another budget does not reuse the checkpoint
     reproduce(tmp_path, budget=Budget(time_scale=0.3, optimiser_iterations=1, optimiser_population=4, jobs=1,
-                                      optimiser_kernel="numpy"), only=["counted"], resume=True)
+                                      optimiser_kernel="numpy"), only=["counted"], laws=["paper"], resume=True)
     assert calls == ["counted", "stops", "counted"]
 
 
@@ -310,9 +310,9 @@ def test_a_damaged_checkpoint_is_run_again(tmp_path, scratch_registry):
         calls.append(1)
         return ExperimentResult()
 
-    reproduce(tmp_path, budget=SHORT, only=["counted2"])
+    reproduce(tmp_path, budget=SHORT, only=["counted2"], laws=["paper"])
     (tmp_path / ".checkpoints" / "counted2.pickle").write_bytes(b"not a pickle")
-    reproduce(tmp_path, budget=SHORT, only=["counted2"], resume=True)
+    reproduce(tmp_path, budget=SHORT, only=["counted2"], laws=["paper"], resume=True)
     assert calls == [1, 1]
 
 
@@ -329,3 +329,31 @@ def test_budget_row_is_not_a_python_dict(small_report):
     summary, _ = small_report
     html = summary.report.read_text(encoding="utf-8")
     assert "{'seeds'" not in html and "optimiser_iterations = 1" in html
+
+
+def test_report_shows_held_or_not_held_per_law(small_report):
+    from flockform.law import LAWS
+
+    summary, out = small_report
+    results = json.loads((out / "results.json").read_text())
+    assert results["meta"]["laws"] == list(LAWS)
+    poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
+    assert poly["law"] == "paper" and [x["law"] for x in poly["other_laws"]] == list(LAWS)[1:]
+    authors = poly["other_laws"][0]
+    assert authors["status"] == "ok" and authors["records"]["config"]["model"]["law"] == "authors"
+    assert len(authors["claims"]) == len(poly["claims"])
+    html = summary.report.read_text(encoding="utf-8")
+    assert "<th>Result (paper)</th><th>Ours (authors law)</th><th>Result (authors)</th>" in html
+    assert "paper law: " in html and "; authors law: " in html
+
+
+def test_reproduce_with_one_law_and_a_bad_law(tmp_path, capsys):
+    from flockform.law import LAWS
+
+    summary = reproduce(tmp_path / "one", budget=SHORT, only=["action-functions"], laws=["authors"])
+    o = summary.outcomes[0]
+    assert o.law == "authors" and o.laws == ()
+    with pytest.raises(ValueError, match="unknown law 'robustest'"):
+        reproduce(tmp_path / "bad", budget=SHORT, only=["action-functions"], laws=["robustest"])
+    assert main(["reproduce", "--law", "nope", "--out", str(tmp_path / "x")]) == 2
+    assert f"--law must be one of {', '.join(LAWS)}; got 'nope'" in capsys.readouterr().err

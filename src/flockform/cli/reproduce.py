@@ -10,6 +10,7 @@ from typing import Optional
 import typer
 
 from ..io.atomic import ensure_dir
+from ..law import LAWS
 from .app import BadInput, app
 from .progress import ExperimentBars
 
@@ -23,8 +24,9 @@ def reproduce(
     list_: bool = typer.Option(False, "--list", help="List the experiments and whether this build can run them, then exit."),
     resume: bool = typer.Option(False, "--resume", help="Keep the experiments an earlier run into the same --out finished (same budget and version); run the rest."),
     docs_url: Optional[str] = typer.Option(None, "--docs-url", help="Published flockform docs URL (http/https): the readings link there. Default: no links, the readings' text is in the page."),
+    law: Optional[list[str]] = typer.Option(None, "--law", help="Run under this model.law only (repeatable); default: every law (" + ", ".join(LAWS) + ")."),
 ) -> None:
-    """Run the paper's experiments and write a self-contained report (report.html)."""
+    """Run the paper's experiments under each control law and write a self-contained report (report.html)."""
     from ..report import experiment_names, get_experiment
     from ..report import reproduce as run_reproduce
 
@@ -38,6 +40,9 @@ def reproduce(
         raise BadInput(f"--only: unknown experiment(s) {', '.join(unknown)}; choose from: {', '.join(experiment_names())}")
     if docs_url is not None and not docs_url.startswith(("http://", "https://")):
         raise BadInput(f"--docs-url must be an absolute http(s) URL; got {docs_url!r}")
+    bad_law = [x for x in law or [] if x not in LAWS]
+    if bad_law:
+        raise BadInput(f"--law must be one of {', '.join(LAWS)}; got {bad_law[0]!r}")
     ensure_dir(out, "--out")
     with ExperimentBars() as bars:
         summary = run_reproduce(
@@ -49,6 +54,7 @@ def reproduce(
             docs_url=docs_url,
             resume=resume,
             progress=bars.start,
+            laws=law or None,
         )
     typer.echo(f"report: {summary.report}")
     typer.echo(f"{'quick' if quick else 'full'} run took {summary.total_seconds:.1f} s")

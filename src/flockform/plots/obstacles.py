@@ -170,7 +170,7 @@ def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
     """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread."""
     from ..scenario.runner import build_leader
 
-    d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
+    d_prime = cfg.obstacles.d_prime_at(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
     leader = build_leader(cfg.leader, cfg.agents.dim)
     times = np.linspace(0.0, cfg.simulation.t_final, 200)
     path = np.array([leader.position(t) for t in times])

@@ -15,6 +15,7 @@ import platform
 import sys
 import time
 from dataclasses import asdict, dataclass
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -22,6 +23,7 @@ from typing import Any, Callable, Sequence
 from ..version import __version__
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import dumps_finite, git_provenance
+from ..law import LAWS
 from . import experiments  # noqa: F401  (registers the experiments)
 from .html import ExperimentOutcome, render_report
 from .model import Budget, ExperimentResult
@@ -47,8 +49,8 @@ class ReproduceSummary:
 
     @property
     def failed(self) -> list[str]:
-        """Names of experiments that raised."""
-        return [o.experiment.name for o in self.outcomes if o.status == "error"]
+        """Names of experiments that raised (under any law)."""
+        return [o.experiment.name for o in self.outcomes if "error" in (o.status, *(x.status for x in o.laws))]
 
 
 def _git_commit() -> str | None:
@@ -59,29 +61,47 @@ def _git_commit() -> str | None:
 
 def _run_one(name: str, budget: Budget, log: Callable[[str], None]) -> ExperimentOutcome:
     exp = get_experiment(name)
+    law = budget.law
+    label = f"{exp.paper_ref} {exp.name}" + ("" if law is None else f" [{law} law]")
     reason = exp.unavailable()
     if reason is not None:
-        log(f"{exp.paper_ref} {exp.name}: not available in this build ({reason})")
-        return ExperimentOutcome(exp, "unavailable", reason=reason)
-    log(f"{exp.paper_ref} {exp.name}: running")
+        log(f"{label}: not available in this build ({reason})")
+        return ExperimentOutcome(exp, "unavailable", reason=reason, law=law)
+    log(f"{label}: running")
     start = time.perf_counter()
     try:
         result = exp.run(budget)
     except Exception as err:  # noqa: BLE001 - one failed experiment is reported, the others still run
         seconds = time.perf_counter() - start
-        log(f"{exp.paper_ref} {exp.name}: FAILED after {seconds:.1f} s: {type(err).__name__}: {err}")
-        return ExperimentOutcome(exp, "error", reason=f"{type(err).__name__}: {err}", seconds=seconds)
+        log(f"{label}: FAILED after {seconds:.1f} s: {type(err).__name__}: {err}")
+        return ExperimentOutcome(exp, "error", reason=f"{type(err).__name__}: {err}", seconds=seconds, law=law)
     seconds = time.perf_counter() - start
     held = sum(c.held for c in result.claims)
-    log(f"{exp.paper_ref} {exp.name}: {held}/{len(result.claims)} claims held ({seconds:.1f} s)")
-    return ExperimentOutcome(exp, "ok", result=result, seconds=seconds)
+    log(f"{label}: {held}/{len(result.claims)} claims held ({seconds:.1f} s)")
+    return ExperimentOutcome(exp, "ok", result=result, seconds=seconds, law=law)
+
+
+def _run_laws(name: str, budget: Budget, laws: Sequence[str], log: Callable[[str], None]) -> ExperimentOutcome:
+    """Run one experiment under every law; the first law's outcome carries the others in ``laws``."""
+    if not laws:
+        return _run_one(name, budget, log)
+    runs = [_run_one(name, replace(budget, law=law), log) for law in laws]
+    if runs[0].status == "unavailable":
+        return runs[0]
+    return replace(runs[0], laws=tuple(runs[1:]))
 
 
 def _results_json(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any]) -> bytes:
     items = []
     for o in outcomes:
         entry: dict[str, Any] = {"name": o.experiment.name, "title": o.experiment.title, "paper_ref": o.experiment.paper_ref,
-                                 "status": o.status, "reason": o.reason, "seconds": o.seconds}
+                                 "status": o.status, "reason": o.reason, "seconds": o.seconds, "law": o.law}
+        if o.laws:
+            entry["other_laws"] = [
+                {"law": x.law, "status": x.status, "reason": x.reason, "seconds": x.seconds}
+                | ({"claims": [asdict(c) for c in x.result.claims], "records": x.result.records} if x.result is not None else {})
+                for x in o.laws
+            ]
         if o.result is not None:
             entry |= {
                 "claims": [asdict(c) for c in o.result.claims],
@@ -104,6 +124,7 @@ def reproduce(
     docs_url: str | None = None,
     resume: bool = False,
     progress: Callable[[str, int, int], Callable[[int, int], None] | None] | None = None,
+    laws: Sequence[str] | None = None,
 ) -> ReproduceSummary:
     """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
 
@@ -120,7 +141,12 @@ def reproduce(
     command : str, optional
         Command line recorded in the report.
     log : callable
-        Receives one progress line per experiment.
+        Receives one progress line per experiment and law.
+    laws : sequence of str, optional
+        The ``model.law`` values to run every experiment under (default: every
+        law of :data:`flockform.law.LAWS`, the paper's first); the report shows
+        held / not held per law beside the paper's claims, and the figures of
+        the first law. An empty sequence runs each scenario with its own law.
     docs_url : str, optional
         Published docs URL for the readings' links (see :func:`~flockform.report.html.render_report`).
     resume : bool
@@ -142,6 +168,10 @@ def reproduce(
     names = experiment_names() if only is None else list(only)
     for n in names:
         get_experiment(n)
+    laws = tuple(LAWS) if laws is None else tuple(laws)
+    unknown = [law for law in laws if law not in LAWS]
+    if unknown:
+        raise ValueError(f"laws: unknown law {unknown[0]!r}; choose from {', '.join(LAWS)}")
     chosen = budget if budget is not None else (QUICK if quick else FULL)
     out = Path(out)
     started = datetime.now(timezone.utc)
@@ -151,6 +181,7 @@ def reproduce(
         "git_commit": _git_commit(),
         "mode": "custom" if budget is not None else ("quick" if quick else "full"),
         "budget": asdict(chosen),
+        "laws": list(laws),
         "command": command or " ".join(sys.argv),
         "started": started.isoformat(timespec="seconds"),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
@@ -158,15 +189,15 @@ def reproduce(
     report = out / "report.html"
     done: list[ExperimentOutcome] = []
     for k, name in enumerate(names):
-        outcome = _load_checkpoint(out, name, chosen) if resume else None
+        outcome = _load_checkpoint(out, name, chosen, laws) if resume else None
         if outcome is not None:
             log(f"{outcome.experiment.paper_ref} {name}: finished in an earlier run ({outcome.seconds:.1f} s), kept (--resume)")
         else:
             step = progress(name, k, len(names)) if progress is not None else None
             with report_progress(step):
-                outcome = _run_one(name, chosen, log)
+                outcome = _run_laws(name, chosen, laws, log)
             if outcome.status == "ok":
-                _save_checkpoint(out, outcome, chosen)
+                _save_checkpoint(out, outcome, chosen, laws)
         _write_figures(out, outcome)
         done.append(outcome)
         pending = [ExperimentOutcome(get_experiment(n), "pending") for n in names[k + 1:]]
@@ -195,16 +226,21 @@ def _write_report(out: Path, outcomes: Sequence[ExperimentOutcome], meta: dict[s
 CHECKPOINTS = ".checkpoints"
 
 
-def _checkpoint_key(budget: Budget) -> dict[str, Any]:
-    return {"version": __version__, "budget": asdict(budget)}
+def _checkpoint_key(budget: Budget, laws: Sequence[str]) -> dict[str, Any]:
+    return {"version": __version__, "budget": asdict(budget), "laws": list(laws)}
 
 
-def _save_checkpoint(out: Path, o: ExperimentOutcome, budget: Budget) -> None:
-    payload = {"key": _checkpoint_key(budget), "result": o.result, "seconds": o.seconds}
+def _plain(o: ExperimentOutcome) -> dict[str, Any]:
+    """An outcome without its :class:`Experiment` (whose callables are not stored)."""
+    return {"status": o.status, "result": o.result, "reason": o.reason, "seconds": o.seconds, "law": o.law}
+
+
+def _save_checkpoint(out: Path, o: ExperimentOutcome, budget: Budget, laws: Sequence[str]) -> None:
+    payload = {"key": _checkpoint_key(budget, laws), **_plain(o), "laws": [_plain(x) for x in o.laws]}
     atomic_write_bytes(out / CHECKPOINTS / f"{o.experiment.name}.pickle", pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
 
 
-def _load_checkpoint(out: Path, name: str, budget: Budget) -> ExperimentOutcome | None:
+def _load_checkpoint(out: Path, name: str, budget: Budget, laws: Sequence[str]) -> ExperimentOutcome | None:
     """The finished outcome of ``name`` saved by an earlier run with the same budget and version, else ``None``.
 
     A damaged or foreign checkpoint counts as missing: the experiment runs again.
@@ -214,6 +250,11 @@ def _load_checkpoint(out: Path, name: str, budget: Budget) -> ExperimentOutcome 
         payload = pickle.loads(path.read_bytes())
     except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
         return None
-    if not isinstance(payload, dict) or payload.get("key") != _checkpoint_key(budget) or not isinstance(payload.get("result"), ExperimentResult):
+    if not isinstance(payload, dict) or payload.get("key") != _checkpoint_key(budget, laws) or not isinstance(payload.get("result"), ExperimentResult):
         return None
-    return ExperimentOutcome(get_experiment(name), "ok", result=payload["result"], seconds=float(payload.get("seconds", 0.0)))
+    exp = get_experiment(name)
+    try:
+        others = tuple(ExperimentOutcome(exp, **x) for x in payload.get("laws", []))
+        return ExperimentOutcome(exp, "ok", result=payload["result"], seconds=float(payload["seconds"]), law=payload.get("law"), laws=others)
+    except (TypeError, ValueError, KeyError):
+        return None

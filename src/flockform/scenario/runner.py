@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -10,8 +10,10 @@ import numpy as np
 
 from .config import LeaderConfig, ScenarioConfig
 from ..engine.reference import simulate
+from ..errors import ConfigError
 from ..supervisors.failures import FailureSchedule, random_failure_times
 from ..formation import Formation
+from .initial import build_initial_state, member_rngs
 from ..leader import CirclePath, FigureEight, Reference, Sinusoid, Spline, Stationary, StationaryThenConstant, Waypoints
 from ..metrics.formation import formed_mask, summarize
 from ..params import BatchParams
@@ -19,7 +21,6 @@ from .builtin import resolve_config
 from .extension import SimulationParts
 from .features import EXTENSIONS
 from .resources import MEMORY_BUDGET_BYTES, check_resources
-from .starts import draw_start
 from ..state import State
 from ..terms.backends import default_terms
 from ..trajectory import Trajectory
@@ -52,37 +53,36 @@ def build_leader(cfg: LeaderConfig, dim: int | None = None) -> Reference:
     return FigureEight(origin, cfg.t0, amplitude=cfg.amplitude, period=cfg.period)
 
 
-def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
-    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed)."""
-    out = []
-    for s in seeds:
-        init_ss, fail_ss = np.random.SeedSequence(int(s)).spawn(2)
-        out.append((np.random.default_rng(init_ss), np.random.default_rng(fail_ss)))
-    return out
-
-
 def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
-    """Initial positions drawn by ``agents.init`` (:mod:`flockform.scenario.starts`), zero velocities; shape (len(seeds), N, D).
+    """The start of every seed, shape (len(seeds), N, D), by ``[initial] kind`` (:mod:`flockform.initial`).
 
-    Each seed gets its own ``SeedSequence(seed)``, split into an initial-state
-    and a failure stream; so a scenario's seed maps to a start differently
-    from :meth:`flockform.State.random_normal` (which spawns one child per
-    batch member from a single seed).
+    The default ``normal`` draws positions ~ N(0, init_std²) per coordinate with
+    zero velocities. Each seed gets its own ``SeedSequence(seed)``, split into
+    an initial-state and a failure stream; so a scenario's seed maps to a start
+    differently from :meth:`flockform.State.random_normal` (which spawns one
+    child per batch member from a single seed).
+
+    Raises
+    ------
+    ConfigError
+        A start file that cannot be read, or a start of the wrong shape.
     """
-    rngs = _member_rngs(seeds)
-    q = np.stack([draw_start(cfg.agents, r_init) for r_init, _ in rngs])
-    return State.at_rest(q)
+    try:
+        return build_initial_state(cfg, seeds)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
 
 def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
     """The failure schedule of every seed (random draws or the listed events)."""
     f = cfg.failures
     n = cfg.agents.n
+    timing = cfg.model.options.failure_timing
     if f.events:
-        return FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode)
-    rngs = _member_rngs(seeds)
+        return replace(FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode), timing=timing)
+    rngs = member_rngs(seeds)
     ft = np.stack([random_failure_times(n, f.count, f.window, r_fail, f.min_separation) for _, r_fail in rngs])
-    return FailureSchedule(ft, f.detection_delay, f.mode)
+    return FailureSchedule(ft, f.detection_delay, f.mode, timing)
 
 
 @dataclass(frozen=True)
@@ -183,7 +183,7 @@ def run_scenario(
     sim = cfg.simulation
     state = initial_state(cfg, seeds)
     parts = SimulationParts(
-        terms=list(default_terms(sim.backend)),
+        terms=list(default_terms(sim.backend, cfg.model.options)),
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
     )

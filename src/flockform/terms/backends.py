@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from ..law import LawOptions
 from ..pairs import make_backend
-from .control import AlphaTerm, ControlTerm, GammaTerm
+from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
 
 __all__ = ["BACKENDS", "default_terms"]
 
@@ -12,7 +13,7 @@ __all__ = ["BACKENDS", "default_terms"]
 BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
 
 
-def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
+def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tuple[ControlTerm, ...]:
     """The α and γ terms of eq. 4 with the single-circle leader action.
 
     Parameters
@@ -20,11 +21,15 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
     backend : {"dense", "kdtree", "numba"}
         How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
         or ``"numba"`` for the compiled :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
+        the paper's law by default.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
     if backend == "numba":
         from .alpha_numba import NumbaAlphaTerm  # imported on demand: numba's import is slow
 
-        return (NumbaAlphaTerm(), GammaTerm())
-    return (AlphaTerm(make_backend(backend)), GammaTerm())
+        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid), gamma)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid), gamma)
