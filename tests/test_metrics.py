@@ -109,3 +109,67 @@ def test_bad_metric_arguments():
         M.leader_distances(polygon(4), np.zeros(2), np.ones(3, bool))
     with pytest.raises(ValueError, match=r"\(\.\.\., N, D\)"):
         M.pairwise_distances(np.zeros(4))
+
+
+# --- settled: formed, at rest relative to the leader, held for a window -----
+
+
+def _with_velocity(tr, p):
+    from dataclasses import replace
+
+    return replace(tr, p=np.asarray(p, dtype=float))
+
+
+def test_hold_mask_and_settle_time_by_hand():
+    t = np.arange(10) * 1.0
+    ok = np.array([0, 1, 1, 1, 0, 1, 1, 1, 1, 1], bool)
+    # runs: 1..3 (length 2 s from t=1 to t=3) and 5..9 (4 s)
+    held = M.hold_mask(ok, t, 2.0)
+    assert held.tolist() == [False, False, False, True, False, False, False, True, True, True]
+    assert M.settle_time(ok, t, 2.0) == 5.0
+    assert M.settle_time(ok, t, 4.0) == 5.0
+    assert np.isnan(M.settle_time(ok, t, 4.5))
+    assert M.hold_mask(ok, t, 0.0).tolist() == ok.tolist()
+    ok_end_false = ok.copy()
+    ok_end_false[-1] = False
+    assert np.isnan(M.settle_time(ok_end_false, t, 0.0))
+
+
+def test_settled_needs_rest_relative_to_the_leader():
+    q = polygon(8)
+    tr = traj_of([q] * 8)  # 8 frames, 1 s apart, exact polygon, standing still
+    tol = M.SettleTolerances(hold_s=5.0)
+    assert M.settled_mask(tr, tol)[:, 0].tolist() == [False] * 5 + [True] * 3
+    assert M.time_to_settle(tr, tol)[0] == 0.0
+    # a formation whose velocity flips sign each frame: formed, never settled
+    flip = np.zeros((8, 1, 8, 2))
+    flip[..., 0] = 0.5 * (-1.0) ** np.arange(8)[:, None, None]
+    moving = _with_velocity(tr, flip)
+    assert M.formed_mask(moving)[:, 0].all()
+    assert not M.settled_mask(moving, tol).any()
+    assert np.isnan(M.time_to_settle(moving, tol)[0])
+    # speed 0.04 m/s < 0.01 · d_L = 0.05 m/s counts as at rest; 0.06 does not
+    slow = np.zeros((8, 1, 8, 2))
+    slow[..., 1] = 0.04
+    assert M.settled_mask(_with_velocity(tr, slow), tol)[-1, 0]
+    slow[..., 1] = 0.06
+    assert not M.settled_mask(_with_velocity(tr, slow), tol)[-1, 0]
+
+
+def test_time_to_settle_is_the_start_of_the_final_run():
+    q = polygon(6)
+    bad = q.copy()
+    bad[0] *= 1.1
+    frames = [bad, q, q, bad, q, q, q, q, q, q]  # formed at 1–2, then from 4 on
+    tr = traj_of(frames)
+    tol = M.SettleTolerances(hold_s=3.0)
+    assert M.time_to_form(tr)[0] == 1.0
+    assert M.time_to_settle(tr, tol)[0] == 4.0
+    s = M.summarize(tr, tol=tol)[0]
+    assert s.formed and s.settled and s.time_to_settle_s == 4.0 and s.time_to_form_s == 1.0
+
+
+@pytest.mark.parametrize("kw", [{"speed_tol": 0.0}, {"radius_tol": 1.5}, {"hold_s": -1.0}, {"spacing_tol": float("nan")}])
+def test_settle_tolerances_reject_bad_values(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        M.SettleTolerances(**kw)

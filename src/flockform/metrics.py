@@ -25,6 +25,12 @@ __all__ = [
     "min_inter_agent_distance",
     "formed_mask",
     "time_to_form",
+    "SettleTolerances",
+    "relative_speed_max",
+    "hold_mask",
+    "settle_time",
+    "settled_mask",
+    "time_to_settle",
     "FormationSummary",
     "summarize",
 ]
@@ -237,11 +243,143 @@ def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarr
 
 
 @dataclass(frozen=True)
+class SettleTolerances:
+    """Tolerances of the settled-formation metric.
+
+    Attributes
+    ----------
+    radius_tol : float
+        Relative tolerance on every alive agent's leader distance, ``|‖q_i − q_r‖ − d_L| <= radius_tol d_L``.
+    spacing_tol : float
+        Relative tolerance on every angular gap, ``|d_i − d| <= spacing_tol d``.
+    speed_tol : float
+        Relative speed threshold: ``max_i ‖p_i − p_r‖ <= speed_tol · d_L / (1 s)``,
+        i.e. no alive agent moves, relative to the leader, by more than
+        ``speed_tol`` of the ring radius per second (0.05 m/s at d_L = 5 m
+        with the default 0.01).
+    hold_s : float
+        Hold window: every condition must hold at every recorded frame of a
+        window of this many seconds.
+    """
+
+    radius_tol: float = 0.02
+    spacing_tol: float = 0.05
+    speed_tol: float = 0.01
+    hold_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("radius_tol", "spacing_tol", "speed_tol"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0 < v < 1):
+                raise ValueError(f"{name} must be in (0, 1); got {v!r}")
+        if not (np.isfinite(self.hold_s) and self.hold_s >= 0):
+            raise ValueError(f"hold_s must be finite and >= 0; got {self.hold_s!r}")
+
+
+def relative_speed_max(traj: Trajectory) -> np.ndarray:
+    """Largest speed of an alive agent relative to the leader, ``max_i ‖p_i − p_r‖``, shape (T, B).
+
+    NaN where no agent is alive.
+    """
+    rel = np.linalg.norm(traj.p - traj.leader_p[:, None, None, :], axis=-1)
+    rel = np.where(traj.alive, rel, -np.inf)
+    out = rel.max(axis=-1)
+    return np.where(np.isfinite(out), out, np.nan)
+
+
+def hold_mask(ok: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
+    """Whether ``ok`` has held at every frame of the last ``hold_s`` seconds, shape (T, ...).
+
+    ``held[k]`` is True when ``ok`` is True at every frame ``j <= k`` with
+    ``t[j] >= t[k] − hold_s`` and the uninterrupted run of True frames that
+    ends at ``k`` started at least ``hold_s`` seconds before ``t[k]`` (so a
+    window that reaches back before the first frame does not count). With
+    ``hold_s = 0`` it equals ``ok``.
+
+    Parameters
+    ----------
+    ok : ndarray of bool, shape (T, ...)
+    t : ndarray, shape (T,), increasing frame times
+    hold_s : float, >= 0
+
+    Returns
+    -------
+    ndarray of bool, shape (T, ...)
+    """
+    ok = np.asarray(ok, dtype=bool)
+    t = np.asarray(t, dtype=float)
+    if ok.shape[:1] != t.shape:
+        raise ValueError(f"ok must have a leading time axis of length {t.shape[0]}; got {ok.shape}")
+    start = _run_start(ok, t)
+    return ok & (t.reshape((-1,) + (1,) * (ok.ndim - 1)) - start >= hold_s - 1e-9)
+
+
+def _run_start(ok: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Time at which the uninterrupted run of True frames ending at each frame began (NaN where not ok)."""
+    idx = np.arange(ok.shape[0]).reshape((-1,) + (1,) * (ok.ndim - 1))
+    last_false = np.maximum.accumulate(np.where(ok, -1, idx), axis=0)
+    first_ok = last_false + 1
+    start = t[np.minimum(first_ok, ok.shape[0] - 1)]
+    return np.where(ok, start, np.nan)
+
+
+def settle_time(ok: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
+    """Time from which ``ok`` holds until the last frame, if that run lasts >= ``hold_s``; else NaN.
+
+    This is the reusable core of ``time_to_settle_s`` (single circle) and of
+    ring metrics: the start of the final uninterrupted run of True frames,
+    counted only when the run covers the hold window.
+
+    Parameters
+    ----------
+    ok : ndarray of bool, shape (T, ...)
+    t : ndarray, shape (T,)
+    hold_s : float
+
+    Returns
+    -------
+    ndarray, shape ``ok.shape[1:]``
+    """
+    held = hold_mask(ok, t, hold_s)
+    start = _run_start(np.asarray(ok, dtype=bool), np.asarray(t, dtype=float))
+    return np.where(held[-1], start[-1], np.nan)
+
+
+def settled_mask(traj: Trajectory, tol: SettleTolerances = SettleTolerances()) -> np.ndarray:
+    """Whether the formation is settled at each frame, shape (T, B).
+
+    Settled at frame k means: at every frame of the hold window ending at k,
+    the polygon is formed (:func:`formed_mask` with ``tol.radius_tol`` and
+    ``tol.spacing_tol``) *and* every alive agent's speed relative to the
+    leader is at most ``tol.speed_tol · d_L`` per second.
+    """
+    ok = formed_mask(traj, tol.radius_tol, tol.spacing_tol)
+    speed = relative_speed_max(traj)
+    ok &= speed <= tol.speed_tol * traj.d_L
+    return hold_mask(ok, traj.t, tol.hold_s)
+
+
+def time_to_settle(traj: Trajectory, tol: SettleTolerances = SettleTolerances()) -> np.ndarray:
+    """Time from which the formation stays settled until the end of the run, shape (B,); NaN if not settled at the end.
+
+    The start of the final uninterrupted run of frames at which the formed and
+    speed conditions of :func:`settled_mask` hold, provided that run lasts at
+    least ``tol.hold_s`` (so it is NaN exactly when the run is not settled at
+    its final frame).
+    """
+    ok = formed_mask(traj, tol.radius_tol, tol.spacing_tol)
+    ok &= relative_speed_max(traj) <= tol.speed_tol * traj.d_L
+    return settle_time(ok, traj.t, tol.hold_s)
+
+
+@dataclass(frozen=True)
 class FormationSummary:
     """Headline metrics of one batch member (the keys of ``metrics.json``)."""
 
     formed: bool
     time_to_form_s: float | None
+    settled: bool
+    time_to_settle_s: float | None
     final_alive: int
     final_leader_distance_max_error: float
     final_spacing_max_error: float
@@ -253,10 +391,13 @@ class FormationSummary:
         return dict(vars(self))
 
 
-def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[FormationSummary]:
+def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest", tol: SettleTolerances = SettleTolerances()) -> list[FormationSummary]:
     """Headline metrics of every batch member, computed once for the batch.
 
-    ``formed`` is the :func:`formed_mask` at the final frame; the relative
+    ``formed`` is the :func:`formed_mask` at the final frame; ``settled`` is
+    :func:`settled_mask` at the final frame (formed and at rest relative to
+    the leader for the last ``hold_s`` seconds) and ``time_to_settle_s`` the
+    time from which it stays settled (:func:`time_to_settle`); the relative
     maximum errors are ``max_i |‖q_i − q_r‖ − d_L| / d_L`` and
     ``max_i |d_i − d| / d`` (angular adjacency) at the final frame.
 
@@ -273,12 +414,15 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[Format
     spac_err = np.nanmax(np.abs(adj - d[:, None]), axis=1) / d
     formed_final = formed_mask(traj)[-1]
     ttf = time_to_form(traj)
+    tts = time_to_settle(traj, tol)
     fit = fitness_eq15(traj, rule=rule)
     min_dist = min_inter_agent_distance(traj)
     return [
         FormationSummary(
             formed=bool(formed_final[b]),
             time_to_form_s=None if np.isnan(ttf[b]) else float(ttf[b]),
+            settled=bool(np.isfinite(tts[b])),
+            time_to_settle_s=None if np.isnan(tts[b]) else float(tts[b]),
             final_alive=int(alive[b].sum()),
             final_leader_distance_max_error=float(lead_err[b]),
             final_spacing_max_error=float(spac_err[b]),

@@ -13,7 +13,7 @@ from .engine import default_terms, simulate
 from .failures import FailureSchedule, random_failure_times
 from .formation import Formation
 from .leader import Reference, Stationary, StationaryThenConstant, Waypoints
-from .metrics import formed_mask, summarize
+from .metrics import SettleTolerances, formed_mask, hold_mask, relative_speed_max, summarize
 from .params import BatchParams
 from .scenarios import resolve_config
 from .state import State
@@ -126,27 +126,38 @@ class ScenarioResult:
     metrics: list[dict]
 
 
-def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
+def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = SettleTolerances()) -> list[dict]:
     """Whether the polygon re-forms after each change of N (Assumption 3).
 
     For the initial formation and after each failure detection, reports the
-    N in force, the eq. 8 spacing, and the first time the formation is formed
-    (:func:`~flockform.metrics.formed_mask`) before N changes again.
+    N in force, the eq. 8 spacing, the first time the formation is formed
+    (:func:`~flockform.metrics.formed_mask`) before N changes again, and
+    whether it settles in that phase: formed and at rest relative to the
+    leader (speed <= ``tol.speed_tol · d_L`` per second) at every frame of a
+    ``tol.hold_s`` window that lies inside the phase.
 
     Returns
     -------
     list of dict
         One entry per phase with keys ``n_agents``, ``spacing``, ``start_s``,
-        ``end_s``, ``formed`` and ``time_to_form_s`` (from the phase start).
+        ``end_s``, ``formed``, ``time_to_form_s``, ``settled`` and
+        ``time_to_settle_s`` (times from the phase start; the settle time is
+        the start of the first held window).
     """
     n = traj.n_agents[:, b]
-    formed = formed_mask(traj)[:, b]
+    formed = formed_mask(traj, tol.radius_tol, tol.spacing_tol)[:, b]
+    still = formed & (relative_speed_max(traj)[:, b] <= tol.speed_tol * traj.d_L[:, b])
     change = np.flatnonzero(np.diff(n) != 0) + 1
     starts = np.concatenate([[0], change])
     ends = np.concatenate([change, [len(n)]])
     out = []
     for s, e in zip(starts, ends):
         hit = np.flatnonzero(formed[s:e])
+        held = np.flatnonzero(hold_mask(still[s:e], traj.t[s:e], tol.hold_s))
+        if held.size:
+            k = s + held[0]
+            while k > s and still[k - 1]:
+                k -= 1
         out.append(
             {
                 "n_agents": int(n[s]),
@@ -155,6 +166,8 @@ def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
                 "end_s": float(traj.t[e - 1]),
                 "formed": bool(hit.size),
                 "time_to_form_s": float(traj.t[s + hit[0]] - traj.t[s]) if hit.size else None,
+                "settled": bool(held.size),
+                "time_to_settle_s": float(traj.t[k] - traj.t[s]) if held.size else None,
             }
         )
     return out

@@ -115,8 +115,9 @@ def _check_formats(formats: list[str] | None) -> list[str]:
 
 def _summary_line(m: dict) -> str:
     ttf = "never" if m["time_to_form_s"] is None else f"{m['time_to_form_s']:.1f} s"
+    tts = "never" if m.get("time_to_settle_s") is None else f"{m['time_to_settle_s']:.1f} s"
     return (
-        f"seed {m['seed']}: formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
+        f"seed {m['seed']}: formed={m['formed']} time_to_form={ttf} settled={m.get('settled')} time_to_settle={tts} final_alive={m['final_alive']} "
         f"leader_err={m['final_leader_distance_max_error']:.3g} spacing_err={m['final_spacing_max_error']:.3g} "
         f"fitness_eq15={m['fitness_eq15']:.4g} min_dist={m['min_inter_agent_distance']:.3g}"
     )

@@ -78,7 +78,8 @@ def _clearance_claim(metrics: list[dict]) -> Claim:
 
 def _formed_claim(text: str, metrics: list[dict]) -> Claim:
     n = sum(bool(m["formed"]) for m in metrics)
-    return Claim(text, "formed", f"formed at the end in {n}/{len(metrics)} seeds", n == len(metrics), "formed at the final frame in every seed")
+    n_settled = sum(bool(m.get("settled")) for m in metrics)
+    return Claim(text, "formed", f"formed at the end in {n}/{len(metrics)} seeds; settled (formed and at rest relative to the leader for the last 5 s) in {n_settled}/{len(metrics)}", n == len(metrics), "formed at the final frame in every seed")
 
 
 def _snapshot_times(traj, n: int) -> list[float]:

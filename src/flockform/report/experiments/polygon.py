@@ -57,9 +57,11 @@ def _phase_claims(phases_by_seed: list[list[dict]], d_L: float) -> list[Claim]:
         formed = [p for p in rows if p["formed"]]
         times = [p["time_to_form_s"] for p in formed]
         when = "initially" if n == max(counts) else "after a failure"
+        settled = [p for p in rows if p.get("settled")]
         ours = f"d in force = {rows[0]['spacing']:.4f}; formed in {len(formed)}/{n_seeds} seeds"
         if times:
             ours += f", {np.median(times):.1f} s median (max {max(times):.1f} s) after N changed"
+        ours += f"; settled (formed and at rest relative to the leader for 5 s) in {len(settled)}/{n_seeds} seeds"
         claims.append(
             Claim(
                 f"With N = {n} ({when}) the agents form a regular polygon at the eq. 8 spacing.",
@@ -81,10 +83,11 @@ def polygon_failures(budget: Budget) -> ExperimentResult:
     claims = _phase_claims(phases, res.config.shape.d_L)
     table = Table(
         f"Phases of seed {res.seeds[0]}",
-        ("N", "d (eq. 8)", "from [s]", "to [s]", "formed", "time to form [s]"),
+        ("N", "d (eq. 8)", "from [s]", "to [s]", "formed", "time to form [s]", "settled", "time to settle [s]"),
         tuple(
             (str(p["n_agents"]), f"{p['spacing']:.4f}", f"{p['start_s']:.1f}", f"{p['end_s']:.1f}", "yes" if p["formed"] else "no",
-             "—" if p["time_to_form_s"] is None else f"{p['time_to_form_s']:.1f}")
+             "—" if p["time_to_form_s"] is None else f"{p['time_to_form_s']:.1f}", "yes" if p["settled"] else "no",
+             "—" if p["time_to_settle_s"] is None else f"{p['time_to_settle_s']:.1f}")
             for p in phases[0]
         ),
     )
