@@ -39,8 +39,8 @@ def _ctx(q, p, params, formation, alive=None) -> StepContext:
 # ---- the [model] table -------------------------------------------------------------
 
 
-def test_default_is_the_paper_law_and_authors_switches_all_four():
-    assert parse_config({}).model.options == LawOptions()
+def test_paper_law_is_all_paper_and_authors_switches_all_four():
+    assert parse_config({"model": {"law": "paper"}}).model.options == LawOptions()
     assert all(getattr(LawOptions(), n) == "paper" for n in DEVIATIONS)
     opts = parse_config({"model": {"law": "authors"}}).model.options
     assert all(getattr(opts, n) == "authors" for n in DEVIATIONS)
@@ -48,7 +48,7 @@ def test_default_is_the_paper_law_and_authors_switches_all_four():
 
 @pytest.mark.parametrize("name", DEVIATIONS)
 def test_each_deviation_is_settable_on_its_own(name):
-    alone = ModelConfig(**{name: "authors"}).options
+    alone = ModelConfig(law="paper", **{name: "authors"}).options
     assert [getattr(alone, n) for n in DEVIATIONS] == ["authors" if n == name else "paper" for n in DEVIATIONS]
     back = ModelConfig(law="authors", **{name: "paper"}).options
     assert [getattr(back, n) for n in DEVIATIONS] == ["paper" if n == name else "authors" for n in DEVIATIONS]

@@ -6,7 +6,7 @@ A scenario file has these tables (every key optional unless noted)::
     description = "..."
     seed = 0
 
-    [model]        law = "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
+    [model]        law = "robust" (default) | "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
                    failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
@@ -45,6 +45,7 @@ from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
 from .scaling import ScalingConfig
 from .ring_config import RingsConfig
+from .robust import apply_law_defaults
 
 __all__ = [
     "SimulationConfig",
@@ -163,6 +164,14 @@ class ScenarioConfig(BaseModel):
     scaling: ScalingConfig | None = None
     rings: RingsConfig | None = None
     optimize: OptimizeConfig | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _law_defaults(cls, data: Any) -> Any:
+        """Under ``model.law = "robust"`` (the default) without ``[rings]``, fill the robust gains (flockform.robust)."""
+        if isinstance(data, dict) and data.get("rings") is not None:
+            return data
+        return apply_law_defaults(data)
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":

@@ -169,6 +169,10 @@ class AlphaTerm:
         return self.backend.pair_sum(ctx.q, ctx.p, ctx.sensed, alpha_law, law_params, r)
 
 
+#: δ² of the split leader damping (GammaTerm.tangential), in m².
+RADIAL_DELTA_SQ = 1e-6
+
+
 @dataclass(frozen=True)
 class GammaTerm:
     """γ term of eq. 4: ``−c1γ φ_αL(‖q_i − q_r‖_σ) n_{i,r} − c2γ (p_i − p_r)``.
@@ -179,12 +183,22 @@ class GammaTerm:
     """
 
     action: LeaderAction = SingleCircleAction()
+    #: None: the paper's damping ``−c2γ (p_i − p_r)``. A gain ``c_t``: the
+    #: robust mode's split damping ``−c2γ v_rad − c_t v_tan`` with
+    #: ``v_rad = ((p_i − p_r)·(q_i − q_r)) (q_i − q_r) / (‖q_i − q_r‖² + δ²)``,
+    #: ``v_tan = (p_i − p_r) − v_rad`` and ``δ = 1e-3`` m (smooth at the leader).
+    tangential: float | None = None
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         prm = ctx.params
         rel = ctx.q - ctx.q_r[:, None, :]
         eps_L = prm.eps_L[:, None]
-        s = np.sqrt(1.0 + eps_L * np.einsum("bnd,bnd->bn", rel, rel))
+        sq = np.einsum("bnd,bnd->bn", rel, rel)
+        s = np.sqrt(1.0 + eps_L * sq)
         z = (s - 1.0) / eps_L
         grad = (prm.c1_gamma[:, None] * self.action(z, ctx.t, ctx) / s)[..., None] * rel
-        return -grad - prm.c2_gamma[:, None, None] * (ctx.p - ctx.p_r[:, None, :])
+        v = ctx.p - ctx.p_r[:, None, :]
+        if self.tangential is None:
+            return -grad - prm.c2_gamma[:, None, None] * v
+        v_rad = (np.einsum("bnd,bnd->bn", v, rel) / (sq + RADIAL_DELTA_SQ))[..., None] * rel
+        return -grad - prm.c2_gamma[:, None, None] * v_rad - self.tangential * (v - v_rad)

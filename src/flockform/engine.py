@@ -52,7 +52,7 @@ def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tup
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid), tangential=law.c2_gamma_tangential)
     if backend == "numba":
         from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
 

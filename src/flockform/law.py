@@ -33,7 +33,7 @@ The four deviations, each ``"paper"`` or ``"authors"``:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -51,15 +51,24 @@ class LawOptions:
     leader_sigmoid: Variant = "paper"
     beta_velocity: Variant = "paper"
     failure_timing: Variant = "paper"
+    #: Tangential leader damping of the robust mode (docs/robust.md): None is
+    #: the paper's isotropic ``−c2γ (p_i − p_r)``; a gain c splits it into
+    #: ``−c2γ v_rad − c v_tan`` (radial and tangential parts of ``p_i − p_r``
+    #: about the leader).
+    c2_gamma_tangential: float | None = None
 
 
-#: Names of the deviations, in the order of the docs.
-DEVIATIONS: tuple[str, ...] = tuple(f.name for f in fields(LawOptions))
+#: Names of the deviations, in the order of the docs (the paper-or-authors
+#: switches; ``c2_gamma_tangential`` is the robust mode's own option).
+DEVIATIONS: tuple[str, ...] = ("alpha_sigmoid", "leader_sigmoid", "beta_velocity", "failure_timing")
 
 #: The laws ``model.law`` accepts. Add a law here (one entry).
 LAWS: dict[str, LawOptions] = {
     "paper": LawOptions(),
     "authors": LawOptions(**{name: "authors" for name in DEVIATIONS}),
+    # The mode that forms (flockform.robust, docs/robust.md): the authors' α
+    # sigmoid plus the gain bundle of flockform.robust.ROBUST_VALUES.
+    "robust": LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5),
 }
 
 
@@ -77,11 +86,12 @@ class ModelConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    law: str = Field("paper", description="control law bundle: one of the names in flockform.law.LAWS")
+    law: str = Field("robust", description="control law bundle: one of the names in flockform.law.LAWS (default 'robust', the mode that forms; the paper scenarios name 'paper')")
     alpha_sigmoid: Variant | None = Field(None, description="α sigmoid argument: 'paper' (z − d_α + c) or 'authors' ((z − d_α)/d + c)")
     leader_sigmoid: Variant | None = Field(None, description="leader sigmoid argument: 'paper' (a_σL(z − d_αL)/d_αL + c_L) or 'authors' ((z − d_αL)/d_L + c_L)")
     beta_velocity: Variant | None = Field(None, description="β velocity term: 'paper' (p̂ projected) or 'authors' (p̂ = 0, pure damping)")
     failure_timing: Variant | None = Field(None, description="failed agent's velocity zeroed 'paper' (before its failure step) or 'authors' (after it)")
+    c2_gamma_tangential: float | None = Field(None, gt=0, le=100, description="tangential leader damping gain of the split γ damping, 0 < value <= 100 (robust law: 0.5)")
 
     @field_validator("law")
     @classmethod
@@ -93,5 +103,5 @@ class ModelConfig(BaseModel):
     @property
     def options(self) -> LawOptions:
         """The law's deviations with this table's per-item overrides applied."""
-        overrides = {name: getattr(self, name) for name in DEVIATIONS if getattr(self, name) is not None}
+        overrides = {name: getattr(self, name) for name in (*DEVIATIONS, "c2_gamma_tangential") if getattr(self, name) is not None}
         return replace(LAWS[self.law], **overrides)

@@ -10,6 +10,8 @@ every :class:`flockform.leader.Reference` works.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 from numba import njit, prange
@@ -27,7 +29,7 @@ __all__ = ["simulate_fused", "record_slots"]
 
 
 @njit(cache=False, parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
+def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     Parameters
@@ -41,7 +43,11 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
     slots : ndarray of int, shape (K + 1,)
         Frame index of step k, or −1 when it is not recorded.
     rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
-
+    pair_from : int
+        First step at which the closest pair is tracked; −1 tracks nothing.
+    min_pair : ndarray, shape (B,), filled in place
+        Smallest distance between two agents over steps ``k >= pair_from``
+        (``inf`` when nothing is tracked).
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -51,10 +57,19 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
         p = p0[b].copy()
         u = np.empty((n, dim))
         c = coeffs[b]
+        closest = np.inf
         for k in range(n_steps + 1):
             if slots[k] >= 0:
                 rec_q[slots[k], b] = q
                 rec_p[slots[k], b] = p
+            if pair_from >= 0 and k >= pair_from:
+                for i in range(n):
+                    for j in range(i + 1, n):
+                        sq = 0.0
+                        for d in range(dim):
+                            sq += (q[j, d] - q[i, d]) ** 2
+                        if sq < closest:
+                            closest = sq
             if k == n_steps:
                 break
             u[:] = 0.0
@@ -68,6 +83,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                     else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
+        min_pair[b] = math.sqrt(closest)
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -94,6 +110,8 @@ def simulate_fused(
     record_every: int = 1,
     parallel: bool = True,
     law: LawOptions = LawOptions(),
+    closest_pair_after: float | None = None,
+    closest_pair_out: np.ndarray | None = None,
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -126,6 +144,12 @@ def simulate_fused(
     law : LawOptions
         Its ``alpha_sigmoid`` and ``leader_sigmoid`` apply (the kernel has no
         β term and no failures).
+    closest_pair_after : float, optional
+        Track the smallest distance between two agents at every *step* (not
+        only recorded frames) from this time on.
+    closest_pair_out : ndarray, shape (B,), optional
+        Filled in place with that distance per member (needs
+        ``closest_pair_after``).
 
     Returns
     -------
@@ -148,6 +172,12 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L, law)
+    if (closest_pair_after is None) != (closest_pair_out is None):
+        raise ValueError("closest_pair_after and closest_pair_out go together: give both or neither")
+    if closest_pair_out is not None and closest_pair_out.shape != (B,):
+        raise ValueError(f"closest_pair_out must have shape ({B},); got {closest_pair_out.shape}")
+    pair_from = -1 if closest_pair_after is None else int(np.ceil(closest_pair_after / dt - 1e-9))
+    min_pair = np.empty(B)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel else 1)
     try:
@@ -162,9 +192,13 @@ def simulate_fused(
             slots,
             rec_q,
             rec_p,
+            pair_from,
+            min_pair,
         )
     finally:
         numba.set_num_threads(n_threads)
+    if closest_pair_out is not None:
+        closest_pair_out[:] = min_pair
     return Trajectory(
         t=times[kept],
         q=rec_q,

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import interaction_range
+from ..control import RADIAL_DELTA_SQ
 from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
@@ -29,11 +30,15 @@ I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = rang
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
 # Law switches (flockform.law): the α sigmoid's divisor w and the leader sigmoid's divisor.
 I_ALPHA_W, I_L_DIV = 18, 19
-N_COEFFS = 20
+# Tangential leader damping of the robust law (< 0: the paper's isotropic damping).
+I_C2G_T = 20
+N_COEFFS = 21
 
 #: Relative slack on the Euclidean pre-test ``‖q_j − q_i‖² < r²``; the exact
 #: cut-off is then the bump's own ``z / r_α > 1`` test, as in eq. 6.
 _CUTOFF_SLACK = 1.0 + 1e-9
+
+_RADIAL_DELTA_SQ = RADIAL_DELTA_SQ
 
 
 def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray, law: LawOptions = LawOptions()) -> np.ndarray:
@@ -76,6 +81,7 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C2G: params.c2_gamma,
         I_ALPHA_W: spacing if law.alpha_sigmoid == "authors" else 1.0,
         I_L_DIV: d_L if authors_leader else d_alpha_L,
+        I_C2G_T: -1.0 if law.c2_gamma_tangential is None else law.c2_gamma_tangential,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -171,6 +177,7 @@ def gamma_member(q, p, q_r, p_r, c, out):
     div = c[I_L_DIV]
     c1 = c[I_C1G]
     c2 = c[I_C2G]
+    c_t = c[I_C2G_T]
     for i in range(n):
         sq = 0.0
         for k in range(dim):
@@ -181,5 +188,14 @@ def gamma_member(q, p, q_r, p_r, c, out):
         w = slope * (z - d_aL) / div + c_L  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
         action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
         g = c1 * action / s
-        for k in range(dim):
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
+        if c_t < 0.0:
+            for k in range(dim):
+                out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
+        else:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+            dot = 0.0
+            for k in range(dim):
+                dot += (q[i, k] - q_r[k]) * (p[i, k] - p_r[k])
+            w_rad = dot / (sq + _RADIAL_DELTA_SQ)
+            for k in range(dim):
+                v_rad = w_rad * (q[i, k] - q_r[k])
+                out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * v_rad - c_t * (p[i, k] - p_r[k] - v_rad)

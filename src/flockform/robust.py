@@ -1,0 +1,128 @@
+"""The robust controller mode, ``[model] law = "robust"``: the single-circle law that forms.
+
+The paper's law (eq. 4 with the Sec. III-B gains) forms the polygon from
+fresh N(0, 10²) starts in about 73 % of seeds at N = 8 and not at all under
+explicit Euler at dt = 0.1 (docs/robust.md). The robust mode is one bundle,
+measured and argued in docs/robust.md:
+
+* the authors' α sigmoid, ``φ((z − d_α)/d)`` inside φ_α (eq. 5 with the
+  argument divided by the Euclidean spacing d of eq. 8), with c1α from one
+  rule of N (:func:`robust_c1_alpha`) that holds the α pair stiffness at
+  about 25 s⁻² for every N, so that explicit Euler at dt = 0.1 stays stable;
+* asymmetric levels ``b = b_L = 10`` (eq. 5; a = 5, a_L = 3): an agent inside
+  the ring is pushed out by up to ``c1γ b_L`` instead of ``c1γ a_L``, so it is
+  no longer held between the γ repulsion and the ring's α repulsion, and
+  close pairs repel harder;
+* split leader damping (γ term of eq. 4): the radial part of ``p_i − p_r``
+  (about the leader) is damped by ``c2γ = 3``, the tangential part by
+  ``c2γ_t = 0.5`` (``LawOptions.c2_gamma_tangential``). Sliding along the ring
+  is what equalises the gaps; the paper's ``c2γ = 8`` on every direction
+  overdamps it into a creep (N = 31 never settles within 30 s), while the
+  radial and translational motion, which a moving leader excites, stay
+  damped;
+* ``c2α = 4`` instead of 2.3 and ``c1γ = 6`` instead of 6.5 (eq. 4): more
+  consensus damping for the α modes under explicit Euler.
+
+Every other value is the paper's. The bundle fills only the keys a scenario
+does not set itself: ``[gains] c2_gamma = 8`` in a robust scenario wins.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .params import ShapeParams
+
+__all__ = ["ROBUST_VALUES", "ALPHA_STIFFNESS", "robust_defaults", "robust_c1_alpha", "apply_law_defaults"]
+
+#: The gain and shape values of the robust mode, by table and key (c1α comes
+#: from :func:`robust_c1_alpha`).
+ROBUST_VALUES: dict[str, dict[str, float]] = {
+    "gains": {"c2_alpha": 4.0, "c1_gamma": 6.0, "c2_gamma": 3.0},
+    "shape": {"b": 10.0, "b_L": 10.0},
+}
+
+#: K of the c1α rule of :func:`robust_c1_alpha`.
+ALPHA_STIFFNESS = 30.0
+
+
+def robust_c1_alpha(n: int, d_L: float, eps: float, a: float, b: float, stiffness: float = ALPHA_STIFFNESS) -> float:
+    """The robust mode's rule of N for c1α: ``c1α = K (1 + ε d²) / (((a + b)/2) d)``.
+
+    With d the eq. 8 spacing ``2 d_L sin(π/N)`` and the authors' α sigmoid
+    ``φ((z − d_α)/d)``, the α pair stiffness at the polygon is
+    ``c1α ((a + b)/2) σ1'(c) d / (1 + ε d²)`` (eq. 5: ``dz/ds = s/sqrt(1 + ε s²)``
+    at s = d, and the sigmoid's slope ``((a + b)/2) σ1'(c) / d``), so the rule
+    makes it ``K σ1'(c)`` for every N: about 25 s⁻² with K = 30, a = 5, b = 10.
+    That keeps ``dt k`` below the α consensus damping for explicit Euler at
+    dt = 0.1 at N = 8 as at N = 31.
+
+    Parameters
+    ----------
+    n : int, >= 2
+    d_L, eps, a, b : float
+        Shape values of eq. 5 (``0 < a <= b``).
+    stiffness : float
+        K.
+
+    Returns
+    -------
+    float
+    """
+    d = 2.0 * d_L * math.sin(math.pi / n)
+    return stiffness * (1.0 + eps * d * d) / (0.5 * (a + b) * d)
+
+
+def robust_defaults() -> dict[str, dict[str, float]]:
+    """A fresh copy of :data:`ROBUST_VALUES`."""
+    return {table: dict(values) for table, values in ROBUST_VALUES.items()}
+
+
+def apply_law_defaults(data: Any) -> Any:
+    """Fill the robust bundle into a raw scenario table where ``model.law`` resolves to ``"robust"``.
+
+    ``model.law`` missing means ``"robust"`` (the default of
+    :class:`flockform.law.ModelConfig`). Keys the table already sets are kept;
+    c1α, unless given, follows :func:`robust_c1_alpha` for the table's
+    ``agents.n`` and shape values. Anything that is not a table is returned
+    unchanged for the validator to reject.
+
+    Parameters
+    ----------
+    data : dict
+        The raw (unvalidated) scenario table.
+
+    Returns
+    -------
+    dict
+        A copy with the robust gains and shape values filled in, or ``data``.
+    """
+    if not isinstance(data, dict):
+        return data
+    model = data.get("model", {})
+    law = model.get("law", "robust") if isinstance(model, dict) else None
+    if law != "robust":
+        return data
+    out = dict(data)
+    for table, values in ROBUST_VALUES.items():
+        given = out.get(table, {})
+        if not isinstance(given, dict):
+            return data
+        out[table] = {**values, **given}
+    agents = out.get("agents", {})
+    if "c1_alpha" not in out["gains"] and isinstance(agents, dict):
+        shape = {name: field.default for name, field in ShapeParams.model_fields.items()} | out["shape"]
+        try:
+            c1 = robust_c1_alpha(int(agents.get("n", _default_n())), float(shape["d_L"]), float(shape["eps"]), float(shape["a"]), float(shape["b"]))
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+            return out  # a bad n or shape value: the validator names it
+        if math.isfinite(c1) and c1 > 0:
+            out["gains"]["c1_alpha"] = c1
+    return out
+
+
+def _default_n() -> int:
+    from .config import AgentsConfig  # the default N lives with the [agents] table
+
+    return int(AgentsConfig.model_fields["n"].default)
