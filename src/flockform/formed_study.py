@@ -77,7 +77,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo, hi = max(0.0, centre - half), min(1.0, centre + half)
+    # round-off can put a bound a hair past p̂ at p̂ = 0 or 1; the interval always holds p̂
+    return min(lo, p), max(hi, p)
 
 
 @dataclass(frozen=True)
@@ -344,7 +346,7 @@ def plot_results(results: Sequence[CaseResult]):
         ns = [r.n for r in rows]
         label = f"{mode}, {integ}" + (f", leader {speed:g} m/s" if speed else "")
         rate = np.array([r.rate for r in rows]) * 100
-        err = np.array([[r.rate - r.ci_low for r in rows], [r.ci_high - r.rate for r in rows]]) * 100
+        err = np.clip(np.array([[r.rate - r.ci_low for r in rows], [r.ci_high - r.rate for r in rows]]), 0.0, None) * 100
         line = ax_rate.errorbar(ns, rate, yerr=err, marker="o", capsize=3, label=label)
         med = [np.nan if r.median_time_to_settle_s is None else r.median_time_to_settle_s for r in rows]
         ax_time.plot(ns, med, marker="o", color=line[0].get_color(), label=label)

@@ -5,5 +5,6 @@ from . import run as _run  # noqa: F401  (registers run, scenarios, config, anim
 from . import reproduce as _reproduce  # noqa: F401,E402  (registers `flockform reproduce`)
 from . import rings  # noqa: F401  (registers plan-rings)
 from . import optimize as _optimize  # noqa: F401  (registers optimize)
+from . import study as _study  # noqa: F401,E402  (registers `flockform study formed`)
 
 __all__ = ["app", "entry", "main"]

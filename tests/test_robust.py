@@ -1,0 +1,152 @@
+"""The robust law (model.law = "robust"): its bundle, the split leader damping, fast paths, the formed study."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from flockform.cli import main
+from flockform.config import ConfigError, parse_config
+from flockform.control import GammaTerm, StepContext
+from flockform.engine import default_terms, simulate
+from flockform.fast import simulate_fused
+from flockform.formation import Formation
+from flockform.formed_study import CaseResult, case_config, run_case, wilson_interval
+from flockform.law import LAWS, LawOptions
+from flockform.leader import StationaryThenConstant
+from flockform.metrics import pairwise_distances
+from flockform.params import BatchParams, ControllerParams, ShapeParams
+from flockform.robust import robust_c1_alpha
+from flockform.state import State
+
+ROBUST = LAWS["robust"]
+
+
+def test_c1_alpha_rule_by_hand():
+    # N = 8, d_L = 5: d = 2·5·sin(22.5°) = 3.826834; 1 + 0.1 d² = 2.464466
+    d = 3.826834323650898
+    assert robust_c1_alpha(8, 5.0, 0.1, 5.0, 10.0) == pytest.approx(30 * 2.464466094067262 / (7.5 * d), rel=1e-12)
+    # N = 31: d = 10 sin(π/31) = 1.012899...
+    d31 = 10 * math.sin(math.pi / 31)
+    assert robust_c1_alpha(31, 5.0, 0.1, 5.0, 10.0) == pytest.approx(30 * (1 + 0.1 * d31**2) / (7.5 * d31), rel=1e-12)
+
+
+def test_a_file_without_a_law_gets_the_robust_bundle_and_keeps_its_own_keys():
+    cfg = parse_config({"agents": {"n": 8}})
+    assert cfg.model.law == "robust" and cfg.model.options == ROBUST
+    assert (cfg.gains.c2_alpha, cfg.gains.c1_gamma, cfg.gains.c2_gamma, cfg.shape.b, cfg.shape.b_L) == (4.0, 6.0, 3.0, 10.0, 10.0)
+    assert cfg.gains.c1_alpha == pytest.approx(robust_c1_alpha(8, 5.0, 0.1, 5.0, 10.0))
+    assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5)
+    own = parse_config({"agents": {"n": 12}, "gains": {"c2_gamma": 8.0, "c1_alpha": 7.0}, "shape": {"d_L": 4.0}})
+    assert (own.gains.c2_gamma, own.gains.c1_alpha, own.gains.c1_gamma) == (8.0, 7.0, 6.0)
+    rule = parse_config({"agents": {"n": 12}, "shape": {"d_L": 4.0}})
+    assert rule.gains.c1_alpha == pytest.approx(robust_c1_alpha(12, 4.0, 0.1, 5.0, 10.0))
+    paper = parse_config({"model": {"law": "paper"}})
+    assert paper.gains.model_dump() == {"c1_alpha": 8.1, "c2_alpha": 2.3, "c1_beta": 15.0, "c2_beta": 7.0, "c1_gamma": 6.5, "c2_gamma": 8.0}
+    assert paper.shape.b_L == 3.0 and paper.model.options == LawOptions()
+
+
+def test_robust_bad_values_are_named():
+    with pytest.raises(ConfigError, match="c2_gamma_tangential"):
+        parse_config({"model": {"c2_gamma_tangential": 0.0}})
+    with pytest.raises(ConfigError, match="agents.n"):
+        parse_config({"agents": {"n": 2}})
+
+
+def _ctx(q, p, q_r, p_r, params):
+    B, N, _ = q.shape
+    alive = np.ones((B, N), bool)
+    return StepContext(q=q, p=p, sensed=alive, active=alive, t=0.0, q_r=q_r, p_r=p_r, params=params,
+                       formation=Formation(d_L=params.d_L.copy(), n_agents=np.full(B, max(N, 2))))
+
+
+def test_split_leader_damping_by_hand():
+    params = BatchParams.from_params(ControllerParams())
+    # one agent exactly on the ring (φ_αL = 0, no gradient part), velocity (1, 2) relative to the leader
+    q = np.array([[[5.0, 0.0]]])
+    p = np.array([[[1.5, 2.0]]])
+    q_r, p_r = np.zeros((1, 2)), np.array([[0.5, 0.0]])
+    u = GammaTerm(tangential=0.5)(_ctx(q, p, q_r, p_r, params))
+    # radial part (1, 0) damped by c2γ = 8, tangential (0, 2) by 0.5; δ² = 1e-6 against ‖rel‖² = 25
+    w = 25.0 / (25.0 + 1e-6)
+    np.testing.assert_allclose(u[0, 0], [-8.0 * w - 0.5 * (1 - w), -0.5 * 2.0], rtol=0, atol=1e-12)
+    iso = GammaTerm()(_ctx(q, p, q_r, p_r, params))
+    np.testing.assert_allclose(iso[0, 0], [-8.0, -16.0], rtol=0, atol=1e-12)
+
+
+def test_fused_and_numba_equal_reference_under_the_robust_law():
+    B, N = 3, 8
+    params = BatchParams.from_params([ControllerParams(shape=ShapeParams(b=10.0, b_L=10.0, d_L=dl)) for dl in (5.0, 3.0, 7.0)])
+    state = State.random_normal(B, N, 2, std=5.0, seed=4)
+    leader = StationaryThenConstant(np.zeros(2), np.array([0.3, 0.1]), t0=1.0)
+    for integrator in ("euler", "semi-implicit"):
+        kw = dict(t_final=3.0, dt=0.1, integrator=integrator, record_every=1)
+        ref = simulate(state, params, leader, terms=default_terms("dense", ROBUST), **kw)
+        other = simulate(state, params, leader, terms=default_terms("dense", LawOptions(alpha_sigmoid="authors")), **kw)
+        assert np.abs(ref.q[-1] - other.q[-1]).max() > 1e-3  # the split damping changes the run
+        num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), **kw)
+        closest = np.empty(B)
+        got = simulate_fused(state, params, leader, law=ROBUST, closest_pair_after=1.0, closest_pair_out=closest, **kw)
+        for run in (num, got):
+            np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=1e-10)
+            np.testing.assert_allclose(run.p, ref.p, rtol=0, atol=1e-10)
+        # the closest pair from t = 1 s on, from the reference's frames (every step is recorded)
+        late = ref.t >= 1.0 - 1e-9
+        expect = pairwise_distances(ref.q[late]).min(axis=(0, 2, 3))
+        np.testing.assert_allclose(closest, expect, rtol=1e-12)
+
+
+def test_closest_pair_arguments_go_together():
+    params = BatchParams.from_params(ControllerParams())
+    state = State.random_normal(1, 4, 2, std=5.0, seed=1)
+    with pytest.raises(ValueError, match="closest_pair"):
+        simulate_fused(state, params, StationaryThenConstant(np.zeros(2), np.zeros(2), 0.0), t_final=1.0, closest_pair_after=0.0)
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 10), (5, 10), (10, 10), (999, 1000), (1, 3)])
+def test_wilson_interval_equals_scipy(k, n):
+    from scipy.stats import binomtest
+
+    ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    assert wilson_interval(k, n) == pytest.approx((ref.low, ref.high), abs=1e-9)
+
+
+def test_study_case_equals_a_plain_engine_run():
+    cfg = case_config("robust", 5, "euler", 0.5, t_final=12.0, record_every=5)
+    tts, closest, nan = run_case(cfg, [3, 4])
+    from flockform.runner import run_scenario
+
+    res = run_scenario(cfg, seeds=[3, 4])
+    expect = [m["time_to_settle_s"] for m in res.metrics]
+    assert [None if np.isnan(v) else v for v in tts] == expect
+    assert not nan.any() and np.all(closest > 0)
+    r = CaseResult.from_runs(dict(mode="robust", n=5, integrator="euler", leader_speed=0.5, t_final=12.0), tts, closest, nan)
+    assert r.seeds == 2 and r.settled == sum(v is not None for v in expect)
+
+
+def test_study_formed_cli_writes_table_plot_and_meta(tmp_path, capsys):
+    out = tmp_path / "st"
+    rc = main(["study", "formed", "--n", "4,6", "--seeds", "0:3", "--mode", "paper,robust", "--integrator", "euler", "--t-final", "8", "--out", str(out)])
+    assert rc == 0
+    rows = list(csv.DictReader((out / "formed.csv").open()))
+    assert [(r["mode"], r["n"]) for r in rows] == [("paper", "4"), ("paper", "6"), ("robust", "4"), ("robust", "6")]
+    assert all(r["seeds"] == "3" for r in rows)
+    assert (out / "formed.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| robust | 6 | euler |" in (out / "formed.md").read_text()
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["seeds"] == [0, 3] and meta["modes"] == ["paper", "robust"] and meta["version"]
+
+
+@pytest.mark.parametrize(
+    ("args", "msg"),
+    [(["--n", "2"], "--n"), (["--seeds", "5:x"], "--seeds"), (["--mode", "fast"], "--mode"), (["--integrator", "rk4"], "--integrator"), (["--t-final", "1"], "--t-final")],
+)
+def test_study_formed_bad_input_exits_2_naming_the_option(tmp_path, capsys, args, msg):
+    rc = main(["study", "formed", "--out", str(tmp_path / "x"), *args])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err
