@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -40,7 +41,7 @@ def test_a_file_without_a_law_gets_the_robust_bundle_and_keeps_its_own_keys():
     assert cfg.model.law == "robust" and cfg.model.options == ROBUST
     assert (cfg.gains.c2_alpha, cfg.gains.c1_gamma, cfg.gains.c2_gamma, cfg.shape.b, cfg.shape.b_L) == (4.0, 6.0, 3.0, 10.0, 10.0)
     assert cfg.gains.c1_alpha == pytest.approx(robust_c1_alpha(8, 5.0, 0.1, 5.0, 10.0))
-    assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5)
+    assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True)
     own = parse_config({"agents": {"n": 12}, "gains": {"c2_gamma": 8.0, "c1_alpha": 7.0}, "shape": {"d_L": 4.0}})
     assert (own.gains.c2_gamma, own.gains.c1_alpha, own.gains.c1_gamma) == (8.0, 7.0, 6.0)
     rule = parse_config({"agents": {"n": 12}, "shape": {"d_L": 4.0}})
@@ -85,10 +86,12 @@ def test_fused_and_numba_equal_reference_under_the_robust_law():
     leader = StationaryThenConstant(np.zeros(2), np.array([0.3, 0.1]), t0=1.0)
     for integrator in ("euler", "semi-implicit"):
         kw = dict(t_final=3.0, dt=0.1, integrator=integrator, record_every=1)
-        ref = simulate(state, params, leader, terms=default_terms("dense", ROBUST), **kw)
-        other = simulate(state, params, leader, terms=default_terms("dense", LawOptions(alpha_sigmoid="authors")), **kw)
-        assert np.abs(ref.q[-1] - other.q[-1]).max() > 1e-3  # the split damping changes the run
-        num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), **kw)
+        ref = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=True, **kw)
+        for part in ({"c2_gamma_tangential": None}, {"alpha_unit_repulsion": False}, {"leader_feedforward": False}):
+            less = replace(ROBUST, **part)
+            other = simulate(state, params, leader, terms=default_terms("dense", less), leader_feedforward=less.leader_feedforward, **kw)
+            assert np.abs(ref.q[-1] - other.q[-1]).max() > 1e-3, part  # each robust option changes the run
+        num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), leader_feedforward=True, **kw)
         closest = np.empty(B)
         got = simulate_fused(state, params, leader, law=ROBUST, closest_pair_after=1.0, closest_pair_out=closest, **kw)
         for run in (num, got):
@@ -150,3 +153,47 @@ def test_study_formed_bad_input_exits_2_naming_the_option(tmp_path, capsys, args
     assert rc == 2
     err = capsys.readouterr().err
     assert msg in err and "Traceback" not in err
+
+
+def test_unit_repulsion_by_hand():
+    # two agents 0.5 m apart, d = 2 (two agents: eq. 8 with N = 2 gives d = 2 d_L, so d_L = 1), ε = 0.1, a = 5, b = 10
+    params = BatchParams.from_params(ControllerParams(shape=ShapeParams(b=10.0, d_L=1.0)))
+    q = np.array([[[0.0, 0.0], [0.5, 0.0]]])
+    p = np.zeros_like(q)
+    ctx = _ctx(q, p, np.zeros((1, 2)), np.zeros((1, 2)), params)
+    eps, d, s = 0.1, 2.0, 0.5
+    z = (math.sqrt(1 + eps * s * s) - 1) / eps
+    d_alpha = (math.sqrt(1 + eps * d * d) - 1) / eps
+    c = 5.0 / math.sqrt(4 * 5.0 * 10.0)
+    w = (z - d_alpha) / d + c  # authors' argument
+    phi = 0.5 * (15.0 * w / math.sqrt(1 + w * w) - 5.0)
+    g = d / math.sqrt(1 + eps * d * d)
+    from flockform.control import AlphaTerm
+
+    u = AlphaTerm(sigmoid="authors", unit_repulsion=True)(ctx)
+    assert phi < 0 and z / ((math.sqrt(1 + eps * (1.2 * d) ** 2) - 1) / eps) < 0.2  # repulsive, inside the bump's flat part
+    np.testing.assert_allclose(u[0, 0], [-8.1 * abs(phi) * g, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(u[0, 1], [8.1 * abs(phi) * g, 0.0], rtol=1e-12)
+    plain = AlphaTerm(sigmoid="authors")(ctx)
+    np.testing.assert_allclose(plain[0, 0], [-8.1 * abs(phi) * s / math.sqrt(1 + eps * s * s), 0.0], rtol=1e-12)
+
+
+def test_leader_feedforward_carries_a_formed_pair():
+    # two agents on opposite sides of a ring of radius 1 (d = 2 = their distance): no force acts
+    params = BatchParams.from_params(ControllerParams(shape=ShapeParams(d_L=1.0)))
+    state = State.at_rest(np.array([[[1.0, 0.0], [-1.0, 0.0]]]))
+    v = np.array([2.0, 0.5])
+    leader = StationaryThenConstant(np.zeros(2), v, t0=1.0)
+    kw = dict(t_final=6.0, dt=0.1, record_every=1)
+    runs = {}
+    for integrator in ("euler", "semi-implicit"):
+        for ff in (True, False):
+            tr = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=ff, integrator=integrator, **kw)
+            runs[integrator, ff] = np.abs(tr.q - tr.leader_q[:, None, None, :] - state.q).max(axis=(1, 2, 3))
+    # explicit Euler: exact, velocity equal to the leader's at every step
+    assert runs["euler", True].max() < 1e-12
+    # semi-implicit: one step early, so at most dt |v| off, and the γ term pulls it back
+    assert runs["semi-implicit", True].max() <= 0.1 * np.linalg.norm(v) + 1e-12
+    assert runs["semi-implicit", True][-1] < 0.25 * runs["semi-implicit", True].max()
+    # without it the pair lags the leader by more
+    assert runs["euler", False].max() > 0.05 and runs["semi-implicit", False].max() > runs["semi-implicit", True].max()

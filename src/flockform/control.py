@@ -109,6 +109,10 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
       ``q_j − q_i`` gives ``c1α φ_α(z) n_ij`` (eq. 5); the sigmoid inside
       ``φ_α`` is evaluated at ``(z − d_α) / w`` with ``w = 1`` as printed in
       eq. 5, or ``w = d`` for the authors' ``model.alpha_sigmoid``;
+    * with ``unit_repulsion`` (the robust law, a value ``g > 0``), where
+      φ_α < 0 the gradient coefficient is ``c1α φ_α(z) g / ‖q_j − q_i‖``
+      instead, i.e. the repulsion acts along the unit vector with the σ-gradient
+      magnitude ``g = d / sqrt(1 + ε d²)`` it has at the polygon spacing;
     * consensus coefficient ``c2α a_ij(q)`` with ``a_ij = ρ_h(z / r_α)`` (eq. 5).
 
     The bump ``ρ_h(z / r_α)`` is computed once and shared by both, since
@@ -118,7 +122,8 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     ----------
     sq : ndarray, any shape
     prm : mapping with keys ``eps, d_alpha, r_alpha, a, b, h, c1, c2`` and
-        ``width`` (the divisor w above), each broadcastable to ``sq``.
+        ``width`` (the divisor w above), optionally ``unit_repulsion`` (g
+        above), each broadcastable to ``sq``.
 
     Returns
     -------
@@ -127,7 +132,13 @@ def alpha_law(sq: np.ndarray, prm: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     s = np.sqrt(1.0 + prm["eps"] * sq)
     z = (s - 1.0) / prm["eps"]
     bump = rho_h(z / prm["r_alpha"], prm["h"])
-    c_q = prm["c1"] * bump * phi((z - prm["d_alpha"]) / prm["width"], prm["a"], prm["b"]) / s
+    action = phi((z - prm["d_alpha"]) / prm["width"], prm["a"], prm["b"])
+    c_q = prm["c1"] * bump * action / s
+    rep = prm.get("unit_repulsion")
+    if rep is not None:
+        # robust law: repulsion along (q_j − q_i)/‖q_j − q_i‖ times g = d/sqrt(1 + ε d²)
+        unit = prm["c1"] * bump * action * rep / np.sqrt(np.maximum(sq, 1e-300))
+        c_q = np.where((action < 0) & (rep > 0), unit, c_q)
     c_p = prm["c2"] * bump
     return c_q, c_p
 
@@ -150,6 +161,8 @@ class AlphaTerm:
 
     backend: PairBackend = DensePairs()
     sigmoid: Variant = "paper"
+    #: The robust law's unit-vector repulsion (``LawOptions.alpha_unit_repulsion``).
+    unit_repulsion: bool = False
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         prm = ctx.params
@@ -166,6 +179,8 @@ class AlphaTerm:
             "c2": prm.c2_alpha,
             "width": d if self.sigmoid == "authors" else np.ones_like(d),
         }
+        if self.unit_repulsion:
+            law_params["unit_repulsion"] = d / np.sqrt(1.0 + prm.eps * d * d)
         return self.backend.pair_sum(ctx.q, ctx.p, ctx.sensed, alpha_law, law_params, r)
 
 

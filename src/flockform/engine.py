@@ -16,7 +16,7 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = ["Supervisor", "leader_velocity_increment", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -56,8 +56,21 @@ def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tup
     if backend == "numba":
         from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
 
-        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid), gamma)
-    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid), gamma)
+        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma)
+
+
+def leader_velocity_increment(leader: Reference, t: float, dt: float) -> np.ndarray:
+    """The leader's velocity change over the step from ``t``, ``p_r(t + dt) − p_r(t)``, shape (D,).
+
+    The robust law's feedforward adds it, divided by dt, to every agent's u.
+    Under explicit Euler (positions move with the old velocity) an agent's
+    velocity then follows the leader's exactly when nothing else acts, so a
+    leader that starts moving carries the formation with it; under
+    semi-implicit Euler the agent moves one step early, an offset of
+    ``dt |Δp_r|`` that the γ term then removes.
+    """
+    return np.asarray(leader.velocity(t + dt), dtype=float) - np.asarray(leader.velocity(t), dtype=float)
 
 
 def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
@@ -125,6 +138,7 @@ def simulate(
     terms: Sequence[ControlTerm] | None = None,
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    leader_feedforward: bool = False,
 ) -> Trajectory:
     """Integrate eq. 3 with the control law of eq. 4 for a batch of runs.
 
@@ -156,6 +170,9 @@ def simulate(
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
         ``progress(step, n_steps)`` called after each step.
+    leader_feedforward : bool
+        The robust law's feedforward (``LawOptions.leader_feedforward``): every
+        alive agent adds :func:`leader_velocity_increment` over dt to eq. 4's u.
 
     Returns
     -------
@@ -202,6 +219,8 @@ def simulate(
         for term in terms[1:]:
             u = u + term(ctx)
         alive3 = state.alive[..., None]
+        if leader_feedforward:
+            u = u + leader_velocity_increment(leader, t, dt)[None, None, :] / dt
         u = np.where(alive3, u, 0.0)
         if integrator == "euler":
             q_new = state.q + dt * state.p

@@ -56,11 +56,24 @@ class LawOptions:
     #: ``−c2γ v_rad − c v_tan`` (radial and tangential parts of ``p_i − p_r``
     #: about the leader).
     c2_gamma_tangential: float | None = None
+    #: Robust α repulsion (docs/robust.md): False is eq. 5's σ-gradient
+    #: ``n_ij = (q_j − q_i)/sqrt(1 + ε‖q_j − q_i‖²)`` everywhere; True uses
+    #: ``(q_j − q_i)/‖q_j − q_i‖ · d/sqrt(1 + ε d²)`` where φ_α < 0 (repulsion),
+    #: so a close pair is pushed apart as hard as at the polygon spacing instead
+    #: of with a force that vanishes at contact.
+    alpha_unit_repulsion: bool = False
+    #: Leader feedforward of the robust mode: each agent adds the leader's
+    #: velocity increment over the step divided by dt (a quantity the leader
+    #: can broadcast), so a change of leader velocity moves the whole formation.
+    leader_feedforward: bool = False
 
 
 #: Names of the deviations, in the order of the docs (the paper-or-authors
 #: switches; ``c2_gamma_tangential`` is the robust mode's own option).
 DEVIATIONS: tuple[str, ...] = ("alpha_sigmoid", "leader_sigmoid", "beta_velocity", "failure_timing")
+
+#: The robust mode's own options (not paper-or-authors switches).
+ROBUST_OPTIONS: tuple[str, ...] = ("c2_gamma_tangential", "alpha_unit_repulsion", "leader_feedforward")
 
 #: The laws ``model.law`` accepts. Add a law here (one entry).
 LAWS: dict[str, LawOptions] = {
@@ -68,7 +81,7 @@ LAWS: dict[str, LawOptions] = {
     "authors": LawOptions(**{name: "authors" for name in DEVIATIONS}),
     # The mode that forms (flockform.robust, docs/robust.md): the authors' α
     # sigmoid plus the gain bundle of flockform.robust.ROBUST_VALUES.
-    "robust": LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5),
+    "robust": LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True),
 }
 
 
@@ -92,6 +105,8 @@ class ModelConfig(BaseModel):
     beta_velocity: Variant | None = Field(None, description="β velocity term: 'paper' (p̂ projected) or 'authors' (p̂ = 0, pure damping)")
     failure_timing: Variant | None = Field(None, description="failed agent's velocity zeroed 'paper' (before its failure step) or 'authors' (after it)")
     c2_gamma_tangential: float | None = Field(None, gt=0, le=100, description="tangential leader damping gain of the split γ damping, 0 < value <= 100 (robust law: 0.5)")
+    alpha_unit_repulsion: bool | None = Field(None, description="α repulsion along the unit vector, scaled to the polygon spacing (robust law: true)")
+    leader_feedforward: bool | None = Field(None, description="add the leader's velocity increment per step (robust law: true)")
 
     @field_validator("law")
     @classmethod
@@ -103,5 +118,5 @@ class ModelConfig(BaseModel):
     @property
     def options(self) -> LawOptions:
         """The law's deviations with this table's per-item overrides applied."""
-        overrides = {name: getattr(self, name) for name in (*DEVIATIONS, "c2_gamma_tangential") if getattr(self, name) is not None}
+        overrides = {name: getattr(self, name) for name in (*DEVIATIONS, *ROBUST_OPTIONS) if getattr(self, name) is not None}
         return replace(LAWS[self.law], **overrides)

@@ -227,6 +227,7 @@ def run_scenario(
         terms=parts.terms,
         record_every=sim.record_every,
         progress=progress,
+        leader_feedforward=cfg.model.options.leader_feedforward,
     )
     metrics = [s.to_dict() | {"seed": seed} for s, seed in zip(summarize(traj), seeds)]
     for ext in active:

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import Integrator, check_run_arguments, resolve_formation
+from ..engine import Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
 from ..formation import Formation
 from ..law import LawOptions
 from ..leader import Reference
@@ -29,7 +29,7 @@ __all__ = ["simulate_fused", "record_slots"]
 
 
 @njit(cache=False, parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair):
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     Parameters
@@ -38,6 +38,10 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
     coeffs : ndarray, shape (B, N_COEFFS)
     leader_q, leader_p : ndarray, shape (K + 1, D)
         Leader position and velocity at every step time ``k dt``.
+    leader_dv : ndarray, shape (K + 1, D)
+        Leader velocity increment added to every agent at step k (the robust
+        law's feedforward, :func:`flockform.engine.leader_velocity_increment`);
+        zeros otherwise.
     dt : float
     semi_implicit : bool
     slots : ndarray of int, shape (K + 1,)
@@ -75,6 +79,9 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
             u[:] = 0.0
             alpha_member(q, p, sensed, c, u)
             gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            for i in range(n):
+                for d in range(dim):
+                    u[i, d] += leader_dv[k, d] / dt
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
@@ -142,8 +149,9 @@ def simulate_fused(
         Spread batch members over numba's threads (``numba.set_num_threads``);
         False runs on one thread, for callers that already run one process per core.
     law : LawOptions
-        Its ``alpha_sigmoid`` and ``leader_sigmoid`` apply (the kernel has no
-        β term and no failures).
+        Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
+        (``c2_gamma_tangential``, ``alpha_unit_repulsion``,
+        ``leader_feedforward``) apply (the kernel has no β term and no failures).
     closest_pair_after : float, optional
         Track the smallest distance between two agents at every *step* (not
         only recorded frames) from this time on.
@@ -166,6 +174,9 @@ def simulate_fused(
     times = np.arange(n_steps + 1) * dt
     leader_q = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     leader_p = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    leader_dv = np.zeros_like(leader_p)
+    if law.leader_feedforward:
+        leader_dv = np.array([leader_velocity_increment(leader, t, dt) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     slots = record_slots(n_steps, int(record_every))
     kept = slots >= 0
     T = int(kept.sum())
@@ -187,6 +198,7 @@ def simulate_fused(
             coeffs,
             leader_q,
             leader_p,
+            leader_dv,
             float(dt),
             integrator == "semi-implicit",
             slots,

@@ -32,7 +32,9 @@ I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10,
 I_ALPHA_W, I_L_DIV = 18, 19
 # Tangential leader damping of the robust law (< 0: the paper's isotropic damping).
 I_C2G_T = 20
-N_COEFFS = 21
+# Robust α repulsion gain g = d/sqrt(1 + ε d²) (<= 0: eq. 5's σ-gradient).
+I_REP_G = 21
+N_COEFFS = 22
 
 #: Relative slack on the Euclidean pre-test ``‖q_j − q_i‖² < r²``; the exact
 #: cut-off is then the bump's own ``z / r_α > 1`` test, as in eq. 6.
@@ -82,6 +84,7 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_ALPHA_W: spacing if law.alpha_sigmoid == "authors" else 1.0,
         I_L_DIV: d_L if authors_leader else d_alpha_L,
         I_C2G_T: -1.0 if law.c2_gamma_tangential is None else law.c2_gamma_tangential,
+        I_REP_G: spacing / np.sqrt(1.0 + params.eps * spacing * spacing) if law.alpha_unit_repulsion else -1.0,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -119,6 +122,7 @@ def alpha_member(q, p, sensed, c, out):
     c2 = c[I_C2A]
     c_off = c[I_C_OFF]
     width = c[I_ALPHA_W]
+    rep_g = c[I_REP_G]
     for i in range(n):
         if not sensed[i]:
             continue
@@ -142,7 +146,10 @@ def alpha_member(q, p, sensed, c, out):
                 bump = 0.5 * (1.0 + math.cos(math.pi * (x - h) / (1.0 - h)))
             w = (z - d_alpha) / width + c_off  # φ, eq. 5: ½[(a+b) σ1((z − d_α)/w + c) + (a − b)]
             phi = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-            c_q = c1 * bump * phi / s
+            if phi < 0.0 and rep_g > 0.0:  # robust law: unit-vector repulsion (control.alpha_law)
+                c_q = c1 * bump * phi * rep_g / math.sqrt(max(sq, 1e-300))
+            else:
+                c_q = c1 * bump * phi / s
             c_p = c2 * bump
             for k in range(dim):
                 f = c_q * (q[j, k] - q[i, k]) + c_p * (p[j, k] - p[i, k])

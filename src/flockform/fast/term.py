@@ -38,10 +38,12 @@ class NumbaAlphaTerm:
     """
 
     sigmoid: Variant = "paper"
+    #: The robust law's unit-vector repulsion (``LawOptions.alpha_unit_repulsion``).
+    unit_repulsion: bool = False
     name = "numba"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
-        law = LawOptions(alpha_sigmoid=self.sigmoid)
+        law = LawOptions(alpha_sigmoid=self.sigmoid, alpha_unit_repulsion=self.unit_repulsion)
         coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L, law)
         q = np.ascontiguousarray(ctx.q, dtype=np.float64)
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)

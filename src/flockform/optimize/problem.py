@@ -87,6 +87,7 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
         return simulate(
             state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
             terms=default_terms(sim.backend, cfg.model.options), record_every=record_every,
+            leader_feedforward=cfg.model.options.leader_feedforward,
         )
 
 
