@@ -44,6 +44,9 @@ def test_a_file_without_a_law_gets_the_robust_bundle_and_keeps_its_own_keys():
     assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True)
     own = parse_config({"agents": {"n": 12}, "gains": {"c2_gamma": 8.0, "c1_alpha": 7.0}, "shape": {"d_L": 4.0}})
     assert (own.gains.c2_gamma, own.gains.c1_alpha, own.gains.c1_gamma) == (8.0, 7.0, 6.0)
+    big = parse_config({"agents": {"n": 40}})
+    assert big.model.options.c2_gamma_tangential == pytest.approx(10 / 40)  # min(0.5, 10/N)
+    assert parse_config({"agents": {"n": 40}, "model": {"c2_gamma_tangential": 0.7}}).model.options.c2_gamma_tangential == 0.7
     rule = parse_config({"agents": {"n": 12}, "shape": {"d_L": 4.0}})
     assert rule.gains.c1_alpha == pytest.approx(robust_c1_alpha(12, 4.0, 0.1, 5.0, 10.0))
     paper = parse_config({"model": {"law": "paper"}})

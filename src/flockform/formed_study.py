@@ -26,7 +26,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import ScenarioConfig, parse_config
+from .config import ScenarioConfig, apply_overrides, parse_config
 from .formation import Formation
 from .geometry import polygon_spacing
 from .metrics import SettleTolerances, min_inter_agent_distance, time_to_settle
@@ -145,12 +145,23 @@ class CaseResult:
         )
 
 
-def case_config(mode: str, n: int, integrator: str = "semi-implicit", leader_speed: float = 0.0, t_final: float = 30.0, record_every: int = 5) -> ScenarioConfig:
+def case_config(
+    mode: str,
+    n: int,
+    integrator: str = "semi-implicit",
+    leader_speed: float = 0.0,
+    t_final: float = 30.0,
+    record_every: int = 5,
+    overrides: dict | None = None,
+) -> ScenarioConfig:
     """The configuration of one study case: a minimal scenario naming only ``mode`` and ``n``.
 
     A stationary leader at the origin, or one that moves along x at
     ``leader_speed`` from 10 s; dt = 0.1 s; frames every ``record_every``
-    steps.
+    steps. ``overrides`` (dotted keys, e.g. ``{"gains.c2_gamma": 1.0}``) are
+    set in the raw table before validation, so the law's bundle fills only
+    the keys they leave open (``scripts/robust_leads.py`` measures variants
+    this way).
 
     Raises
     ------
@@ -167,7 +178,7 @@ def case_config(mode: str, n: int, integrator: str = "semi-implicit", leader_spe
         "simulation": {"t_final": float(t_final), "dt": 0.1, "integrator": integrator, "record_every": int(record_every)},
         "leader": leader,
     }
-    return parse_config(data, source="study formed")
+    return parse_config(apply_overrides(data, overrides or {}), source="study formed")
 
 
 def _chunks(seeds: Sequence[int], n: int, frames: int, budget_bytes: float = 1.5e8) -> list[Sequence[int]]:

@@ -15,7 +15,8 @@ measured and argued in docs/robust.md:
   close pairs repel harder;
 * split leader damping (γ term of eq. 4): the radial part of ``p_i − p_r``
   (about the leader) is damped by ``c2γ = 3``, the tangential part by
-  ``c2γ_t = 0.5`` (``LawOptions.c2_gamma_tangential``). Sliding along the ring
+  ``c2γ_t = min(0.5, 10/N)`` (``model.c2_gamma_tangential``, rule of N in
+  :func:`robust_c2_gamma_tangential`). Sliding along the ring
   is what equalises the gaps; the paper's ``c2γ = 8`` on every direction
   overdamps it into a creep (N = 31 never settles within 30 s), while the
   radial and translational motion, which a moving leader excites, stay
@@ -34,7 +35,7 @@ from typing import Any
 
 from .params import ShapeParams
 
-__all__ = ["ROBUST_VALUES", "ALPHA_STIFFNESS", "robust_defaults", "robust_c1_alpha", "apply_law_defaults"]
+__all__ = ["ROBUST_VALUES", "ALPHA_STIFFNESS", "robust_defaults", "robust_c1_alpha", "robust_c2_gamma_tangential", "apply_law_defaults"]
 
 #: The gain and shape values of the robust mode, by table and key (c1α comes
 #: from :func:`robust_c1_alpha`).
@@ -45,6 +46,25 @@ ROBUST_VALUES: dict[str, dict[str, float]] = {
 
 #: K of the c1α rule of :func:`robust_c1_alpha`.
 ALPHA_STIFFNESS = 30.0
+
+
+def robust_c2_gamma_tangential(n: int) -> float:
+    """The robust mode's rule of N for the tangential leader damping: ``c2γ_t = min(0.5, 10/N)``.
+
+    The slowest way a ring evens out its gaps is its longest tangential wave,
+    whose stiffness falls like ``(2π/N)²``; a fixed damping overdamps it more
+    and more as N grows (N = 100 never settles within 60 s at 0.5), so the
+    damping falls like 1/N above N = 20.
+
+    Parameters
+    ----------
+    n : int, >= 2
+
+    Returns
+    -------
+    float
+    """
+    return min(0.5, 10.0 / n)
 
 
 def robust_c1_alpha(n: int, d_L: float, eps: float, a: float, b: float, stiffness: float = ALPHA_STIFFNESS) -> float:
@@ -85,7 +105,8 @@ def apply_law_defaults(data: Any) -> Any:
     ``model.law`` missing means ``"robust"`` (the default of
     :class:`flockform.law.ModelConfig`). Keys the table already sets are kept;
     c1α, unless given, follows :func:`robust_c1_alpha` for the table's
-    ``agents.n`` and shape values. Anything that is not a table is returned
+    ``agents.n`` and shape values, and ``model.c2_gamma_tangential``, unless
+    given, follows :func:`robust_c2_gamma_tangential`. Anything that is not a table is returned
     unchanged for the validator to reject.
 
     Parameters
@@ -111,10 +132,18 @@ def apply_law_defaults(data: Any) -> Any:
             return data
         out[table] = {**values, **given}
     agents = out.get("agents", {})
-    if "c1_alpha" not in out["gains"] and isinstance(agents, dict):
+    if not isinstance(agents, dict):
+        return out
+    try:
+        n = int(agents.get("n", _default_n()))
+    except (TypeError, ValueError, OverflowError):
+        return out  # the validator names a bad n
+    if n >= 2 and isinstance(model, dict) and "c2_gamma_tangential" not in model:
+        out["model"] = {**model, "c2_gamma_tangential": robust_c2_gamma_tangential(n)}
+    if "c1_alpha" not in out["gains"]:
         shape = {name: field.default for name, field in ShapeParams.model_fields.items()} | out["shape"]
         try:
-            c1 = robust_c1_alpha(int(agents.get("n", _default_n())), float(shape["d_L"]), float(shape["eps"]), float(shape["a"]), float(shape["b"]))
+            c1 = robust_c1_alpha(n, float(shape["d_L"]), float(shape["eps"]), float(shape["a"]), float(shape["b"]))
         except (TypeError, ValueError, ZeroDivisionError, OverflowError):
             return out  # a bad n or shape value: the validator names it
         if math.isfinite(c1) and c1 > 0:
