@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from flockform.cli import main
-from flockform.config import ConfigError, parse_config
-from flockform.initial import INITIAL_KINDS
-from flockform.runner import initial_state, run_scenario
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.scenario.initial import INITIAL_KINDS
+from flockform.scenario.runner import initial_state, run_scenario
 
 BASE = {"agents": {"n": 3, "dim": 2}, "simulation": {"t_final": 0.2}}
 START = [[1.0, 2.0], [-3.0, 0.5], [0.0, -4.0]]

@@ -11,15 +11,16 @@ import numpy as np
 import pytest
 
 from flockform.cli import main
-from flockform.config import ConfigError, parse_config
-from flockform.control import GammaTerm, StepContext
-from flockform.engine import default_terms, simulate
-from flockform.fast import simulate_fused
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.terms.control import GammaTerm, StepContext
+from flockform.engine import simulate
+from flockform.terms.backends import default_terms
+from flockform.engine.fused import simulate_fused
 from flockform.formation import Formation
 from flockform.formed_study import CaseResult, case_config, run_case, wilson_interval
 from flockform.law import LAWS, LawOptions
 from flockform.leader import StationaryThenConstant
-from flockform.metrics import pairwise_distances
+from flockform.metrics.formation import pairwise_distances
 from flockform.params import BatchParams, ControllerParams, ShapeParams
 from flockform.robust import robust_c1_alpha
 from flockform.state import State
@@ -124,7 +125,7 @@ def test_wilson_interval_equals_scipy(k, n):
 def test_study_case_equals_a_plain_engine_run():
     cfg = case_config("robust", 5, "euler", 0.5, t_final=12.0, record_every=5)
     tts, closest, nan = run_case(cfg, [3, 4])
-    from flockform.runner import run_scenario
+    from flockform.scenario.runner import run_scenario
 
     res = run_scenario(cfg, seeds=[3, 4])
     expect = [m["time_to_settle_s"] for m in res.metrics]
@@ -171,7 +172,7 @@ def test_unit_repulsion_by_hand():
     w = (z - d_alpha) / d + c  # authors' argument
     phi = 0.5 * (15.0 * w / math.sqrt(1 + w * w) - 5.0)
     g = d / math.sqrt(1 + eps * d * d)
-    from flockform.control import AlphaTerm
+    from flockform.terms.control import AlphaTerm
 
     u = AlphaTerm(sigmoid="authors", unit_repulsion=True)(ctx)
     assert phi < 0 and z / ((math.sqrt(1 + eps * (1.2 * d) ** 2) - 1) / eps) < 0.2  # repulsive, inside the bump's flat part

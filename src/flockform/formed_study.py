@@ -4,12 +4,12 @@ One *case* is a control law (``model.law``), a number of agents N, an
 integrator and a leader speed. Its configuration is what a user gets from a
 minimal scenario file that names only that law and N (:func:`case_config`):
 the law's own defaults, N(0, 10²) starts, d_L = 5, dt = 0.1 s. Every seed of a
-case is one batch member of one compiled run (:func:`flockform.fast.simulate_fused`),
+case is one batch member of one compiled run (:func:`flockform.engine.fused.simulate_fused`),
 so a 1000-seed case takes seconds.
 
 Per case the study reports the settled rate with its 95 % Wilson interval
 (:func:`wilson_interval`), the median and 90th percentile of
-``time_to_settle_s`` (:func:`flockform.metrics.time_to_settle`), the closest
+``time_to_settle_s`` (:func:`flockform.metrics.formation.time_to_settle`), the closest
 pair after 5 s relative to d (tracked at every step, not only at frames) and
 the number of runs with a non-finite state. :func:`run_failures_case` measures
 the polygon-failures experiment (eight agents, five failures) under a law: the
@@ -26,10 +26,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import ScenarioConfig, apply_overrides, parse_config
+from .scenario.config import ScenarioConfig, apply_overrides, parse_config
 from .formation import Formation
 from .geometry import polygon_spacing
-from .metrics import SettleTolerances, min_inter_agent_distance, time_to_settle
+from .metrics.formation import SettleTolerances, min_inter_agent_distance, time_to_settle
 from .params import BatchParams
 
 __all__ = [
@@ -92,7 +92,7 @@ class CaseResult:
     seeds : int
         Number of seeds.
     settled : int
-        Seeds settled at the end of the run (:func:`flockform.metrics.settled_mask`).
+        Seeds settled at the end of the run (:func:`flockform.metrics.formation.settled_mask`).
     rate, ci_low, ci_high : float
         ``settled / seeds`` and its 95 % Wilson interval.
     median_time_to_settle_s, p90_time_to_settle_s : float or None
@@ -208,8 +208,8 @@ def run_case(cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = 
     nan : ndarray of bool, shape (S,)
         A non-finite position or velocity at some frame.
     """
-    from .fast import simulate_fused  # numba's import is slow
-    from .runner import build_leader, initial_state
+    from .engine.fused import simulate_fused  # numba's import is slow
+    from .scenario.runner import build_leader, initial_state
 
     sim = cfg.simulation
     n = cfg.agents.n
@@ -277,7 +277,7 @@ def run_failures_case(mode: str, seeds: Sequence[int], tol: SettleTolerances = S
         ``ci_high``, ``min_closest_pair_ratio`` (relative to the d in force),
         ``nan_runs``.
     """
-    from .runner import reformation_report, run_scenario
+    from .scenario.runner import reformation_report, run_scenario
 
     cfg = failures_config(mode)
     ok = 0

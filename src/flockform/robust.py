@@ -99,7 +99,7 @@ def robust_defaults() -> dict[str, dict[str, float]]:
     return {table: dict(values) for table, values in ROBUST_VALUES.items()}
 
 
-def apply_law_defaults(data: Any) -> Any:
+def apply_law_defaults(data: Any, default_n: int = 8) -> Any:
     """Fill the robust bundle into a raw scenario table where ``model.law`` resolves to ``"robust"``.
 
     ``model.law`` missing means ``"robust"`` (the default of
@@ -113,6 +113,8 @@ def apply_law_defaults(data: Any) -> Any:
     ----------
     data : dict
         The raw (unvalidated) scenario table.
+    default_n : int
+        ``agents.n`` when the table does not set it (the ``[agents]`` default).
 
     Returns
     -------
@@ -135,7 +137,7 @@ def apply_law_defaults(data: Any) -> Any:
     if not isinstance(agents, dict):
         return out
     try:
-        n = int(agents.get("n", _default_n()))
+        n = int(agents.get("n", default_n))
     except (TypeError, ValueError, OverflowError):
         return out  # the validator names a bad n
     if n >= 2 and isinstance(model, dict) and "c2_gamma_tangential" not in model:
@@ -150,8 +152,3 @@ def apply_law_defaults(data: Any) -> Any:
             out["gains"]["c1_alpha"] = c1
     return out
 
-
-def _default_n() -> int:
-    from .config import AgentsConfig  # the default N lives with the [agents] table
-
-    return int(AgentsConfig.model_fields["n"].default)

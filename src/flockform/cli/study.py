@@ -63,7 +63,7 @@ def formed_command(
     """Settled rate (95 % Wilson CI), time to settle and closest pair per law, N, integrator and leader speed."""
     from .. import __version__
     from ..formed_study import STUDY_INTEGRATORS, CaseResult, case_config, plot_results, results_csv, results_markdown, run_case, run_failures_case
-    from ..metrics import SettleTolerances
+    from ..metrics.formation import SettleTolerances
     from ..plots.base import save_figure
 
     ns = _list(n, "n", int)
