@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .checks import Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
+from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
 from ..formation import Formation
 from ..law import LawOptions
 from ..leader import Reference
@@ -29,8 +29,13 @@ __all__ = ["simulate_fused", "record_slots"]
 
 
 @njit(cache=False, parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair):
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
+
+    A member whose next state would hold a component that is non-finite or
+    beyond ``bound`` in magnitude is frozen at its current state; its step
+    ``k + 1`` and first such agent go to ``div_step[b]`` and ``div_agent[b]``
+    (as :func:`flockform.engine.simulate` does).
 
     Parameters
     ----------
@@ -52,6 +57,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
     min_pair : ndarray, shape (B,), filled in place
         Smallest distance between two agents over steps ``k >= pair_from``
         (``inf`` when nothing is tracked).
+    bound : float
+    div_step, div_agent : ndarray of int, shape (B,), filled in place (−1: did not diverge)
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -76,18 +83,38 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
                             closest = sq
             if k == n_steps:
                 break
+            if div_step[b] >= 0:  # diverged: frozen at its last finite state
+                continue
             u[:] = 0.0
             alpha_member(q, p, sensed, c, u)
             gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            bad = -1
             for i in range(n):
                 for d in range(dim):
                     u[i, d] += leader_dv[k, d] / dt
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        p_new = p[i, d] + dt * u[i, d]
+                        q_new = q[i, d] + dt * p_new
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        q_new = q[i, d] + dt * p[i, d]
+                        p_new = p[i, d] + dt * u[i, d]
+                    if not (abs(q_new) <= bound and abs(p_new) <= bound):
+                        bad = i
+                        break
+                if bad >= 0:
+                    break
+            if bad >= 0:
+                div_step[b] = k + 1
+                div_agent[b] = bad
+                continue
+            for i in range(n):
+                for d in range(dim):
+                    if semi_implicit:
                         p[i, d] += dt * u[i, d]
                         q[i, d] += dt * p[i, d]
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                    else:
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
         min_pair[b] = math.sqrt(closest)
@@ -162,7 +189,8 @@ def simulate_fused(
     Returns
     -------
     Trajectory
-        With ``alive`` all True and no events.
+        With ``alive`` all True; its only events are the ``diverged`` events
+        of :func:`flockform.engine.simulate`, with the same freezing.
     """
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
@@ -189,6 +217,8 @@ def simulate_fused(
         raise ValueError(f"closest_pair_out must have shape ({B},); got {closest_pair_out.shape}")
     pair_from = -1 if closest_pair_after is None else int(np.ceil(closest_pair_after / dt - 1e-9))
     min_pair = np.empty(B)
+    div_step = np.full(B, -1, dtype=np.int64)
+    div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel else 1)
     try:
@@ -206,6 +236,9 @@ def simulate_fused(
             rec_p,
             pair_from,
             min_pair,
+            DIVERGENCE_BOUND,
+            div_step,
+            div_agent,
         )
     finally:
         numba.set_num_threads(n_threads)
@@ -224,5 +257,8 @@ def simulate_fused(
         params=params,
         dt=float(dt),
         stride=int(record_every),
-        events=[],
+        events=[
+            {"time_s": float(div_step[b] * dt), "batch": int(b), "kind": "diverged", "agent": int(div_agent[b])}
+            for b in np.flatnonzero(div_step >= 0)
+        ],
     )
