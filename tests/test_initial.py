@@ -71,7 +71,7 @@ def test_bad_starts_name_the_key(tmp_path):
         _cfg({"kind": "file", "path": "x.npy", "positions": START})
     with pytest.raises(ConfigError, match=r"initial\.kind must be one of 'normal', 'file', 'inline'"):
         _cfg({"kind": "lattice-of-doom"})
-    with pytest.raises(ConfigError, match=r"initial\.positions must hold finite numbers"):
+    with pytest.raises(ConfigError, match=r"initial\.positions.*finite number"):
         _cfg({"kind": "inline", "positions": [[1.0, float("nan")]] * 3})
     with pytest.raises(ConfigError, match=r"initial\.path: .*missing\.npy: no such file"):
         initial_state(_cfg({"kind": "file", "path": str(tmp_path / "missing.npy")}), [0])
