@@ -325,15 +325,15 @@ def results_markdown(results: Sequence[CaseResult], failures: Sequence[dict] = (
     for r in results:
         lines.append(
             f"| {r.mode} | {r.n} | {r.integrator} | {r.leader_speed:g} | {r.settled}/{r.seeds} | "
-            f"{100 * r.rate:.1f} % ({100 * r.ci_low:.1f}–{100 * r.ci_high:.1f}) | "
+            f"{100 * r.rate:.2f} % ({100 * r.ci_low:.2f}–{100 * r.ci_high:.2f}) | "
             f"{_fmt_time(r.median_time_to_settle_s)} / {_fmt_time(r.p90_time_to_settle_s)} | {r.min_closest_pair_ratio:.2f} | {r.unsafe} | {r.nan_runs} |"
         )
     if failures:
         lines += ["", "| law | polygon-failures: every phase settled | rate (95 % CI) | closest pair after 5 s (× d, frames) | NaN runs |",
                   "|---|---|---|---|---|"]
         for f in failures:
-            lines.append(f"| {f['mode']} | {f['all_phases_settled']}/{f['seeds']} | {100 * f['rate']:.1f} % "
-                         f"({100 * f['ci_low']:.1f}–{100 * f['ci_high']:.1f}) | {f['min_closest_pair_ratio']:.2f} | {f['nan_runs']} |")
+            lines.append(f"| {f['mode']} | {f['all_phases_settled']}/{f['seeds']} | {100 * f['rate']:.2f} % "
+                         f"({100 * f['ci_low']:.2f}–{100 * f['ci_high']:.2f}) | {f['min_closest_pair_ratio']:.2f} | {f['nan_runs']} |")
     return "\n".join(lines) + "\n"
 
 

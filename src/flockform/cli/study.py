@@ -90,7 +90,7 @@ def formed_command(
                     r = CaseResult.from_runs(case, tts, closest, nan)
                     results.append(r)
                     typer.echo(f"{m:>7} N={k:<5} {integ:<13} v={v:<4g} settled {r.settled}/{r.seeds} "
-                               f"({100 * r.ci_low:.1f}–{100 * r.ci_high:.1f} %) closest {r.min_closest_pair_ratio:.2f} d "
+                               f"({100 * r.ci_low:.2f}–{100 * r.ci_high:.2f} %) closest {r.min_closest_pair_ratio:.2f} d "
                                f"[{time.time() - t0:.1f} s]", err=True)
     fail_rows = []
     if failures:
