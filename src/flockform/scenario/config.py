@@ -209,10 +209,6 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
-        for key in ("positions", "velocities"):
-            given = getattr(self.initial, key)
-            if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
-                raise ValueError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
         if len(self.failures.events) > self.agents.n - 3:
             raise ValueError(
                 f"failures.events lists {len(self.failures.events)} failures; at most agents.n - 3 = {self.agents.n - 3} "
@@ -222,6 +218,10 @@ class ScenarioConfig(BaseModel):
             raise ValueError("scaling: a [scaling] table needs an [obstacles] table (the radius reacts to obstacles)")
         if self.obstacles is not None and self.obstacles.dim != dim:
             raise ValueError(f"obstacles: the obstacles are {self.obstacles.dim}-D but agents.dim = {dim} (allowed: obstacles of dimension agents.dim)")
+        for key in ("positions", "velocities"):
+            given = getattr(self.initial, key)
+            if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
+                raise ValueError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
         if self.rings is not None:
             if self.rings.init == "annulus" and self.initial.kind != "normal":
                 raise ValueError("initial.kind and rings.init = 'annulus' both set the start: keep one")
