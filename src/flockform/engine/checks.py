@@ -11,7 +11,7 @@ from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
 
-__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents"]
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -90,3 +90,17 @@ def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """
     ok = (np.abs(q) <= DIVERGENCE_BOUND) & (np.abs(p) <= DIVERGENCE_BOUND)  # False for NaN
     return ~ok.all(axis=-1)
+
+
+def leader_velocity_increment(leader: Reference, t: float, dt: float) -> np.ndarray:
+    """The leader's velocity change over the step from ``t``, ``p_r(t + dt) − p_r(t)``, shape (D,).
+
+    The robust law's feedforward (``LawOptions.leader_feedforward``) adds it,
+    divided by dt, to every alive agent's u in both loops (reference and
+    fused). Under explicit Euler (positions move with the old velocity) an
+    agent's velocity then follows the leader's exactly when nothing else acts,
+    so a leader that starts moving carries the formation with it; under
+    semi-implicit Euler the agent moves one step early, an offset of
+    ``dt |Δp_r|`` that the γ term then removes.
+    """
+    return np.asarray(leader.velocity(t + dt), dtype=float) - np.asarray(leader.velocity(t), dtype=float)

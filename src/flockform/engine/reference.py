@@ -15,7 +15,7 @@ from ..supervisors.failures import FailureSchedule, FailureSupervisor
 from ..terms.backends import default_terms
 from ..terms.control import ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
-from .checks import Integrator, check_run_arguments, diverged_agents, resolve_formation
+from .checks import Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
 
 __all__ = ["simulate"]
 
@@ -34,6 +34,7 @@ def simulate(
     terms: Sequence[ControlTerm] | None = None,
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    leader_feedforward: bool = False,
 ) -> Trajectory:
     """Integrate eq. 3 with the control law of eq. 4 for a batch of runs.
 
@@ -65,6 +66,10 @@ def simulate(
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
         ``progress(step, n_steps)`` called after each step.
+    leader_feedforward : bool
+        The robust law's feedforward (``LawOptions.leader_feedforward``): every
+        alive agent adds :func:`~flockform.engine.checks.leader_velocity_increment`
+        over dt to eq. 4's u.
 
     Returns
     -------
@@ -119,6 +124,8 @@ def simulate(
             for term in terms[1:]:
                 u = u + term(ctx)
             alive3 = state.alive[..., None]
+            if leader_feedforward:
+                u = u + leader_velocity_increment(leader, t, dt)[None, None, :] / dt
             u = np.where(alive3, u, 0.0)
             if integrator == "euler":
                 q_new = state.q + dt * state.p

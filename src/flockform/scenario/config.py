@@ -6,7 +6,7 @@ A scenario file has these tables (every key optional unless noted)::
     description = "..."
     seed = 0
 
-    [model]        law = "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
+    [model]        law = "robust" (default) | "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
                    failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
@@ -54,6 +54,7 @@ from ..supervisors.scaling import ScalingConfig
 from .features.plane_config import FormationConfig
 from .features.rings_config import RingsConfig
 from .initial import InitialConfig
+from ..robust import apply_law_defaults
 from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
@@ -233,10 +234,13 @@ class ScenarioConfig(BaseModel):
     @model_validator(mode="before")
     @classmethod
     def _finite_everywhere(cls, data: Any) -> Any:
+        """Reject non-finite numbers anywhere, then, under ``model.law = "robust"`` (the default) without ``[rings]``, fill the robust gains (flockform.robust)."""
         problems = raw_problems(data, cls)
         if problems:
             raise ValueError("; ".join(problems))
-        return data
+        if isinstance(data, dict) and data.get("rings") is not None:
+            return data
+        return apply_law_defaults(data, default_n=int(AgentsConfig.model_fields["n"].default))
 
     @model_validator(mode="after")
     def _cross_checks(self) -> "ScenarioConfig":

@@ -22,14 +22,14 @@ def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tup
         How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
         or ``"numba"`` for the compiled :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
     law : LawOptions
-        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
-        the paper's law by default.
+        Its ``alpha_sigmoid``, ``leader_sigmoid``, ``alpha_unit_repulsion`` and
+        ``c2_gamma_tangential`` (:mod:`flockform.law`); the paper's law by default.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid), tangential=law.c2_gamma_tangential)
     if backend == "numba":
         from .alpha_numba import NumbaAlphaTerm  # imported on demand: numba's import is slow
 
-        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid), gamma)
-    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid), gamma)
+        return (NumbaAlphaTerm(sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma)
