@@ -7,7 +7,7 @@ A scenario file has these tables (every key optional unless noted)::
     seed = 0
 
     [simulation]   t_final, dt, integrator, record_every, backend
-    [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
+    [agents]       n, dim, init = "normal" | "uniform", init_std   (the annulus start is rings.init)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
@@ -79,8 +79,8 @@ class AgentsConfig(BaseModel):
 
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
-    init: Literal["normal"] = "normal"
-    init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
+    init: Literal["normal", "uniform"] = "normal"
+    init_std: float = Field(10.0, gt=0, description="std of each initial coordinate, > 0 (uniform: the box [−√3 σ, √3 σ]^D has this std)")
 
 
 class LeaderConfig(BaseModel):

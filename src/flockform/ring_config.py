@@ -7,14 +7,23 @@
     counts = [11, 18, 26]      # N_2 … N_n  (or radii = [d_L2, …, d_Ln])
     d_eps = 1.5                # d_ε of eq. 12
     amplitudes = [1.0, 1.5, 3.0]   # a_1 … a_(n−1) of eqs. 9–10
-    action = "switching"       # eq. 10, or "piecewise" (eq. 9)
+    action = "switching"       # eq. 10, "piecewise" (eq. 9), "authors" (their fixed piecewise
+                               # action) or "ranked" (the robust mode's own-ring action)
+    slope = "shared"           # "ranked"/"authors": one sigmoid slope (ring 1's) for every ring, or "own"
+    assignment = "rank"        # "ranked": target ring by distance rank at every step, or "initial" (ranks at t = 0)
+    cutoffs = "eq12"           # cut-offs of "piecewise"/"switching"/"authors": eq. 12, or
+                               # "authors" (d_Li + d_L1)
     switch_steps = 110         # ts = switch_steps × simulation.dt (Table 3's SW, DESIGN §8)
     h_L = 0.2                  # bump parameter of the ring cut-offs
     sigmoid = "phi_L"          # eq. 9's φ: φ_L with Assumption 2's slope, or "phi" (eq. 5's φ)
     init = "normal"            # or "annulus": each agent starts inside its planned ring's annulus
+    annulus_radius = "area"    # annulus start: radius uniform by area, or "uniform" in radius (the authors')
+    min_distance = 0.0         # annulus start: smallest distance between two start positions
     radius_tol = 0.1           # metrics: on-ring tolerance, relative to d
     spacing_tol = 0.1          # metrics: adjacent-distance tolerance, relative to d
     settled_after_s = 80.0     # metrics: min adjacent distance over t >= this
+    speed_tol = 0.01           # metrics (settled): largest speed relative to the leader, in d per second
+    hold_s = 10.0              # metrics (settled): the tolerances hold from t_s to the end, >= hold_s
 
 This module holds the model only (it imports nothing from the rest of the
 package's scenario machinery, so :mod:`flockform.config` can import it).
@@ -24,6 +33,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .rings import RingPlan, plan_rings
@@ -41,15 +51,22 @@ class RingsConfig(BaseModel):
     radii: list[float] | None = Field(None, description="radii of rings 2 … n, increasing, > shape.d_L")
     d_eps: float = Field(1.5, gt=0, description="d_ε of eq. 12, > 0")
     amplitudes: list[float] = Field(default_factory=lambda: [1.0, 1.5, 3.0], description="a_1 … a_(n−1), each > 0")
-    action: Literal["switching", "piecewise"] = "switching"
+    action: Literal["switching", "piecewise", "authors", "ranked"] = "switching"
+    cutoffs: Literal["eq12", "authors"] = "eq12"
+    slope: Literal["shared", "own"] = "shared"
+    assignment: Literal["rank", "initial"] = "rank"
     switch_steps: int = Field(110, ge=1, description="switching period ts in steps of simulation.dt, >= 1")
     h_L: float = Field(0.2, gt=0, lt=1, description="bump parameter of the ring cut-offs, 0 < h_L < 1")
     sigmoid: Literal["phi_L", "phi"] = "phi_L"
     init: Literal["normal", "annulus"] = "normal"
+    annulus_radius: Literal["area", "uniform"] = "area"
+    min_distance: float = Field(0.0, ge=0, description="smallest distance between start positions of the annulus start in m, >= 0")
     annulus_half_width: float | None = Field(None, gt=0, description="half width of each ring's start annulus, > 0 (default: the ring's basin between cut-offs)")
     radius_tol: float = Field(0.1, gt=0, lt=1, description="on-ring tolerance relative to d, 0 < radius_tol < 1")
     spacing_tol: float = Field(0.1, gt=0, lt=1, description="adjacent-distance tolerance relative to d, 0 < spacing_tol < 1")
     settled_after_s: float = Field(80.0, ge=0, description="metrics: start of the settled window in s, >= 0 (80 s: the paper's leader waits for the rings)")
+    speed_tol: float = Field(0.01, gt=0, lt=1, description="metrics: largest speed relative to the leader of a settled formation, as a fraction of d per second, 0 < speed_tol < 1")
+    hold_s: float = Field(10.0, ge=0, description="metrics: a settled formation holds from its time to settle to the end, for at least this long in s, >= 0")
 
     @model_validator(mode="after")
     def _one_of(self) -> "RingsConfig":
@@ -74,6 +91,12 @@ class RingsConfig(BaseModel):
         """The :class:`~flockform.rings.RingPlan` of this table with d_L1 = ``first_radius`` and κ = ``kappa``."""
         return plan_rings(self.first_count, first_radius, counts=self.counts, radii=self.radii, kappa=kappa, d_eps=self.d_eps)
 
+    def cutoff_radii(self, plan: RingPlan) -> np.ndarray:
+        """Euclidean cut-offs of rings 1 … n−1, shape (n − 1,): eq. 12's, or the authors' ``d_Li + d_L1``."""
+        if self.cutoffs == "authors":
+            return plan.radii[:-1] + plan.radii[0]
+        return plan.cutoffs
+
     def check(self, n_agents: int, dim: int, first_radius: float, kappa: float) -> RingPlan:
         """Plan the rings; check that ``agents.n`` equals the planned total and that ``agents.dim`` is 2.
 
@@ -86,6 +109,13 @@ class RingsConfig(BaseModel):
         if dim != 2:
             raise ValueError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
         plan = self.plan(first_radius, kappa)
+        cut = self.cutoff_radii(plan)
+        if np.any(cut >= plan.radii[1:]):
+            i = int(np.flatnonzero(cut >= plan.radii[1:])[0])
+            raise ValueError(
+                f"rings.cutoffs = {self.cutoffs!r}: the cut-off of ring {i + 1}, {cut[i]:.4f}, does not lie inside the next ring "
+                f"(radius {plan.radii[i + 1]:.4f}); use rings.cutoffs = 'eq12' or other counts"
+            )
         if plan.total != n_agents:
             counts = " + ".join(str(c) for c in plan.counts)
             raise ValueError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")

@@ -13,6 +13,9 @@ Readings (docs/multicircle.md):
   ``radius_tol · d`` of its ring's radius, and every adjacent distance is within
   ``spacing_tol · d`` of its ring's planned spacing ``2 sin(π/N_i) d_Li`` (= d
   for rings planned from counts).
+* **Settled.** Formed, and every alive agent's speed relative to the leader
+  is at most ``speed_tol · d`` per second, at every frame from a time t_s to the end, with
+  at least ``hold_s`` between t_s and the end.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 from .rings import RingPlan
 from .trajectory import Trajectory
 
-__all__ = ["assign_rings", "ring_counts", "ring_adjacent_distances", "RingFrames", "ring_frames", "ring_metrics"]
+__all__ = ["assign_rings", "ring_counts", "ring_adjacent_distances", "RingFrames", "ring_frames", "relative_speed", "held_from", "ring_metrics"]
 
 
 def assign_rings(dist: np.ndarray, alive: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -130,6 +133,46 @@ class RingFrames:
         return self.complete(plan) & on_ring & spaced
 
 
+    def settled_mask(self, plan: RingPlan, radius_tol: float, spacing_tol: float, speed: np.ndarray, speed_tol: float) -> np.ndarray:
+        """:meth:`formed` and every alive agent's speed relative to the leader at most ``speed_tol`` (m/s); shape (T, B).
+
+        Parameters
+        ----------
+        speed : ndarray, shape (T, B, N)
+            ``‖p_i − p_r‖`` (NaN for failed agents).
+        """
+        slow = np.all(np.isnan(speed) | (speed <= speed_tol), axis=-1)
+        return self.formed(plan, radius_tol, spacing_tol) & slow
+
+
+def relative_speed(traj: Trajectory) -> np.ndarray:
+    """Speed of every alive agent relative to the leader, ``‖p_i − p_r‖``, shape (T, B, N) (NaN for failed agents)."""
+    rel = traj.p - traj.leader_p[:, None, None, :]
+    return np.where(traj.alive, np.linalg.norm(rel, axis=-1), np.nan)
+
+
+def held_from(t: np.ndarray, mask: np.ndarray, window_s: float) -> list[float | None]:
+    """Per member, the first time from which ``mask`` holds at every later frame, if that lasts ``window_s``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+    mask : ndarray of bool, shape (T, B)
+    window_s : float
+        The hold window: the mask must hold over ``[t_s, t_end]`` with
+        ``t_end − t_s >= window_s``.
+
+    Returns
+    -------
+    list of float or None
+        ``t_s``, or None when the mask does not hold to the end for a window.
+    """
+    out = []
+    for b, ts in enumerate(_settled_time(t, mask)):
+        out.append(ts if ts is not None and t[-1] - ts >= window_s - 1e-9 else None)
+    return out
+
+
 def ring_frames(traj: Trajectory, plan: RingPlan) -> RingFrames:
     """:class:`RingFrames` of ``traj`` against ``plan``."""
     return RingFrames(traj, plan)
@@ -148,7 +191,16 @@ def _settled_time(t: np.ndarray, mask: np.ndarray) -> list[float | None]:
     return _first_time(t, tail)
 
 
-def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spacing_tol: float = 0.1, settled_after_s: float = 80.0) -> list[dict]:
+def ring_metrics(
+    traj: Trajectory,
+    plan: RingPlan,
+    radius_tol: float = 0.1,
+    spacing_tol: float = 0.1,
+    settled_after_s: float = 80.0,
+    *,
+    speed_tol: float = 0.01,
+    hold_s: float = 10.0,
+) -> list[dict]:
     """Multi-circle metrics of every batch member (keys of ``metrics.json``).
 
     Keys
@@ -186,6 +238,19 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
     ring_spacing_d : float
         The common spacing d (divide ``min_inter_agent_distance`` by it for
         the collision margin relative to d).
+    rings_settled, settled : bool
+        The rings are settled (both keys hold the same value, so that every
+        scenario has a ``settled`` key): from some time t_s to the final
+        frame, at every recorded frame, every ring holds its planned count,
+        every agent is within ``radius_tol·d`` of its ring's radius, every
+        per-ring adjacent distance is within ``spacing_tol·d`` of its
+        planned spacing, and every agent's speed relative to the leader is at
+        most ``speed_tol · d`` per second; and ``t_end − t_s >= hold_s``.
+    time_to_settle_s : float or None
+        That t_s (None when not settled).
+    min_adjacent_distance_ratio_after_settle : float or None
+        Smallest per-ring adjacent distance over the frames with
+        ``t >= time_to_settle_s``, divided by d (None when not settled).
     """
     fr = ring_frames(traj, plan)
     d = plan.spacing
@@ -198,6 +263,8 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
     late = traj.t >= settled_after_s - 1e-9
     adj_late = adj[late].min(axis=(0, 2)) / d if late.any() else None
     adj_final = adj[-1].min(axis=-1) / d
+    settled_mask = fr.settled_mask(plan, radius_tol, spacing_tol, relative_speed(traj), speed_tol * d)
+    t_settle = held_from(traj.t, settled_mask, hold_s)
     out = []
     for b in range(traj.batch_size):
         ring = fr.ring[-1, b]
@@ -227,7 +294,19 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
                 "min_adjacent_distance_ratio_all_frames": float(adj_all[b]),
                 "final_min_adjacent_distance_ratio": float(adj_final[b]),
                 "ring_spacing_d": d,
-                "ring_tolerances": {"radius_tol": radius_tol, "spacing_tol": spacing_tol, "relative_to": "d", "settled_after_s": settled_after_s},
+                "rings_settled": t_settle[b] is not None,
+                "settled": t_settle[b] is not None,
+                "time_to_settle_s": t_settle[b],
+                "min_adjacent_distance_ratio_after_settle": None if t_settle[b] is None else float(adj[traj.t >= t_settle[b] - 1e-9, b].min() / d),
+                "ring_tolerances": {
+                    "radius_tol": radius_tol,
+                    "spacing_tol": spacing_tol,
+                    "relative_to": "d",
+                    "settled_after_s": settled_after_s,
+                    "speed_tol": speed_tol,
+                    "speed_tol_m_per_s": speed_tol * d,
+                    "hold_s": hold_s,
+                },
             }
         )
     return out

@@ -26,6 +26,7 @@ from .config import ScenarioConfig
 from .control import GammaTerm
 from .formation import Formation
 from .multicircle import PiecewiseAction, SwitchingAction
+from .ring_actions import AuthorsPiecewiseAction, RankedRingAction, rank_rings
 from .ring_metrics import ring_metrics
 from .rings import RingPlan
 from .runner import EXTENSIONS, SimulationParts
@@ -42,55 +43,122 @@ def ring_plan(cfg: ScenarioConfig) -> RingPlan:
     return cfg.rings.plan(cfg.shape.d_L, cfg.shape.kappa)
 
 
-def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None) -> PiecewiseAction:
-    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (DESIGN §8)."""
+def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None, initial: State | None = None) -> PiecewiseAction | AuthorsPiecewiseAction | RankedRingAction:
+    """The leader action of ``rings.action``.
+
+    ``switching`` (eq. 10, ts = ``rings.switch_steps × simulation.dt``, SW read
+    as steps), ``piecewise`` (eq. 9), ``authors`` (:class:`AuthorsPiecewiseAction`)
+    or ``ranked`` (:class:`RankedRingAction`, the robust mode). The first three
+    use the cut-offs of ``rings.cutoffs``. ``rings.assignment = "initial"``
+    needs the ``initial`` state: its distance ranks (leader at
+    ``leader.origin``) are the fixed targets.
+    """
     plan = ring_plan(cfg) if plan is None else plan
     r = cfg.rings
-    common = dict(radii=plan.radii, cutoffs=plan.cutoffs, amplitudes=np.array(r.amplitudes), h_L=r.h_L, sigmoid=r.sigmoid)
+    cutoffs = r.cutoff_radii(plan)
+    if r.action == "ranked":
+        fixed = None
+        if r.assignment == "initial":
+            if initial is None:
+                raise ValueError("rings.assignment = 'initial' needs the initial state")
+            dist = np.linalg.norm(initial.q - np.asarray(cfg.leader.origin, dtype=float), axis=-1)
+            fixed = rank_rings(dist, initial.alive, plan.counts)
+        return RankedRingAction(plan.radii, plan.counts, slope=r.slope, fixed=fixed)
+    if r.action == "authors":
+        return AuthorsPiecewiseAction(plan.radii, cutoffs, slope=r.slope)
+    common = dict(radii=plan.radii, cutoffs=cutoffs, amplitudes=np.array(r.amplitudes), h_L=r.h_L, sigmoid=r.sigmoid)
     if r.action == "piecewise":
         return PiecewiseAction(**common)
     return SwitchingAction(**common, switch_time=r.switch_steps * cfg.simulation.dt)
 
 
-def ring_basins(plan: RingPlan) -> tuple[np.ndarray, np.ndarray]:
+def ring_basins(plan: RingPlan, cutoffs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Inner and outer edge of each ring's basin under eq. 9, shapes (n,), (n,).
 
     Ring i's basin runs from the previous cut-off r_L(i−1) (0 for ring 1) to
     its own cut-off r_Li; the last ring, which has no cut-off, gets the
-    mirror image ``d_Ln ± (d_Ln − r_L(n−1))``.
+    mirror image ``d_Ln ± (d_Ln − r_L(n−1))``. ``cutoffs`` (shape (n − 1,))
+    replaces the plan's eq. 12 cut-offs, e.g. by the authors' ``d_Li + d_L1``.
     """
-    lo = np.concatenate([[0.0], plan.cutoffs])
-    hi = np.concatenate([plan.cutoffs, [2.0 * plan.radii[-1] - plan.cutoffs[-1]]])
+    cut = plan.cutoffs if cutoffs is None else np.asarray(cutoffs, dtype=float)
+    lo = np.concatenate([[0.0], cut])
+    hi = np.concatenate([cut, [2.0 * plan.radii[-1] - cut[-1]]])
     return lo, hi
 
 
-def annulus_positions(plan: RingPlan, half_width: float | None, origin: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Exactly N_i positions uniform by area in an annulus around each ring (the authors' alternative start).
+#: Redraw rounds of the minimum-distance start before it gives up.
+MAX_REDRAW_ROUNDS = 10_000
+
+
+def annulus_positions(
+    plan: RingPlan,
+    half_width: float | None,
+    origin: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    radius: str = "area",
+    min_distance: float = 0.0,
+    cutoffs: np.ndarray | None = None,
+) -> np.ndarray:
+    """Exactly N_i start positions in an annulus around each ring (the authors' alternative start).
 
     Parameters
     ----------
     plan : RingPlan
     half_width : float or None
         The annulus is ``d_Li ± half_width`` (inner radius clipped at 0); with
-        None it is the ring's basin (:func:`ring_basins`).
+        None it is the ring's basin (:func:`ring_basins` with ``cutoffs``).
     origin : ndarray, shape (2,)
     rng : numpy Generator
+    radius : {"area", "uniform"}
+        ``area``: uniform by area in the annulus; ``uniform``: the radius
+        uniform between the annulus edges (the authors' script), which puts
+        more agents per unit area near the inner edge.
+    min_distance : float
+        Smallest distance between any two start positions (the authors use
+        4 m). Every agent that is closer than this to an agent of lower index
+        is redrawn, all such agents at once, until none is.
+    cutoffs : ndarray, shape (n − 1,), optional
+        Cut-offs that bound the basins (default: the plan's eq. 12 ones).
 
     Returns
     -------
     ndarray, shape (N, 2)
         Ring 1's agents first, then ring 2's, and so on.
+
+    Raises
+    ------
+    ValueError
+        When the minimum distance cannot be met within
+        :data:`MAX_REDRAW_ROUNDS` rounds (the annuli are too crowded).
     """
     if half_width is None:
-        lo, hi = (np.repeat(edge, plan.counts) for edge in ring_basins(plan))
+        lo, hi = (np.repeat(edge, plan.counts) for edge in ring_basins(plan, cutoffs))
     elif half_width > 0:
         ring_radius = np.repeat(plan.radii, plan.counts)
         lo, hi = np.maximum(ring_radius - half_width, 0.0), ring_radius + half_width
     else:
         raise ValueError(f"half_width must be > 0; got {half_width!r}")
-    rad = np.sqrt(rng.uniform(lo**2, hi**2))
-    ang = rng.uniform(0.0, 2.0 * np.pi, size=rad.shape)
-    return np.asarray(origin, dtype=float) + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
+    if radius not in ("area", "uniform"):
+        raise ValueError(f"radius must be 'area' or 'uniform'; got {radius!r}")
+
+    def draw(idx: np.ndarray) -> np.ndarray:
+        rad = np.sqrt(rng.uniform(lo[idx] ** 2, hi[idx] ** 2)) if radius == "area" else rng.uniform(lo[idx], hi[idx])
+        ang = rng.uniform(0.0, 2.0 * np.pi, size=rad.shape)
+        return np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
+
+    pos = draw(np.arange(lo.shape[0]))
+    for _ in range(MAX_REDRAW_ROUNDS):
+        if min_distance <= 0:
+            break
+        gap = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
+        close = np.tril(gap < min_distance, k=-1).any(axis=1)  # closer than min_distance to an agent of lower index
+        if not close.any():
+            break
+        pos[close] = draw(np.flatnonzero(close))
+    else:
+        raise ValueError(f"rings.min_distance = {min_distance}: no start found after {MAX_REDRAW_ROUNDS} redraw rounds; lower it or widen the annuli")
+    return np.asarray(origin, dtype=float) + pos
 
 
 @dataclass
@@ -118,7 +186,17 @@ class RingsExtension:
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         plan = ring_plan(cfg)
-        action = ring_action(cfg, plan)
+        if cfg.rings.init == "annulus":
+            width = cfg.rings.annulus_half_width
+            origin = np.array(cfg.leader.origin)
+            # child 2 of SeedSequence(seed): independent of the runner's initial-state and failure streams
+            rngs = [np.random.default_rng(np.random.SeedSequence(int(s)).spawn(3)[2]) for s in seeds]
+            starts = [
+                annulus_positions(plan, width, origin, r, radius=cfg.rings.annulus_radius, min_distance=cfg.rings.min_distance, cutoffs=cfg.rings.cutoff_radii(plan))
+                for r in rngs
+            ]
+            parts.initial = State.at_rest(np.stack(starts))
+        action = ring_action(cfg, plan, state if parts.initial is None else parts.initial)
         if not any(isinstance(term, GammaTerm) for term in parts.terms):
             raise ValueError("the rings extension needs a γ term to replace; none found")
         parts.terms = [GammaTerm(action=action) if isinstance(term, GammaTerm) else term for term in parts.terms]
@@ -126,16 +204,10 @@ class RingsExtension:
         parts.formation = Formation(d_L=np.full(B, plan.radii[0]), n_agents=np.full(B, plan.total), fixed_spacing=np.full(B, plan.spacing))
         if isinstance(action, SwitchingAction):
             parts.supervisors.append(RingSwitchSupervisor(action, B))
-        if cfg.rings.init == "annulus":
-            width = cfg.rings.annulus_half_width
-            origin = np.array(cfg.leader.origin)
-            # child 2 of SeedSequence(seed): independent of the runner's initial-state and failure streams
-            rngs = [np.random.default_rng(np.random.SeedSequence(int(s)).spawn(3)[2]) for s in seeds]
-            parts.initial = State.at_rest(np.stack([annulus_positions(plan, width, origin, r) for r in rngs]))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         r = cfg.rings
-        return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s)
+        return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s, speed_tol=r.speed_tol, hold_s=r.hold_s)
 
 
 EXTENSIONS.append(RingsExtension())

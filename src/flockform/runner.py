@@ -43,13 +43,21 @@ def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.ran
 def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
     """Initial positions ~ N(0, init_std²) per coordinate, zero velocities; shape (len(seeds), N, D).
 
+    With ``agents.init = "uniform"`` each coordinate is uniform on
+    ``[−√3 σ, √3 σ]`` (σ = ``init_std``), which has the same standard deviation.
+
     Each seed gets its own ``SeedSequence(seed)``, split into an initial-state
     and a failure stream; so a scenario's seed maps to a start differently
     from :meth:`flockform.State.random_normal` (which spawns one child per
     batch member from a single seed).
     """
     rngs = _member_rngs(seeds)
-    q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
+    shape = (cfg.agents.n, cfg.agents.dim)
+    if cfg.agents.init == "uniform":
+        half = np.sqrt(3.0) * cfg.agents.init_std
+        q = np.stack([r_init.uniform(-half, half, size=shape) for r_init, _ in rngs])
+    else:
+        q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=shape) for r_init, _ in rngs])
     return State.at_rest(q)
 
 

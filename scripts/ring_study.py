@@ -1,0 +1,160 @@
+"""Settled rate of the multi-circle methods over many seeds (batched runs), with 95 % Wilson intervals.
+
+Every (variant, scenario) pair is run over the seeds in batches of ``--chunk``
+members on the compiled α term (``simulation.backend = "numba"``). A variant is
+a named set of config overrides (``VARIANTS``); each names what it changes.
+A seed counts as settled when ``rings_settled`` holds (docs/multicircle.md,
+"Metrics"): counts, radii, per-ring spacing and speed within tolerance from
+``time_to_settle_s`` to the end of the run, for at least ``rings.hold_s``.
+
+Usage::
+
+    # tune on seeds that are not reported
+    .venv/bin/python scripts/ring_study.py --variant robust --first-seed 1000000 --seeds 200
+    # the docs' table: seeds 0–999 of each scenario
+    .venv/bin/python scripts/ring_study.py --variant paper --variant robust --seeds 1000 --out runs/ring_study.json
+
+The JSON written (atomically) records the version, each variant's overrides,
+the resolved config, the seeds and per-seed metrics; the table printed last is
+the Markdown of docs/multicircle.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flockform import __version__, run_scenario
+from flockform.io.atomic import atomic_write_text
+
+TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
+AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "multi-circle-authors-3-14-25-36")
+
+ROBUST = {"rings.action": "ranked", "gains.c2_gamma": 1.0, "shape.b_L": 6.0}
+
+#: name -> (scenarios, overrides, what it is)
+VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
+    "paper": (TABLE3, {}, "the paper's method: eq. 10 switching from N(0, 60²)"),
+    "paper-piecewise": (TABLE3, {"rings.action": "piecewise"}, "eq. 9 without switching, from N(0, 60²)"),
+    "authors-action-normal": (TABLE3, {"rings.action": "authors", "rings.cutoffs": "authors"}, "the authors' fixed action and cut-offs, from N(0, 60²)"),
+    "ranked-paper-gains": (TABLE3, {"rings.action": "ranked"}, "ranked own-ring action, Table 3 gains (c2γ as printed)"),
+    "ranked-own-slope": (TABLE3, ROBUST | {"rings.slope": "own"}, "robust, but each ring's own slope a_σL/d_αLk"),
+    "ranked-initial": (TABLE3, ROBUST | {"rings.assignment": "initial"}, "robust, but the ranks of t = 0 kept (no re-ranking)"),
+    "ranked-c2g-2": (TABLE3, ROBUST | {"gains.c2_gamma": 2.0}, "robust with c2γ = 2"),
+    "robust": (TABLE3, ROBUST, "robust: ranked own-ring action, shared slope, c2γ = 1, b_L = 2 a_L = 6"),
+    "robust-uniform": (TABLE3, ROBUST | {"agents.init": "uniform"}, "robust from a uniform start of the same std (60)"),
+    "robust-euler": (TABLE3, ROBUST | {"simulation.integrator": "euler"}, "robust with explicit Euler"),
+    "authors": (AUTHORS, {}, "the authors' variant as published: their action, cut-offs, start"),
+    "authors-eq12-cutoffs": (AUTHORS, {"rings.cutoffs": "eq12"}, "authors' variant with eq. 12 cut-offs"),
+    "authors-own-slope": (AUTHORS, {"rings.slope": "own"}, "authors' variant with a per-ring slope 1/d_Li"),
+    "authors-eq9-action": (AUTHORS, {"rings.action": "piecewise", "rings.cutoffs": "eq12"}, "authors' start with the eq. 9 action (bump, amplitudes, per-ring slope)"),
+    "authors-area-start": (AUTHORS, {"rings.annulus_radius": "area", "rings.min_distance": 0.0}, "authors' variant, start uniform by area, no minimum distance"),
+    "authors-normal-start": (AUTHORS, {"rings.init": "normal"}, "authors' action and cut-offs from N(0, 60²)"),
+    "authors-robust": (AUTHORS, ROBUST, "the robust method on the authors' scenarios (their start)"),
+}
+
+KEYS = ("seed", "final_ring_counts", "rings_complete", "formed", "rings_settled", "time_to_settle_s", "min_adjacent_distance_ratio_after_settle", "min_adjacent_distance_ratio")
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of a rate k/n."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def run_one(scenario: str, overrides: dict, seeds: list[int], chunk: int) -> tuple[list[dict], dict, float]:
+    """Per-seed metrics of one scenario, run in batches; returns (metrics, resolved config, wall seconds)."""
+    overrides = {"simulation.backend": "numba"} | overrides
+    t0 = time.perf_counter()
+    out, cfg = [], None
+    for k in range(0, len(seeds), chunk):
+        res = run_scenario(scenario, seeds=seeds[k : k + chunk], overrides=overrides)
+        cfg = res.config.model_dump(mode="json")
+        out.extend({key: m[key] for key in KEYS} for m in res.metrics)
+    return out, cfg, time.perf_counter() - t0
+
+
+def summary(metrics: list[dict], t_limit: float) -> dict:
+    """Counts, rates and Wilson intervals of one run set."""
+    n = len(metrics)
+    settled = [m for m in metrics if m["rings_settled"] and m["time_to_settle_s"] <= t_limit]
+    complete = sum(bool(m["rings_complete"]) for m in metrics)
+    after = [m["min_adjacent_distance_ratio_after_settle"] for m in settled]
+    times = [m["time_to_settle_s"] for m in settled]
+    lo, hi = wilson(len(settled), n)
+    return {
+        "n": n,
+        "settled": len(settled),
+        "rate": len(settled) / n,
+        "wilson95": [lo, hi],
+        "complete": complete,
+        "worst_min_adjacent_after_settle": min(after) if after else None,
+        "median_time_to_settle_s": float(np.median(times)) if times else None,
+        "max_time_to_settle_s": max(times) if times else None,
+        "unsettled_seeds": [m["seed"] for m in metrics if m not in settled][:20],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), help="repeatable; default: paper and robust")
+    ap.add_argument("--scenario", action="append", help="restrict to these scenarios of the variant (repeatable)")
+    ap.add_argument("--seeds", type=int, default=1000, help="seeds first … first + n − 1 (default 1000)")
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--chunk", type=int, default=250, help="batch members per run (memory), default 250")
+    ap.add_argument("--t-limit", type=float, default=200.0, help="settled counts only with time_to_settle_s <= this (default 200)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra dotted override for every run, repeatable")
+    ap.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    args = ap.parse_args()
+    if args.seeds < 1 or args.chunk < 1:
+        raise SystemExit("--seeds and --chunk must be >= 1")
+    extra = {}
+    for item in args.set:
+        key, sep, val = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set expects KEY=VALUE; got {item!r}")
+        extra[key] = _value(val)
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    report = {"version": __version__, "seeds": [seeds[0], seeds[-1]], "t_limit_s": args.t_limit, "extra_overrides": extra, "runs": []}
+    rows = []
+    for name in args.variant or ["paper", "robust"]:
+        scenarios, overrides, what = VARIANTS[name]
+        for scen in scenarios:
+            if args.scenario and scen not in args.scenario:
+                continue
+            metrics, cfg, wall = run_one(scen, overrides | extra, seeds, args.chunk)
+            s = summary(metrics, args.t_limit)
+            report["runs"].append({"variant": name, "what": what, "scenario": scen, "overrides": overrides | extra, "config": cfg, "wall_s": wall, "summary": s, "per_seed": metrics})
+            lo, hi = s["wilson95"]
+            worst = "–" if s["worst_min_adjacent_after_settle"] is None else f"{s['worst_min_adjacent_after_settle']:.3f}"
+            med = "–" if s["median_time_to_settle_s"] is None else f"{s['median_time_to_settle_s']:.0f} / {s['max_time_to_settle_s']:.0f}"
+            row = (f"| {name} | {scen} | {s['settled']}/{s['n']} ({100 * s['rate']:.1f} %) | {100 * lo:.1f}–{100 * hi:.1f} % | "
+                   f"{s['complete']}/{s['n']} | {med} | {worst} | {wall:.0f} |")
+            rows.append(row)
+            print(row, flush=True)
+            if args.out is not None:
+                atomic_write_text(args.out, json.dumps(report, indent=1))
+    print("\n| variant | scenario | rings settled ≤ %g s | 95 %% Wilson | rings complete at the end | time to settle median / max [s] | "
+          "min adjacent / d after settling | wall [s] |" % args.t_limit)
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
