@@ -31,11 +31,12 @@ import numpy as np
 
 from flockform import __version__, run_scenario
 from flockform.io.atomic import atomic_write_text
+from flockform.ring_config import robust_ring_overrides
 
 TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
 AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "multi-circle-authors-3-14-25-36")
 
-ROBUST = {"rings.action": "ranked", "gains.c2_gamma": 1.0, "shape.b_L": 6.0}
+ROBUST = robust_ring_overrides()  # what model.law = "robust" sets in a [rings] scenario
 
 #: name -> (scenarios, overrides, what it is)
 VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
@@ -45,6 +46,7 @@ VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
     "ranked-paper-gains": (TABLE3, {"rings.action": "ranked"}, "ranked own-ring action, Table 3 gains (c2γ as printed)"),
     "ranked-own-slope": (TABLE3, ROBUST | {"rings.slope": "own"}, "robust, but each ring's own slope a_σL/d_αLk"),
     "ranked-initial": (TABLE3, ROBUST | {"rings.assignment": "initial"}, "robust, but the ranks of t = 0 kept (no re-ranking)"),
+    "ranked-symmetric-levels": (TABLE3, ROBUST | {"shape.b_L": 3.0}, "robust, but a_L = b_L = 3 as in Table 3's scenarios"),
     "ranked-c2g-2": (TABLE3, ROBUST | {"gains.c2_gamma": 2.0}, "robust with c2γ = 2"),
     "robust": (TABLE3, ROBUST, "robust: ranked own-ring action, shared slope, c2γ = 1, b_L = 2 a_L = 6"),
     "robust-uniform": (TABLE3, ROBUST | {"agents.init": "uniform"}, "robust from a uniform start of the same std (60)"),

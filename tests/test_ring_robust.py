@@ -246,3 +246,28 @@ def test_held_from_needs_the_whole_window():
     mask[8:, 1] = True  # 1 s
     assert held_from(t, mask, 5.0) == [3.0, None]
     assert held_from(t, mask, 1.0) == [3.0, 8.0]
+
+
+def test_rate_experiment_reports_every_method_and_scenario():
+    from flockform.report.experiments.rings import RATE_METHODS, multi_circle_rates
+    from flockform.report.model import Budget
+
+    res = multi_circle_rates(Budget(time_scale=0.05, rate_seeds=2))
+    (table,) = res.tables
+    assert len(table.rows) == sum(len(scen) for _, scen, _ in RATE_METHODS)
+    assert all(row[2].endswith("%)") and "/2 " in row[2] for row in table.rows)
+    # 10 s runs cannot settle: every "rings form" claim reads not held
+    assert not any(c.held for c in res.claims)
+
+
+def test_robust_ring_settings_replace_the_scenarios_own_and_leave_other_tables_alone():
+    from flockform.ring_config import apply_robust_rings, robust_ring_overrides
+
+    data = {"model": {"law": "robust"}, "rings": {"action": "switching", "first_count": 3}, "gains": {"c2_gamma": 11.2, "c1_gamma": 4.3}, "shape": {"a_L": 2.0}}
+    out = apply_robust_rings(data)
+    assert out["rings"] == {"action": "ranked", "slope": "shared", "assignment": "rank", "first_count": 3}
+    assert out["gains"] == {"c2_gamma": 1.0, "c1_gamma": 4.3} and out["shape"]["b_L"] == 4.0
+    assert data["rings"]["action"] == "switching"  # not changed in place
+    assert apply_robust_rings({"model": {"law": "paper"}, "rings": {}}) == {"model": {"law": "paper"}, "rings": {}}
+    assert apply_robust_rings({"model": {"law": "robust"}}) == {"model": {"law": "robust"}}  # no rings: nothing to do
+    assert robust_ring_overrides() == {"rings.action": "ranked", "rings.slope": "shared", "rings.assignment": "rank", "gains.c2_gamma": 1.0, "shape.b_L": 6.0}

@@ -37,7 +37,7 @@ from .obstacles import ObstaclesConfig
 from .optimize.settings import OptimizeConfig
 from .params import ControllerParams, Gains, ShapeParams
 from .scaling import ScalingConfig
-from .ring_config import RingsConfig
+from .ring_config import RingsConfig, apply_robust_rings
 
 __all__ = [
     "SimulationConfig",
@@ -215,9 +215,13 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
 
 
 def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig:
-    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`."""
+    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`.
+
+    With ``model.law = "robust"`` and a ``[rings]`` table, the robust ring
+    settings are applied first (:func:`flockform.ring_config.apply_robust_rings`).
+    """
     try:
-        return ScenarioConfig.model_validate(data)
+        return ScenarioConfig.model_validate(apply_robust_rings(data))
     except ValidationError as err:
         raise ConfigError(format_validation_error(err, source)) from None
 

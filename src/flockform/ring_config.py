@@ -31,14 +31,50 @@ package's scenario machinery, so :mod:`flockform.config` can import it).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .rings import RingPlan, plan_rings
 
-__all__ = ["RingsConfig"]
+__all__ = ["RingsConfig", "ROBUST_RINGS", "apply_robust_rings", "robust_ring_overrides"]
+
+#: What ``model.law = "robust"`` sets in a scenario with a ``[rings]`` table
+#: (docs/multicircle.md, "Ring formation from any start"): the ranked own-ring
+#: action with one shared slope, re-ranked at every step; c2γ = 1; and
+#: b_L = 2 a_L (a stronger outward push for agents inside their ring).
+ROBUST_RINGS: dict[str, dict[str, Any]] = {
+    "rings": {"action": "ranked", "slope": "shared", "assignment": "rank"},
+    "gains": {"c2_gamma": 1.0},
+}
+
+
+def robust_ring_overrides(a_L: float = 3.0) -> dict[str, Any]:
+    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets)."""
+    out = {f"{table}.{key}": value for table, values in ROBUST_RINGS.items() for key, value in values.items()}
+    out["shape.b_L"] = 2.0 * float(a_L)
+    return out
+
+
+def apply_robust_rings(data: dict[str, Any]) -> dict[str, Any]:
+    """The raw scenario table with the robust ring settings of :data:`ROBUST_RINGS` applied.
+
+    Applies only to a table with ``[rings]`` and ``model.law = "robust"``; the
+    settings replace the scenario's own values (a paper scenario run with
+    ``--set model.law=robust`` gets the robust mode, not a mix). ``shape.b_L``
+    becomes ``2 · shape.a_L`` (a_L's default 3 when the table has none).
+    Returns a new dict; ``data`` is not changed.
+    """
+    if "rings" not in data or not isinstance(data.get("model"), dict) or data["model"].get("law") != "robust":
+        return data
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    for table, values in ROBUST_RINGS.items():
+        out.setdefault(table, {})
+        out[table].update(values)
+    shape = out.setdefault("shape", {})
+    shape["b_L"] = 2.0 * float(shape.get("a_L", 3.0))
+    return out
 
 
 class RingsConfig(BaseModel):

@@ -72,17 +72,19 @@ def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None, initial: Stat
     return SwitchingAction(**common, switch_time=r.switch_steps * cfg.simulation.dt)
 
 
-def ring_basins(plan: RingPlan, cutoffs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def ring_basins(plan: RingPlan, cutoffs: np.ndarray | None = None, last_outer: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Inner and outer edge of each ring's basin under eq. 9, shapes (n,), (n,).
 
     Ring i's basin runs from the previous cut-off r_L(i−1) (0 for ring 1) to
     its own cut-off r_Li; the last ring, which has no cut-off, gets the
     mirror image ``d_Ln ± (d_Ln − r_L(n−1))``. ``cutoffs`` (shape (n − 1,))
-    replaces the plan's eq. 12 cut-offs, e.g. by the authors' ``d_Li + d_L1``.
+    replaces the plan's eq. 12 cut-offs, e.g. by the authors' ``d_Li + d_L1``;
+    ``last_outer`` replaces the last ring's outer edge (the authors' rule
+    gives ``d_Ln + d_L1``).
     """
     cut = plan.cutoffs if cutoffs is None else np.asarray(cutoffs, dtype=float)
     lo = np.concatenate([[0.0], cut])
-    hi = np.concatenate([cut, [2.0 * plan.radii[-1] - cut[-1]]])
+    hi = np.concatenate([cut, [2.0 * plan.radii[-1] - cut[-1] if last_outer is None else float(last_outer)]])
     return lo, hi
 
 
@@ -99,6 +101,7 @@ def annulus_positions(
     radius: str = "area",
     min_distance: float = 0.0,
     cutoffs: np.ndarray | None = None,
+    last_outer: float | None = None,
 ) -> np.ndarray:
     """Exactly N_i start positions in an annulus around each ring (the authors' alternative start).
 
@@ -120,6 +123,8 @@ def annulus_positions(
         is redrawn, all such agents at once, until none is.
     cutoffs : ndarray, shape (n − 1,), optional
         Cut-offs that bound the basins (default: the plan's eq. 12 ones).
+    last_outer : float, optional
+        Outer edge of the last ring's basin (:func:`ring_basins`).
 
     Returns
     -------
@@ -133,7 +138,7 @@ def annulus_positions(
         :data:`MAX_REDRAW_ROUNDS` rounds (the annuli are too crowded).
     """
     if half_width is None:
-        lo, hi = (np.repeat(edge, plan.counts) for edge in ring_basins(plan, cutoffs))
+        lo, hi = (np.repeat(edge, plan.counts) for edge in ring_basins(plan, cutoffs, last_outer))
     elif half_width > 0:
         ring_radius = np.repeat(plan.radii, plan.counts)
         lo, hi = np.maximum(ring_radius - half_width, 0.0), ring_radius + half_width
@@ -191,8 +196,11 @@ class RingsExtension:
             origin = np.array(cfg.leader.origin)
             # child 2 of SeedSequence(seed): independent of the runner's initial-state and failure streams
             rngs = [np.random.default_rng(np.random.SeedSequence(int(s)).spawn(3)[2]) for s in seeds]
+            cut = cfg.rings.cutoff_radii(plan)
+            # the authors' cut-off rule d_Li + d_L1 also bounds the last ring's basin: d_Ln + d_L1
+            last_outer = plan.radii[-1] + plan.radii[0] if cfg.rings.cutoffs == "authors" else None
             starts = [
-                annulus_positions(plan, width, origin, r, radius=cfg.rings.annulus_radius, min_distance=cfg.rings.min_distance, cutoffs=cfg.rings.cutoff_radii(plan))
+                annulus_positions(plan, width, origin, r, radius=cfg.rings.annulus_radius, min_distance=cfg.rings.min_distance, cutoffs=cut, last_outer=last_outer)
                 for r in rngs
             ]
             parts.initial = State.at_rest(np.stack(starts))

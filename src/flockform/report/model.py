@@ -33,6 +33,10 @@ class Budget:
     optimiser_kernel : str
         Simulation kernel of the optimiser (``"auto"``, ``"numpy"``, ``"fused"``); tiny
         runs use ``"numpy"`` to skip the compiled kernel's one-off compilation.
+    rate_seeds : int
+        Seeds 0 … rate_seeds − 1 of the success-rate experiments (one batched run
+        per scenario and method). The full reproduction uses 1000 (a rate the docs
+        quote needs at least that many); the default 4 keeps test budgets small.
     """
 
     seeds: tuple[int, ...] | None = None
@@ -41,8 +45,11 @@ class Budget:
     time_scale: float = 1.0
     jobs: int = 2
     optimiser_kernel: str = "auto"
+    rate_seeds: int = 4
 
     def __post_init__(self) -> None:
+        if self.rate_seeds < 1:
+            raise ValueError(f"rate_seeds must be >= 1; got {self.rate_seeds}")
         if self.jobs < 1:
             raise ValueError(f"jobs must be >= 1; got {self.jobs}")
         if self.optimiser_population is not None and self.optimiser_population < 2:

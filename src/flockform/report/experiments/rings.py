@@ -11,6 +11,7 @@ from matplotlib.patches import Circle
 
 from ...params import ShapeParams
 from ...potentials import sigma_norm_scalar
+from ...ring_config import robust_ring_overrides
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import new_figure, render
 from ..registry import experiment
@@ -178,3 +179,64 @@ def multi_circle(budget: Budget) -> ExperimentResult:
                     for s, r in runs.items())
     return ExperimentResult(figures=(_fig11(runs),), claims=tuple(claims), tables=(t3, geo), viewers=viewers, readings=_READINGS,
                             records={s: run_record(r[0]) for s, r in runs.items()})
+
+
+#: The ring methods the rate experiment compares: (label, scenarios, overrides).
+RATE_METHODS: tuple[tuple[str, tuple[str, ...], dict], ...] = (
+    ("paper: eq. 10 switching", tuple(f"multi-circle-{s}" for s in SHAPES), {}),
+    ("robust ranked rings", tuple(f"multi-circle-{s}" for s in SHAPES), robust_ring_overrides()),
+    ("authors' variant, their start", tuple(f"multi-circle-{s}-authors" for s in SHAPES) + ("multi-circle-authors-3-14-25-36",), {}),
+)
+
+
+def _wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of k/n."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _rate_run(name: str, overrides: dict, budget: Budget, chunk: int = 250) -> list[dict]:
+    """Ring metrics of seeds 0 … rate_seeds − 1, in batches of ``chunk`` on the compiled α term."""
+    seeds = list(range(budget.rate_seeds))
+    out = []
+    for k in range(0, len(seeds), chunk):
+        b = Budget(seeds=tuple(seeds[k : k + chunk]), time_scale=budget.time_scale, rate_seeds=budget.rate_seeds)
+        out.extend(run_for_report(name, b, {"simulation.backend": "numba"} | overrides).metrics)
+    return out
+
+
+@experiment("multi-circle-rates", "Multi-circle formations from random starts: paper, robust and the authors' variant", "Sec. III-D, Table 3",
+            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_actions"), order=12)
+def multi_circle_rates(budget: Budget) -> ExperimentResult:
+    """Rings settled over many seeds: the paper's switching from N(0, 60²), the robust ring method, the authors' variant."""
+    rows, claims, records = [], [], {}
+    for label, scenarios, overrides in RATE_METHODS:
+        for name in scenarios:
+            m = _rate_run(name, overrides, budget)
+            n = len(m)
+            ok = [x for x in m if x["rings_settled"]]
+            lo, hi = _wilson(len(ok), n)
+            after = [x["min_adjacent_distance_ratio_after_settle"] for x in ok]
+            worst = min(after) if after else None
+            times = [x["time_to_settle_s"] for x in ok]
+            rows.append((label, name, f"{len(ok)}/{n} ({100 * len(ok) / n:.1f} %)", f"{100 * lo:.1f}–{100 * hi:.1f} %",
+                         f"{sum(bool(x['rings_complete']) for x in m)}/{n}", "–" if not times else f"{np.median(times):.0f} / {max(times):.0f}",
+                         "–" if worst is None else f"{worst:.3f}"))
+            records[f"{label} | {name}"] = {"seeds": [0, n - 1], "settled": len(ok), "n": n, "wilson95": [lo, hi], "worst_min_adjacent_after_settle": worst,
+                                             "overrides": overrides}
+            shape = name.removeprefix("multi-circle-")
+            ours = f"rings settled in {len(ok)}/{n} seeds ({100 * len(ok) / n:.1f} %, 95 % CI {100 * lo:.1f}–{100 * hi:.1f} %)"
+            claims.append(Claim(f"{label}, {shape}: the rings form (every ring complete, on its radius, evenly spaced, at rest).",
+                                "all rings formed", ours, n > 0 and len(ok) / n >= 0.99,
+                                f"rings_settled (tolerances of [rings]) in >= 99 % of seeds 0–{n - 1}, within the scenario's "
+                                f"{'run' if budget.time_scale == 1 else 'shortened run'}"))
+            if label.startswith("robust"):
+                claims.append(Claim(f"{label}, {shape}: the minimum adjacent distance after the rings settle is about 0.7 d or more.",
+                                    "≈ 0.7 d", "no seed settled" if worst is None else f"{worst:.3f} d (worst settled seed)",
+                                    worst is not None and worst >= 0.7, "≥ 0.7 d in every settled seed, from its time to settle on"))
+    table = Table("Rings settled over seeds (rings_settled: counts, radius, per-ring spacing and speed held to the end)",
+                  ("method", "scenario", "settled", "95 % Wilson", "complete at the end", "time to settle median / max [s]", "min adjacent / d after settling"),
+                  tuple(rows), note="docs/multicircle.md gives the same table over seeds 0–999 (scripts/ring_study.py).")
+    return ExperimentResult(claims=tuple(claims), tables=(table,), readings=_READINGS[2:], records=records)
