@@ -159,12 +159,16 @@ def multi_circle(budget: Budget) -> ExperimentResult:
                             geo_ok, "within 1e-4 of Table 3, N equal"))
         m = res.metrics
         done = sum(bool(x["rings_complete"]) for x in m)
+        settled = sum(bool(x["rings_settled"]) for x in m)
         err = max(x["final_leader_distance_max_error"] for x in m)
+        tol = m[0]["ring_tolerances"]
         claims.append(Claim(f"{shape.capitalize()}: all agents are finally placed at the desired distances of the leader.",
                             "every ring complete, agents on their circles",
-                            f"rings complete in {done}/{len(m)} seeds; largest final radius error {100 * err:.1f} %",
-                            done == len(m) and err <= res.config.rings.radius_tol,
-                            f"every ring holds its planned count and every agent is within {100 * res.config.rings.radius_tol:g} % of its ring radius"))
+                            f"rings settled in {settled}/{len(m)} seeds (complete at the end in {done}); largest final radius error {100 * err:.1f} %",
+                            settled == len(m),
+                            f"rings_settled in every seed: counts, radius within {tol['radius_tol']:g} d, per-ring spacing within "
+                            f"{tol['spacing_tol']:g} d and speed below {tol['speed_tol']:g} d/s relative to the leader, held to the end "
+                            f"for at least {tol['hold_s']:g} s"))
         late = [x["min_adjacent_distance_ratio"] for x in m]
         every = min(x["min_adjacent_distance_ratio_all_frames"] for x in m)
         after = m[0]["ring_tolerances"]["settled_after_s"]
