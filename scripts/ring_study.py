@@ -31,7 +31,7 @@ import numpy as np
 
 from flockform import __version__, run_scenario
 from flockform.io.atomic import atomic_write_text
-from flockform.ring_config import robust_ring_overrides
+from flockform.scenario.features.rings_config import robust_ring_overrides
 
 TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
 AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "multi-circle-authors-3-14-25-36")

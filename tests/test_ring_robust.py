@@ -7,13 +7,13 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from flockform import run_scenario
-from flockform.config import ConfigError
+from flockform.scenario.config import ConfigError
 from flockform.params import BatchParams, ControllerParams
-from flockform.ring_actions import AuthorsPiecewiseAction, RankedRingAction, phi_authors_piecewise, rank_rings
-from flockform.ring_metrics import held_from, ring_metrics
-from flockform.ring_scenario import annulus_positions, ring_action, ring_basins, ring_plan
+from flockform.terms.ring_actions import AuthorsPiecewiseAction, RankedRingAction, phi_authors_piecewise, rank_rings
+from flockform.metrics.rings import held_from, ring_metrics
+from flockform.scenario.features.rings import annulus_positions, ring_action, ring_basins, ring_plan
 from flockform.rings import plan_rings
-from flockform.scenarios import get_config, scenario_names
+from flockform.scenario.builtin import get_config, scenario_names
 from flockform.trajectory import Trajectory
 
 PLAN = plan_rings(3, 5.0, counts=[11, 18, 26], kappa=1.07, d_eps=1.5)
@@ -261,7 +261,7 @@ def test_rate_experiment_reports_every_method_and_scenario():
 
 
 def test_robust_ring_settings_replace_the_scenarios_own_and_leave_other_tables_alone():
-    from flockform.ring_config import apply_robust_rings, robust_ring_overrides
+    from flockform.scenario.features.rings_config import apply_robust_rings, robust_ring_overrides
 
     data = {"model": {"law": "robust"}, "rings": {"action": "switching", "first_count": 3}, "gains": {"c2_gamma": 11.2, "c1_gamma": 4.3}, "shape": {"a_L": 2.0}}
     out = apply_robust_rings(data)

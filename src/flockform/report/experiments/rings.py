@@ -1,6 +1,6 @@
 """Fig. 4, Fig. 11 and Table 3: multi-circle formations (Sec. II-E, III-D).
 
-Needs the multi-circle feature (``flockform.multicircle``, ``flockform.ring_scenario``
+Needs the multi-circle feature (``flockform.terms.rings``, ``flockform.scenario.features.rings``
 and the built-in ``multi-circle-*`` scenarios); listed as not available without it.
 """
 
@@ -11,7 +11,7 @@ from matplotlib.patches import Circle
 
 from ...params import ShapeParams
 from ...potentials import sigma_norm_scalar
-from ...ring_config import robust_ring_overrides
+from ...scenario.features.rings_config import robust_ring_overrides
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import new_figure, render
 from ..registry import experiment
@@ -40,10 +40,10 @@ _READINGS = (
 
 
 @experiment("piecewise-functions", "Piecewise leader action and potential for five circles", "Fig. 4",
-            modules=("flockform.multicircle",), order=4)
+            modules=("flockform.terms.rings",), order=4)
 def piecewise_functions(budget: Budget) -> ExperimentResult:
     """Fig. 4: eq. 9 with radii 5, 10, 15, 20, 25 and cut-offs at κ = 1.2 times the first four radii."""
-    from ...multicircle import phi_alpha_L_piecewise, psi_alpha_L_piecewise
+    from ...terms.rings import phi_alpha_L_piecewise, psi_alpha_L_piecewise
 
     sp = ShapeParams()
     radii = np.array([5.0, 10.0, 15.0, 20.0, 25.0])
@@ -88,8 +88,8 @@ def piecewise_functions(budget: Budget) -> ExperimentResult:
 
 
 def _run_shape(shape: str, budget: Budget):
-    from ...ring_metrics import ring_frames
-    from ...ring_scenario import ring_plan
+    from ...metrics.rings import ring_frames
+    from ...scenario.features.rings import ring_plan
 
     res = run_for_report(f"multi-circle-{shape}", budget)
     plan = ring_plan(res.config)
@@ -145,7 +145,7 @@ def _table3(runs) -> tuple[Table, Table]:
 
 
 @experiment("multi-circle", "Multi-circle formations", "Fig. 11, Table 3",
-            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_metrics"), order=11)
+            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.scenario.features.rings", "flockform.metrics.rings"), order=11)
 def multi_circle(budget: Budget) -> ExperimentResult:
     """Sec. III-D: four rings around the leader for 3, 5 and 6 agents on the first ring."""
     runs = {s: _run_shape(s, budget) for s in SHAPES}
@@ -212,7 +212,7 @@ def _rate_run(name: str, overrides: dict, budget: Budget, chunk: int = 250) -> l
 
 
 @experiment("multi-circle-rates", "Multi-circle formations from random starts: paper, robust and the authors' variant", "Sec. III-D, Table 3",
-            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.ring_scenario", "flockform.ring_actions"), order=12)
+            scenarios=tuple(f"multi-circle-{s}" for s in SHAPES), modules=("flockform.scenario.features.rings", "flockform.terms.ring_actions"), order=12)
 def multi_circle_rates(budget: Budget) -> ExperimentResult:
     """Rings settled over many seeds: the paper's switching from N(0, 60²), the robust ring method, the authors' variant."""
     rows, claims, records = [], [], {}

@@ -26,7 +26,7 @@
     hold_s = 10.0              # metrics (settled): the tolerances hold from t_s to the end, >= hold_s
 
 This module holds the model only (it imports nothing from the rest of the
-package's scenario machinery, so :mod:`flockform.config` can import it).
+package's scenario machinery, so :mod:`flockform.scenario.config` can import it).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .rings import RingPlan, plan_rings
+from ...rings import RingPlan, plan_rings
 
 __all__ = ["RingsConfig", "ROBUST_RINGS", "apply_robust_rings", "robust_ring_overrides"]
 

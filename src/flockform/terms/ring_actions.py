@@ -24,8 +24,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..potentials import phi_L, sigma_norm_scalar
 from .control import StepContext
-from .potentials import phi_L, sigma_norm_scalar
 
 __all__ = [
     "SLOPES",
