@@ -271,3 +271,18 @@ def test_robust_ring_settings_replace_the_scenarios_own_and_leave_other_tables_a
     assert apply_robust_rings({"model": {"law": "paper"}, "rings": {}}) == {"model": {"law": "paper"}, "rings": {}}
     assert apply_robust_rings({"model": {"law": "robust"}}) == {"model": {"law": "robust"}}  # no rings: nothing to do
     assert robust_ring_overrides() == {"rings.action": "ranked", "rings.slope": "shared", "rings.assignment": "rank", "gains.c2_gamma": 1.0, "shape.b_L": 6.0}
+
+
+def test_initial_assignment_fixes_the_ranks_of_the_start():
+    from flockform.scenario.runner import initial_state
+
+    cfg = get_config("multi-circle-pentagon", {"rings.action": "ranked", "rings.assignment": "initial"})
+    plan = ring_plan(cfg)
+    state = initial_state(cfg, [7, 8])
+    act = ring_action(cfg, plan, state)
+    dist = np.linalg.norm(state.q, axis=-1)
+    for b in range(2):
+        order = np.argsort(dist[b])
+        np.testing.assert_array_equal(act.fixed[b, order], np.repeat(np.arange(plan.n_rings), plan.counts))
+    with pytest.raises(ValueError, match="initial state"):
+        ring_action(cfg, plan)

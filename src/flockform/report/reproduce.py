@@ -28,8 +28,8 @@ from .registry import experiment_names, get_experiment
 
 __all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce"]
 
-#: ``--quick``: one seed (each scenario's own), few optimiser iterations, 20 seeds for the ring rates.
-QUICK = Budget(seeds=None, optimiser_iterations=20, rate_seeds=20)
+#: ``--quick``: one seed (each scenario's own), few optimiser iterations, 10 seeds for the ring rates.
+QUICK = Budget(seeds=None, optimiser_iterations=20, rate_seeds=10)
 #: The full run: five seeds per scenario, the paper's 500 optimiser iterations, seeds 0–999 for the ring rates.
 FULL = Budget(seeds=(1, 2, 3, 4, 5), optimiser_iterations=500, rate_seeds=1000)
 
