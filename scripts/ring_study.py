@@ -12,7 +12,12 @@ Usage::
     # tune on seeds that are not reported
     .venv/bin/python scripts/ring_study.py --variant robust --first-seed 1000000 --seeds 200
     # the docs' table: seeds 0–999 of each scenario
-    .venv/bin/python scripts/ring_study.py --variant paper --variant robust --seeds 1000 --out runs/ring_study.json
+    .venv/bin/python scripts/ring_study.py --variant paper --variant robust --variant authors --seeds 1000 --out runs/ring_study.json
+    # the same work split over processes (one --scenario each), then one table from their JSON files
+    .venv/bin/python scripts/ring_study.py --table-from runs/split_*.json
+
+Every batch member is simulated exactly as a run of that seed alone, so the
+chunk size and the split change no number.
 
 The JSON written (atomically) records the version, each variant's overrides,
 the resolved config, the seeds and per-seed metrics; the table printed last is
@@ -113,6 +118,20 @@ def summary(metrics: list[dict], t_limit: float) -> dict:
     }
 
 
+HEADER = ("| variant | scenario | rings settled ≤ {t:g} s | 95 % Wilson | rings complete at the end | time to settle median / max [s] | "
+          "min adjacent / d after settling | wall [s] |\n| --- | --- | --- | --- | --- | --- | --- | --- |")
+
+
+def table_row(run: dict) -> str:
+    """The Markdown row of one (variant, scenario) run of the JSON report."""
+    s = run["summary"]
+    lo, hi = s["wilson95"]
+    worst = "–" if s["worst_min_adjacent_after_settle"] is None else f"{s['worst_min_adjacent_after_settle']:.3f}"
+    med = "–" if s["median_time_to_settle_s"] is None else f"{s['median_time_to_settle_s']:.0f} / {s['max_time_to_settle_s']:.0f}"
+    return (f"| {run['variant']} | {run['scenario']} | {s['settled']}/{s['n']} ({100 * s['rate']:.1f} %) | {100 * lo:.1f}–{100 * hi:.1f} % | "
+            f"{s['complete']}/{s['n']} | {med} | {worst} | {run['wall_s']:.0f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), help="repeatable; default: paper and robust")
@@ -123,7 +142,17 @@ def main() -> None:
     ap.add_argument("--t-limit", type=float, default=200.0, help="settled counts only with time_to_settle_s <= this (default 200)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra dotted override for every run, repeatable")
     ap.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    ap.add_argument("--table-from", nargs="+", type=Path, default=None, metavar="JSON", help="print the table of earlier --out files and exit")
     args = ap.parse_args()
+    if args.table_from:
+        runs = [run for path in args.table_from for run in json.loads(path.read_text(encoding="utf-8"))["runs"]]
+        order = list(VARIANTS)
+        scen = list(TABLE3 + AUTHORS)
+        runs.sort(key=lambda r: (order.index(r["variant"]) if r["variant"] in order else len(order), scen.index(r["scenario"]) if r["scenario"] in scen else len(scen)))
+        t_limit = json.loads(args.table_from[0].read_text(encoding="utf-8"))["t_limit_s"]
+        print(HEADER.format(t=t_limit))
+        print("\n".join(table_row(r) for r in runs))
+        return
     if args.seeds < 1 or args.chunk < 1:
         raise SystemExit("--seeds and --chunk must be >= 1")
     extra = {}
@@ -142,19 +171,14 @@ def main() -> None:
                 continue
             metrics, cfg, wall = run_one(scen, overrides | extra, seeds, args.chunk)
             s = summary(metrics, args.t_limit)
-            report["runs"].append({"variant": name, "what": what, "scenario": scen, "overrides": overrides | extra, "config": cfg, "wall_s": wall, "summary": s, "per_seed": metrics})
-            lo, hi = s["wilson95"]
-            worst = "–" if s["worst_min_adjacent_after_settle"] is None else f"{s['worst_min_adjacent_after_settle']:.3f}"
-            med = "–" if s["median_time_to_settle_s"] is None else f"{s['median_time_to_settle_s']:.0f} / {s['max_time_to_settle_s']:.0f}"
-            row = (f"| {name} | {scen} | {s['settled']}/{s['n']} ({100 * s['rate']:.1f} %) | {100 * lo:.1f}–{100 * hi:.1f} % | "
-                   f"{s['complete']}/{s['n']} | {med} | {worst} | {wall:.0f} |")
+            run = {"variant": name, "what": what, "scenario": scen, "overrides": overrides | extra, "config": cfg, "wall_s": wall, "summary": s, "per_seed": metrics}
+            report["runs"].append(run)
+            row = table_row(run)
             rows.append(row)
             print(row, flush=True)
             if args.out is not None:
                 atomic_write_text(args.out, json.dumps(report, indent=1))
-    print("\n| variant | scenario | rings settled ≤ %g s | 95 %% Wilson | rings complete at the end | time to settle median / max [s] | "
-          "min adjacent / d after settling | wall [s] |" % args.t_limit)
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("\n" + HEADER.format(t=args.t_limit))
     print("\n".join(rows))
 
 
