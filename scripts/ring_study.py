@@ -85,16 +85,15 @@ def _value(text: str):
         return text
 
 
-def run_one(scenario: str, overrides: dict, seeds: list[int], chunk: int) -> tuple[list[dict], dict, float]:
-    """Per-seed metrics of one scenario, run in batches; returns (metrics, resolved config, wall seconds)."""
+def run_one(scenario: str, overrides: dict, seeds: list[int], chunk: int):
+    """Run one scenario over ``seeds`` in batches; yield (metrics so far, resolved config, wall seconds) after each batch."""
     overrides = {"simulation.backend": "numba"} | overrides
     t0 = time.perf_counter()
-    out, cfg = [], None
+    out = []
     for k in range(0, len(seeds), chunk):
         res = run_scenario(scenario, seeds=seeds[k : k + chunk], overrides=overrides)
-        cfg = res.config.model_dump(mode="json")
         out.extend({key: m[key] for key in KEYS} for m in res.metrics)
-    return out, cfg, time.perf_counter() - t0
+        yield out, res.config.model_dump(mode="json"), time.perf_counter() - t0
 
 
 def summary(metrics: list[dict], t_limit: float) -> dict:
@@ -169,15 +168,16 @@ def main() -> None:
         for scen in scenarios:
             if args.scenario and scen not in args.scenario:
                 continue
-            metrics, cfg, wall = run_one(scen, overrides | extra, seeds, args.chunk)
-            s = summary(metrics, args.t_limit)
-            run = {"variant": name, "what": what, "scenario": scen, "overrides": overrides | extra, "config": cfg, "wall_s": wall, "summary": s, "per_seed": metrics}
+            for metrics, cfg, wall in run_one(scen, overrides | extra, seeds, args.chunk):
+                # the JSON is rewritten after every batch: an interrupted study keeps seeds first … first + k − 1
+                run = {"variant": name, "what": what, "scenario": scen, "overrides": overrides | extra, "config": cfg, "wall_s": wall,
+                       "complete": len(metrics) == len(seeds), "summary": summary(metrics, args.t_limit), "per_seed": metrics}
+                if args.out is not None:
+                    atomic_write_text(args.out, json.dumps(report | {"runs": report["runs"] + [run]}, indent=1))
             report["runs"].append(run)
             row = table_row(run)
             rows.append(row)
             print(row, flush=True)
-            if args.out is not None:
-                atomic_write_text(args.out, json.dumps(report, indent=1))
     print("\n" + HEADER.format(t=args.t_limit))
     print("\n".join(rows))
 
