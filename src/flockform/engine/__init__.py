@@ -9,7 +9,7 @@
   numba's import is slow).
 """
 
-from .checks import INTEGRATORS, Integrator, check_run_arguments, resolve_formation
+from .checks import DIVERGENCE_BOUND, INTEGRATORS, Integrator, check_run_arguments, diverged_agents, resolve_formation
 from .reference import simulate
 
-__all__ = ["INTEGRATORS", "Integrator", "check_run_arguments", "resolve_formation", "simulate"]
+__all__ = ["DIVERGENCE_BOUND", "INTEGRATORS", "Integrator", "check_run_arguments", "diverged_agents", "resolve_formation", "simulate"]

@@ -1,4 +1,4 @@
-"""Argument checks shared by the reference loop and the fused loop of eq. 3."""
+"""Argument checks and the divergence test shared by the reference loop and the fused loop of eq. 3."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
 
-__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation"]
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -66,3 +66,27 @@ def resolve_formation(formation: Formation | None, params: BatchParams, batch: i
     if formation.d_L.shape != (batch,):
         raise ValueError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
     return formation
+
+
+#: A state component whose magnitude exceeds this bound (or is NaN/inf) makes
+#: its batch member *diverged*: 1e12 m (or m/s) is ten orders of magnitude
+#: beyond any formation flockform simulates, so a state there has blown up
+#: (explicit Euler above its step limit grows geometrically and reaches NaN a
+#: few dozen steps later). Freezing the member there keeps every square far
+#: from overflow, so the pair searches of the other members never see NaN.
+DIVERGENCE_BOUND: float = 1e12
+
+
+def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Agents whose position or velocity is non-finite or beyond :data:`DIVERGENCE_BOUND`.
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (B, N, D)
+
+    Returns
+    -------
+    ndarray of bool, shape (B, N)
+    """
+    ok = (np.abs(q) <= DIVERGENCE_BOUND) & (np.abs(p) <= DIVERGENCE_BOUND)  # False for NaN
+    return ~ok.all(axis=-1)
