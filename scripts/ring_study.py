@@ -142,6 +142,7 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra dotted override for every run, repeatable")
     ap.add_argument("--out", type=Path, default=None, help="JSON file to write")
     ap.add_argument("--table-from", nargs="+", type=Path, default=None, metavar="JSON", help="print the table of earlier --out files and exit")
+    ap.add_argument("--common-seeds", action="store_true", help="with --table-from: count every run over the seeds all of them hold (for side-by-side effects)")
     args = ap.parse_args()
     if args.table_from:
         runs = [run for path in args.table_from for run in json.loads(path.read_text(encoding="utf-8"))["runs"]]
@@ -149,6 +150,10 @@ def main() -> None:
         scen = list(TABLE3 + AUTHORS)
         runs.sort(key=lambda r: (order.index(r["variant"]) if r["variant"] in order else len(order), scen.index(r["scenario"]) if r["scenario"] in scen else len(scen)))
         t_limit = json.loads(args.table_from[0].read_text(encoding="utf-8"))["t_limit_s"]
+        if args.common_seeds:
+            common = set.intersection(*({m["seed"] for m in r["per_seed"]} for r in runs))
+            for r in runs:
+                r["summary"] = summary([m for m in r["per_seed"] if m["seed"] in common], t_limit)
         print(HEADER.format(t=t_limit))
         print("\n".join(table_row(r) for r in runs))
         return
