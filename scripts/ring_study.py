@@ -54,7 +54,7 @@ VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
     "ranked-symmetric-levels": (TABLE3, ROBUST | {"shape.b_L": 3.0}, "robust, but a_L = b_L = 3 as in Table 3's scenarios"),
     "ranked-c2g-2": (TABLE3, ROBUST | {"gains.c2_gamma": 2.0}, "robust with c2γ = 2"),
     "robust": (TABLE3, ROBUST, "robust: ranked own-ring action, shared slope, c2γ = 1, b_L = 2 a_L = 6"),
-    "robust-uniform": (TABLE3, ROBUST | {"agents.init": "uniform"}, "robust from a uniform start of the same std (60)"),
+    "robust-uniform": (TABLE3, ROBUST | {"initial.kind": "uniform"}, "robust from a uniform start of the same std (60)"),
     "robust-euler": (TABLE3, ROBUST | {"simulation.integrator": "euler"}, "robust with explicit Euler"),
     "authors": (AUTHORS, {}, "the authors' variant as published: their action, cut-offs, start"),
     "authors-eq12-cutoffs": (AUTHORS, {"rings.cutoffs": "eq12"}, "authors' variant with eq. 12 cut-offs"),

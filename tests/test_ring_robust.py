@@ -176,7 +176,7 @@ def test_authors_cutoffs_beyond_the_next_ring_are_a_config_error():
 
 
 def test_uniform_agents_start_has_the_configured_std():
-    res = run_scenario("multi-circle-triangle", seeds=[0, 1, 2, 3], overrides={"agents.init": "uniform", "simulation.t_final": 0.1})
+    res = run_scenario("multi-circle-triangle", seeds=[0, 1, 2, 3], overrides={"initial.kind": "uniform", "simulation.t_final": 0.1})
     q0 = res.trajectory.q[0]
     half = math.sqrt(3) * 60.0
     assert np.all(np.abs(q0) <= half)
@@ -286,3 +286,10 @@ def test_initial_assignment_fixes_the_ranks_of_the_start():
         np.testing.assert_array_equal(act.fixed[b, order], np.repeat(np.arange(plan.n_rings), plan.counts))
     with pytest.raises(ValueError, match="initial state"):
         ring_action(cfg, plan)
+
+
+def test_model_law_robust_selects_the_ranked_ring_method():
+    cfg = get_config("multi-circle-hexagon", {"model.law": "robust"})
+    assert (cfg.rings.action, cfg.rings.slope, cfg.rings.assignment) == ("ranked", "shared", "rank")
+    assert cfg.gains.c2_gamma == 1.0 and cfg.shape.b_L == 2 * cfg.shape.a_L
+    assert get_config("multi-circle-hexagon").rings.action == "switching"

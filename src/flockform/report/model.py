@@ -37,6 +37,9 @@ class Budget:
         Seeds 0 … rate_seeds − 1 of the success-rate experiments (one batched run
         per scenario and method). The full reproduction uses 1000 (a rate the docs
         quote needs at least that many); the default 4 keeps test budgets small.
+    law : str or None
+        ``model.law`` to run every scenario with (a name of :data:`flockform.law.LAWS`);
+        ``None`` keeps each scenario's own.
     """
 
     seeds: tuple[int, ...] | None = None
@@ -46,8 +49,13 @@ class Budget:
     jobs: int = 2
     optimiser_kernel: str = "auto"
     rate_seeds: int = 4
+    law: str | None = None
 
     def __post_init__(self) -> None:
+        from ..law import LAWS
+
+        if self.law is not None and self.law not in LAWS:
+            raise ValueError(f"law must be one of {', '.join(LAWS)}; got {self.law!r}")
         if self.rate_seeds < 1:
             raise ValueError(f"rate_seeds must be >= 1; got {self.rate_seeds}")
         if self.jobs < 1:

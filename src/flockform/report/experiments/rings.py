@@ -11,7 +11,6 @@ from matplotlib.patches import Circle
 
 from ...params import ShapeParams
 from ...potentials import sigma_norm_scalar
-from ...scenario.features.rings_config import robust_ring_overrides
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import new_figure, render
 from ..registry import experiment
@@ -188,7 +187,7 @@ def multi_circle(budget: Budget) -> ExperimentResult:
 #: The ring methods the rate experiment compares: (label, scenarios, overrides).
 RATE_METHODS: tuple[tuple[str, tuple[str, ...], dict], ...] = (
     ("paper: eq. 10 switching", tuple(f"multi-circle-{s}" for s in SHAPES), {}),
-    ("robust ranked rings", tuple(f"multi-circle-{s}" for s in SHAPES), robust_ring_overrides()),
+    ("robust ranked rings (model.law = robust)", tuple(f"multi-circle-{s}" for s in SHAPES), {"model.law": "robust"}),
     ("authors' variant, their start", tuple(f"multi-circle-{s}-authors" for s in SHAPES) + ("multi-circle-authors-3-14-25-36",), {}),
 )
 
