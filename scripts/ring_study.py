@@ -39,7 +39,7 @@ from flockform.io.atomic import atomic_write_text
 from flockform.scenario.features.rings_config import robust_ring_overrides
 
 TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
-AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "multi-circle-authors-3-14-25-36")
+AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "authors-multi-circle-3-14-25-36")
 
 ROBUST = robust_ring_overrides()  # what model.law = "robust" sets in a [rings] scenario
 

@@ -17,7 +17,7 @@ from flockform.scenario.builtin import get_config, scenario_names
 from flockform.trajectory import Trajectory
 
 PLAN = plan_rings(3, 5.0, counts=[11, 18, 26], kappa=1.07, d_eps=1.5)
-AUTHORS = ["multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "multi-circle-authors-3-14-25-36"]
+AUTHORS = ["multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "authors-multi-circle-3-14-25-36"]
 
 
 def _sig(z, eps=0.1):
@@ -120,7 +120,7 @@ def test_ranked_action_with_fixed_targets_ignores_the_current_order():
 
 
 def test_annulus_start_keeps_the_minimum_distance_and_the_counts():
-    plan = ring_plan(get_config("multi-circle-authors-3-14-25-36"))
+    plan = ring_plan(get_config("authors-multi-circle-3-14-25-36"))
     cut = plan.radii[:-1] + plan.radii[0]
     q = annulus_positions(plan, None, np.zeros(2), np.random.default_rng(1), radius="uniform", min_distance=4.0, cutoffs=cut)
     gap = np.linalg.norm(q[:, None] - q[None], axis=-1) + np.eye(len(q)) * 1e9
@@ -161,7 +161,7 @@ def test_authors_scenarios_are_registered_and_use_their_settings():
         act = ring_action(cfg)
         plan = ring_plan(cfg)
         np.testing.assert_allclose(act.cutoffs, plan.radii[:-1] + plan.radii[0])
-    cfg = get_config("multi-circle-authors-3-14-25-36")
+    cfg = get_config("authors-multi-circle-3-14-25-36")
     assert list(ring_plan(cfg).counts) == [3, 14, 25, 36] and cfg.shape.kappa == 1.5
     assert (cfg.gains.c1_alpha, cfg.gains.c2_alpha, cfg.gains.c1_gamma, cfg.gains.c2_gamma) == (20.0, 3.0, 15.0, 6.0)
 

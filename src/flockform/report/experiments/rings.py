@@ -188,7 +188,7 @@ def multi_circle(budget: Budget) -> ExperimentResult:
 RATE_METHODS: tuple[tuple[str, tuple[str, ...], dict], ...] = (
     ("paper: eq. 10 switching", tuple(f"multi-circle-{s}" for s in SHAPES), {}),
     ("robust ranked rings (model.law = robust)", tuple(f"multi-circle-{s}" for s in SHAPES), {"model.law": "robust"}),
-    ("authors' variant, their start", tuple(f"multi-circle-{s}-authors" for s in SHAPES) + ("multi-circle-authors-3-14-25-36",), {}),
+    ("authors' variant, their start", tuple(f"multi-circle-{s}-authors" for s in SHAPES) + ("authors-multi-circle-3-14-25-36",), {}),
 )
 
 
