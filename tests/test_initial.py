@@ -69,7 +69,7 @@ def test_bad_starts_name_the_key(tmp_path):
         _cfg({"kind": "file"})
     with pytest.raises(ConfigError, match=r"initial\.positions does not apply to initial.kind = 'file'"):
         _cfg({"kind": "file", "path": "x.npy", "positions": START})
-    with pytest.raises(ConfigError, match=r"initial\.kind must be one of 'normal', 'file', 'inline'"):
+    with pytest.raises(ConfigError, match=r"initial\.kind must be one of 'normal', 'uniform', 'file', 'inline'"):
         _cfg({"kind": "lattice-of-doom"})
     with pytest.raises(ConfigError, match=r"initial\.positions\[0\]\[1\]: must be a finite number; got nan"):
         _cfg({"kind": "inline", "positions": [[1.0, float("nan")]] * 3})
