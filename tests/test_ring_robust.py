@@ -287,9 +287,3 @@ def test_initial_assignment_fixes_the_ranks_of_the_start():
     with pytest.raises(ValueError, match="initial state"):
         ring_action(cfg, plan)
 
-
-def test_model_law_robust_selects_the_ranked_ring_method():
-    cfg = get_config("multi-circle-hexagon", {"model.law": "robust"})
-    assert (cfg.rings.action, cfg.rings.slope, cfg.rings.assignment) == ("ranked", "shared", "rank")
-    assert cfg.gains.c2_gamma == 1.0 and cfg.shape.b_L == 2 * cfg.shape.a_L
-    assert get_config("multi-circle-hexagon").rings.action == "switching"

@@ -60,10 +60,6 @@ DEVIATIONS: tuple[str, ...] = tuple(f.name for f in fields(LawOptions))
 LAWS: dict[str, LawOptions] = {
     "paper": LawOptions(),
     "authors": LawOptions(**{name: "authors" for name in DEVIATIONS}),
-    # the mode that forms: in a [rings] scenario it selects the ranked-ring method
-    # (flockform.scenario.features.rings_config.apply_robust_rings, docs/multicircle.md);
-    # its single-circle bundle is the issue "Formations that form"'s (the paper's terms until then)
-    "robust": LawOptions(),
 }
 
 

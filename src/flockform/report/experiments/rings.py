@@ -11,6 +11,7 @@ from matplotlib.patches import Circle
 
 from ...params import ShapeParams
 from ...potentials import sigma_norm_scalar
+from ...scenario.features.rings_config import robust_ring_overrides
 from ..model import Budget, Claim, ExperimentResult, Reading, Table, Viewer
 from ..panels import new_figure, render
 from ..registry import experiment
@@ -187,7 +188,7 @@ def multi_circle(budget: Budget) -> ExperimentResult:
 #: The ring methods the rate experiment compares: (label, scenarios, overrides).
 RATE_METHODS: tuple[tuple[str, tuple[str, ...], dict], ...] = (
     ("paper: eq. 10 switching", tuple(f"multi-circle-{s}" for s in SHAPES), {}),
-    ("robust ranked rings (model.law = robust)", tuple(f"multi-circle-{s}" for s in SHAPES), {"model.law": "robust"}),
+    ("robust ranked rings", tuple(f"multi-circle-{s}" for s in SHAPES), robust_ring_overrides()),
     ("authors' variant, their start", tuple(f"multi-circle-{s}-authors" for s in SHAPES) + ("authors-multi-circle-3-14-25-36",), {}),
 )
 
