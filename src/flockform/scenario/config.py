@@ -10,7 +10,7 @@ A scenario file has these tables (every key optional unless noted)::
                    failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
-    [initial]      kind = "normal" | "file" | "inline", path, velocities_path, positions,
+    [initial]      kind = "normal" | "uniform" | "file" | "inline", path, velocities_path, positions,
                    velocities (flockform.initial)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
@@ -52,7 +52,7 @@ from ..optimize.settings import OptimizeConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.scaling import ScalingConfig
 from .features.plane_config import FormationConfig
-from .features.rings_config import RingsConfig
+from .features.rings_config import RingsConfig, apply_robust_rings
 from .initial import InitialConfig
 from ..robust import apply_law_defaults
 from .validation import describe_field, field_info_at, model_at, raw_problems
@@ -94,7 +94,7 @@ class AgentsConfig(BaseModel):
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
     init: Literal["normal", "box", "annulus", "lattice"] = "normal"
-    init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
+    init_std: float = Field(10.0, gt=0, description="std of each initial coordinate, > 0 (initial.kind = 'uniform': the box [−√3 σ, √3 σ]^D has this std)")
     init_center: list[float] | None = Field(None, min_length=2, max_length=3, description="centre of the start (agents.dim entries; default the origin)")
     init_half_width: float = Field(10.0, gt=0, allow_inf_nan=False, description="half width of the box start, > 0")
     init_radii: tuple[float, float] = Field((5.0, 15.0), description="inner and outer radius of the annulus start, 0 <= inner < outer")
@@ -330,9 +330,13 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
 
 
 def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig:
-    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`."""
+    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`.
+
+    With ``model.law = "robust"`` and a ``[rings]`` table, the robust ring
+    settings are applied first (:func:`flockform.scenario.features.rings_config.apply_robust_rings`).
+    """
     try:
-        return ScenarioConfig.model_validate(data)
+        return ScenarioConfig.model_validate(apply_robust_rings(data))
     except ValidationError as err:
         raise ConfigError(format_validation_error(err, source)) from None
 

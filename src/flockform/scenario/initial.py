@@ -4,6 +4,7 @@
 
     [initial]
     kind = "normal"        # default: q ~ N(0, agents.init_std²) per coordinate, seeded
+    kind = "uniform"       # q uniform on [−√3 σ, √3 σ] per coordinate (σ = agents.init_std), seeded
     kind = "file"          # positions from a .npy or .csv file
     path = "start.npy"     #   (N, D), or (M, N, D): seed s takes row s
     velocities_path = "v.npy"   # optional, same shape rules; zero velocities otherwise
@@ -135,6 +136,14 @@ def _normal(cfg: "ScenarioConfig", seeds: Sequence[int]) -> State:
     return State.at_rest(q)
 
 
+def _uniform(cfg: "ScenarioConfig", seeds: Sequence[int]) -> State:
+    """q uniform on [−√3 σ, √3 σ] per coordinate (σ = agents.init_std, the same std as ``normal``), p = 0."""
+    a = cfg.agents
+    half = np.sqrt(3.0) * a.init_std
+    q = np.stack([r_init.uniform(-half, half, size=(a.n, a.dim)) for r_init, _ in member_rngs(seeds)])
+    return State.at_rest(q)
+
+
 def _given(cfg: "ScenarioConfig", seeds: Sequence[int], q, p, q_name: str, p_name: str) -> State:
     a = cfg.agents
     q = _rows_for_seeds(q, seeds, a.n, a.dim, q_name)
@@ -158,6 +167,7 @@ def _inline(cfg: "ScenarioConfig", seeds: Sequence[int]) -> State:
 #: Builder of each ``[initial] kind``: ``builder(cfg, seeds) -> State`` of shape (len(seeds), N, D).
 INITIAL_KINDS: dict[str, Callable[["ScenarioConfig", Sequence[int]], State]] = {
     "normal": _normal,
+    "uniform": _uniform,
     "file": _file,
     "inline": _inline,
 }
