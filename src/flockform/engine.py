@@ -15,10 +15,21 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = ["AccelerationFilter", "Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
+
+
+class AccelerationFilter(Protocol):
+    """A map applied to the summed commanded acceleration of eq. 4 before the step.
+
+    ``filter(ctx, u, dt, integrator) -> u`` with ``u`` of shape (B, N, D); it
+    may use ``dt`` and the integrator to reason about the positions the step
+    produces (e.g. :class:`flockform.safety.SafetyFilter`).
+    """
+
+    def __call__(self, ctx: StepContext, u: np.ndarray, dt: float, integrator: str) -> np.ndarray: ...
 
 
 class Supervisor(Protocol):
@@ -118,6 +129,7 @@ def simulate(
     failures: FailureSchedule | None = None,
     supervisors: Sequence[Supervisor] = (),
     terms: Sequence[ControlTerm] | None = None,
+    filters: Sequence[AccelerationFilter] = (),
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
@@ -147,6 +159,9 @@ def simulate(
         Extra discrete logic run after the failure supervisor at every step.
     terms : sequence of ControlTerm, optional
         The terms of eq. 4 to sum; by default :func:`default_terms`.
+    filters : sequence of AccelerationFilter
+        Applied in order to the summed acceleration (after failed agents'
+        accelerations are zeroed), e.g. the obstacle safety filter.
     record_every : int
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
@@ -198,6 +213,8 @@ def simulate(
             u = u + term(ctx)
         alive3 = state.alive[..., None]
         u = np.where(alive3, u, 0.0)
+        for filt in filters:
+            u = filt(ctx, u, dt, integrator)
         if integrator == "euler":
             q_new = state.q + dt * state.p
             p_new = state.p + dt * u

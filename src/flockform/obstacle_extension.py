@@ -26,9 +26,11 @@ import numpy as np
 from .beta import BetaSettings, BetaTerm
 from .config import ConfigError, ScenarioConfig
 from .metrics import leader_distances, min_inter_agent_distance, pairwise_distances, time_to_form
+from .obstacle_checks import layout_problems, step_stability_warning
 from .obstacles import ObstacleField
 from .params import BatchParams
-from .runner import EXTENSIONS, SimulationParts
+from .runner import EXTENSIONS, SimulationParts, build_leader
+from .safety import SafetyFilter
 from .scaling import ScalingSupervisor
 from .state import State
 from .trajectory import Trajectory
@@ -105,11 +107,20 @@ class ObstacleExtension:
             raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
+        errors, layout_warnings = layout_problems(cfg)
+        if errors:
+            raise ConfigError("; ".join(errors))
+        parts.warnings.extend(layout_warnings)
+        unstable = step_stability_warning(cfg)
+        if unstable is not None:
+            parts.warnings.append(unstable)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         parts.terms.append(BetaTerm(field, settings))
+        if cfg.obstacles.safety == "cbf":
+            parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
         if cfg.scaling is not None and cfg.scaling.enabled:
             params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader)))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         clear = obstacle_clearance(cfg, traj)

@@ -136,6 +136,9 @@ class WallConfig(_Placed):
 class ObstaclesConfig(BaseModel):
     """The ``[obstacles]`` table: obstacle shapes and the β-interaction settings.
 
+    ``safety = "cbf"`` adds the barrier filter of :mod:`flockform.safety`
+    (not in the paper) with rate ``safety_rate`` and margin ``safety_margin``.
+
     The paper gives no d′ or r′; the defaults are Olfati-Saber's (DESIGN §3):
     ``d′ = 0.6 d``, ``r′ = 1.2 d′`` and ``h_β = 0.9``. ``spacing`` says which d
     they follow: ``"current"`` (default) uses d(t) of eq. 8 as it changes with
@@ -151,6 +154,11 @@ class ObstaclesConfig(BaseModel):
     h_beta: float = Field(0.9, gt=0, lt=1, description="bump parameter h of the β interaction, 0 < h_beta < 1")
     spacing: Literal["current", "nominal"] = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
+    safety: Literal["off", "cbf"] = Field(
+        "off", description="'cbf' adds the barrier filter of flockform.safety on top of the β term (no agent enters an obstacle); 'off' is the paper's β term alone"
+    )
+    safety_rate: float = Field(2.0, gt=0, le=1000, description="barrier rate α in 1/s: clearance decays at most like exp(−α t), 0 < α <= 1000")
+    safety_margin: float = Field(1e-3, gt=0, le=1, description="clearance m in m the barrier decays toward, 0 < m <= 1")
 
     @model_validator(mode="after")
     def _valid_field(self) -> "ObstaclesConfig":

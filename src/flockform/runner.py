@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+import warnings
 from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
@@ -19,7 +20,11 @@ from .scenarios import resolve_config
 from .state import State
 from .trajectory import Trajectory
 
-__all__ = ["EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+__all__ = ["ScenarioWarning", "EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+
+
+class ScenarioWarning(UserWarning):
+    """A pre-run finding about a scenario that does not stop the run (see :attr:`SimulationParts.warnings`)."""
 
 
 def build_leader(cfg: LeaderConfig) -> Reference:
@@ -78,12 +83,19 @@ class SimulationParts:
         The initial desired geometry.
     initial : State, optional
         Replaces the initial state drawn from ``[agents]`` when set.
+    filters : list of AccelerationFilter
+        Applied to the summed acceleration before each step (the obstacle safety filter).
+    warnings : list of str
+        Pre-run findings that do not stop the run (infeasible-looking layouts,
+        an unstable step size); copied to :attr:`ScenarioResult.warnings`.
     """
 
     terms: list
     supervisors: list
     formation: Formation
     initial: State | None = None
+    filters: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
 
 
 class Extension(Protocol):
@@ -118,12 +130,15 @@ class ScenarioResult:
     trajectory : Trajectory
     metrics : list of dict
         Headline metrics per batch member (see :func:`flockform.metrics.summarize`).
+    warnings : list of str
+        Pre-run warnings of the extensions (also issued with :func:`warnings.warn`).
     """
 
     config: ScenarioConfig
     seeds: list[int]
     trajectory: Trajectory
     metrics: list[dict]
+    warnings: list[str] = field(default_factory=list)
 
 
 def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
@@ -201,6 +216,8 @@ def run_scenario(
     active = [ext for ext in EXTENSIONS if ext.applies(cfg)]
     for ext in active:
         ext.contribute(cfg, seeds, parts, state)
+    for message in parts.warnings:
+        warnings.warn(message, ScenarioWarning, stacklevel=2)
     traj = simulate(
         state if parts.initial is None else parts.initial,
         params,
@@ -212,6 +229,7 @@ def run_scenario(
         failures=failure_schedule(cfg, seeds),
         supervisors=parts.supervisors,
         terms=parts.terms,
+        filters=parts.filters,
         record_every=sim.record_every,
         progress=progress,
     )
@@ -219,7 +237,7 @@ def run_scenario(
     for ext in active:
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
             m.update(extra)
-    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)
+    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics, warnings=list(parts.warnings))
 
 from . import obstacle_extension  # noqa: E402,F401  (registers the obstacle/scaling extension)
 from . import ring_scenario  # noqa: E402,F401  (registers the multi-circle extension)

@@ -38,6 +38,20 @@ radius:
    it linearly over that many seconds instead (the hold counts from the start
    of the change).
 
+4. **Re-arm** (``rearm``, not in the paper). With ``"immediate"`` (default)
+   the trigger is checked again from the step after the restore, so an
+   obstacle still in range scales the formation again at once. With
+   ``"leave"`` the obstacles whose range held the agents of S when the change
+   fired are *disarmed* at the restore: they do not count toward the trigger
+   until (a) no alive agent is within their trigger range (``r′`` or ``d′`` as
+   above) and (b) the nominal circle around the leader clears their surface
+   by the nominal ``r′`` (leader–surface distance ``≥ d_L + r′``, with d_L and
+   r′ at the nominal radius); then they count again. Condition (b) keeps a
+   ring that is contracting back to d_L next to the obstacle it has just
+   passed from re-triggering on it; it needs the leader's reference. Other obstacles stay armed, so the radius
+   returns after the hold and stays until a different obstacle (or the same
+   one, approached anew) triggers.
+
 Each change is recorded as an event ``{time_s, batch, kind, d_L, n_in_range}``
 with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
 """
@@ -52,7 +66,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from .beta import BetaSettings, beta_interaction
 from .control import StepContext
 from .formation import Formation
-from .geometry import interaction_range
+from .geometry import interaction_range, polygon_spacing
+from .leader import Reference
 from .obstacles import ObstacleField
 from .params import BatchParams
 from .state import State
@@ -79,6 +94,11 @@ class ScalingConfig(BaseModel):
     rule: ScalingRule = "connected"
     trigger_range: Literal["r_prime", "b_positive"] = "r_prime"
     ramp_s: float = Field(0.0, ge=0, description="seconds over which d_L moves linearly to its new value, >= 0 (0: a jump)")
+    rearm: Literal["immediate", "leave"] = Field(
+        "immediate",
+        description="after a restore, 'immediate' checks every obstacle again at once (Sec. II-D step 3 as printed); "
+        "'leave' ignores the obstacles that caused the change until no agent is in their range",
+    )
 
     @model_validator(mode="after")
     def _ramp_within_hold(self) -> "ScalingConfig":
@@ -175,9 +195,14 @@ class ScalingSupervisor:
     params : BatchParams
         ε and κ per member, shape (B,).
     config : ScalingConfig
+    leader : Reference, optional
+        The leader's trajectory; required for ``rearm = "leave"``.
     """
 
-    def __init__(self, field: ObstacleField, beta: BetaSettings, params: BatchParams, config: ScalingConfig) -> None:
+    def __init__(self, field: ObstacleField, beta: BetaSettings, params: BatchParams, config: ScalingConfig, leader: Reference | None = None) -> None:
+        if config.rearm == "leave" and leader is None:
+            raise ValueError("rearm = 'leave' needs the leader reference")
+        self.leader = leader
         self.field = field
         self.beta = beta
         self.params = params
@@ -191,6 +216,8 @@ class ScalingSupervisor:
         self._nominal = None if nominal is None else nominal.copy()
         self._from = None if nominal is None else nominal.copy()
         self._to = None if nominal is None else nominal.copy()
+        self._cause: np.ndarray | None = None
+        self._disarmed: np.ndarray | None = None
 
     def _begin(self, b: int, t: float, current: float, target: float) -> None:
         """Start moving member b's d_L from ``current`` to ``target`` at time t."""
@@ -224,6 +251,13 @@ class ScalingSupervisor:
             return inter.b > 0.0
         return inter.neighbour
 
+    def _circle_clear(self, t: float, formation: Formation) -> np.ndarray:
+        """Whether the nominal circle around the leader clears each obstacle by the nominal r′, shape (B, K)."""
+        leader = np.asarray(self.leader.position(t), dtype=float)
+        surface = self.field.clearance(leader[None, None, :], t)[0, 0]  # (K,)
+        _, r_prime = self.beta.ranges(polygon_spacing(formation.n_agents, self._nominal))
+        return surface[None, :] >= (self._nominal + r_prime)[:, None]
+
     def _choose(self, state: State, formation: Formation, near: np.ndarray, members: np.ndarray) -> np.ndarray:
         """Expand (True) or shrink (False) per member, shape (B,), by the configured rule."""
         if self.config.rule == "obstacle":
@@ -251,6 +285,13 @@ class ScalingSupervisor:
         nominal = self._mode == _NOMINAL
         if nominal.any():
             near = self.in_range(state, formation)
+            if self._disarmed is None:
+                self._disarmed = np.zeros(near.shape[::2], dtype=bool)
+                self._cause = np.zeros(near.shape[::2], dtype=bool)
+            if cfg.rearm == "leave":
+                self._disarmed |= held[:, None] & self._cause
+                self._disarmed &= np.any(near & state.alive[:, :, None], axis=1) | ~self._circle_clear(t, formation)
+                near = near & ~self._disarmed[:, None, :]
             members = np.any(near, axis=2) & state.alive & nominal[:, None]
             n_in = members.sum(axis=1)
             triggered = nominal & (n_in >= cfg.trigger_fraction * formation.n_agents)
@@ -263,6 +304,7 @@ class ScalingSupervisor:
                     target = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
                     self._begin(b, t, current[b], target)
                     self._mode[b] = _EXPANDED if grow else _SHRUNK
+                    self._cause[b] = np.any(near[b] & members[b][:, None], axis=0)
                     self._count[b] = 0
                     events.append(
                         {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(target), "n_in_range": int(n_in[b])}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 import tomllib
 from datetime import datetime, timezone
 from pathlib import Path
@@ -139,7 +140,7 @@ def run(
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
     from ..plots import write_figures
-    from ..runner import reformation_report, run_scenario
+    from ..runner import ScenarioWarning, reformation_report, run_scenario
 
     cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
     anim_formats = _check_formats(formats) if animate or formats else []
@@ -147,7 +148,11 @@ def run(
     argv = (ctx.obj or {}).get("argv", sys.argv)
     meta = begin_run(out, cfg, seed_list, argv)
     with DelayedProgress(f"{cfg.name} ({len(seed_list)} seed{'s' if len(seed_list) > 1 else ''})") as bar:
-        result = run_scenario(cfg, seeds=seed_list, progress=bar)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScenarioWarning)  # printed below, once, without a source line
+            result = run_scenario(cfg, seeds=seed_list, progress=bar)
+    for message in result.warnings:
+        typer.echo(f"warning: {message}", err=True)
     metrics = [m | {"reformation_report": reformation_report(result.trajectory, b)} for b, m in enumerate(result.metrics)]
     save_results(out, cfg, result.trajectory, seed_list, metrics)
     files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
