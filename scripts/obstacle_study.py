@@ -8,7 +8,9 @@ Usage::
 object of dotted overrides, e.g. ``'{"obstacles.safety": "off"}'``. Seeds are
 simulated ``--chunk`` at a time as one batch (default 250).
 
-Per seed it measures
+A seed whose random start lies inside an obstacle is refused by
+``run_scenario`` (a ConfigError naming the seed and the obstacle); the study
+lists such seeds and runs the others. Per seed it measures
 
 * ``min_clearance_all_steps``: the smallest signed clearance of an alive agent to
   an obstacle surface over *every* integration step (a supervisor reads the
@@ -36,18 +38,15 @@ import json
 import math
 import sys
 import time
+import warnings
 from collections import Counter
 
 import numpy as np
 
-from flockform.engine import simulate
-from flockform.failures import FailureSchedule
-from flockform.formation import Formation
 from flockform.metrics import formed_mask
+from flockform.obstacle_checks import layout_problems, step_stability_warning
 from flockform.obstacles import ObstacleField
-from flockform.params import BatchParams
-from flockform.runner import EXTENSIONS, SimulationParts, build_leader, initial_state
-from flockform.engine import default_terms
+from flockform.runner import ScenarioWarning, initial_state, prepare_scenario
 from flockform.scenarios import resolve_config
 from flockform.io.atomic import atomic_write_text
 
@@ -89,30 +88,9 @@ def settled_at_end(traj, hold_s: float = 5.0, speed_tol: float = 0.01) -> np.nda
 
 
 def run_chunk(cfg, seeds: list[int]) -> list[dict]:
-    B = len(seeds)
-    params = BatchParams.from_params(cfg.controller_params, batch=B)
-    sim = cfg.simulation
-    state = initial_state(cfg, seeds)
-    parts = SimulationParts(terms=list(default_terms(sim.backend)), supervisors=[], formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n))
-    for ext in EXTENSIONS:
-        if ext.applies(cfg):
-            ext.contribute(cfg, seeds, parts, state)
-    monitor = ClearanceMonitor(ObstacleField.from_config(cfg.obstacles), B)
-    every = max(1, int(round(0.5 / sim.dt)))
-    traj = simulate(
-        state if parts.initial is None else parts.initial,
-        params,
-        build_leader(cfg.leader),
-        t_final=sim.t_final,
-        dt=sim.dt,
-        integrator=sim.integrator,
-        formation=parts.formation,
-        failures=FailureSchedule.none(B, cfg.agents.n),
-        supervisors=[*parts.supervisors, monitor],
-        terms=parts.terms,
-        filters=parts.filters,
-        record_every=every,
-    )
+    prepared = prepare_scenario(cfg, seeds)
+    monitor = ClearanceMonitor(ObstacleField.from_config(cfg.obstacles), len(seeds))
+    traj = prepared.simulate(supervisors=[monitor], record_every=max(1, int(round(0.5 / cfg.simulation.dt))))
     settled = settled_at_end(traj)
     formed_end = formed_mask(traj)[-1]
     rows = []
@@ -145,11 +123,18 @@ def main(argv: list[str] | None = None) -> int:
     cfg = resolve_config(args.scenario, overrides)
     if cfg.failures.count or cfg.failures.events:
         raise SystemExit("this study runs without failures")
+    warnings.simplefilter("ignore", ScenarioWarning)
+    _, pre_warnings = layout_problems(cfg)
     t0 = time.perf_counter()
+    # a seed whose random start lies inside an obstacle is refused by run_scenario (ConfigError naming it): count it apart
+    field = ObstacleField.from_config(cfg.obstacles)
+    start_clear = field.clearance(initial_state(cfg, seeds).q, 0.0).min(axis=(1, 2))
+    refused = [s for s, c in zip(seeds, start_clear) if c <= 0]
+    runnable = [s for s, c in zip(seeds, start_clear) if c > 0]
     rows: list[dict] = []
-    for i in range(0, len(seeds), args.chunk):
-        rows += run_chunk(cfg, seeds[i : i + args.chunk])
-        print(f"  {len(rows)}/{len(seeds)} seeds, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    for i in range(0, len(runnable), args.chunk):
+        rows += run_chunk(cfg, runnable[i : i + args.chunk])
+        print(f"  {len(rows)}/{len(runnable)} seeds, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     n = len(rows)
     entered = sum(r["min_clearance_all_steps"] < 0 for r in rows)
     summary = {
@@ -157,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": args.seeds,
         "overrides": overrides,
         "n": n,
+        "warnings": pre_warnings + [w for w in [step_stability_warning(cfg)] if w],
+        "refused_start_inside": refused,
         "entered": entered,
         "entered_ci": wilson(entered, n),
         "min_clearance": min(r["min_clearance_all_steps"] for r in rows),
@@ -173,6 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         summary["expand_restore_shrink_restore_ci"] = wilson(ok, n)
     lo_ci, hi_ci = summary["entered_ci"]
     print(f"{cfg.name} seeds {args.seeds} {overrides}")
+    print(f"  runs: {n}; refused because a random start lies inside an obstacle: {len(refused)} {refused}")
     print(f"  entered an obstacle: {entered}/{n} (95 % CI {lo_ci:.4f}-{hi_ci:.4f}); smallest clearance {summary['min_clearance']:.4g}")
     slo, shi = summary["settled_ci"]
     print(f"  settled at the end: {summary['settled']}/{n} (95 % CI {slo:.4f}-{shi:.4f}); formed at the final frame: {summary['formed_at_end']}/{n}")

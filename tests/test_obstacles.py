@@ -194,10 +194,13 @@ def test_stationary_leader_scenario_never_enters_an_obstacle():
         assert min(m["min_clearance_per_obstacle"].values()) < res.config.obstacles.d_prime_ratio * 3.0902  # the β term acted
 
 
-def test_stationary_leader_at_the_paper_step_size_enters_obstacles():
-    """dt = 0.1 (the paper's) instead of 0.05: the damping instability lets agents in (docs/obstacles.md, "Step size")."""
-    res = run_scenario("obstacles-stationary-leader", seeds=[0, 1], overrides={"simulation.t_final": 40.0, "simulation.dt": 0.1})
-    assert all(m["min_obstacle_clearance"] < 0 for m in res.metrics)
+def test_stationary_leader_at_the_paper_step_size_enters_obstacles_without_the_safety_filter():
+    """dt = 0.1 (the paper's) and the β term alone: the step instability lets agents in; the safety filter keeps them out."""
+    base = {"simulation.t_final": 40.0, "simulation.dt": 0.1}
+    off = run_scenario("obstacles-stationary-leader", seeds=[0, 1], overrides={**base, "obstacles.safety": "off"})
+    assert all(m["min_obstacle_clearance"] < 0 for m in off.metrics)
+    on = run_scenario("obstacles-stationary-leader", seeds=[0, 1], overrides=base)
+    assert all(m["min_obstacle_clearance"] > 0 for m in on.metrics)
 
 
 def test_size_scaling_scenario_never_enters_an_obstacle():

@@ -141,9 +141,10 @@ SEEDS = list(range(8))
 
 
 def test_size_scaling_expands_at_the_large_obstacle_and_keeps_more_seeds_out_of_it():
-    """Up to the large obstacle (140 s): every seed expands first, and fewer seeds collide than with scaling off."""
-    on = run_scenario("size-scaling", seeds=SEEDS, overrides={"simulation.t_final": 140.0})
-    off = run_scenario("size-scaling", seeds=SEEDS, overrides={"simulation.t_final": 140.0, "scaling.enabled": False})
+    """Up to the large obstacle (140 s), β term alone: every seed expands first, and fewer seeds collide than with scaling off."""
+    paper_beta = {"simulation.t_final": 140.0, "obstacles.safety": "off", "leader.velocity": [0.5, 0.0], "scaling.ramp_s": 10.0}
+    on = run_scenario("size-scaling", seeds=SEEDS, overrides=paper_beta)
+    off = run_scenario("size-scaling", seeds=SEEDS, overrides={**paper_beta, "scaling.enabled": False})
     for m in on.metrics:
         ev = m["scaling_events"]
         assert ev[0]["kind"] == "expand" and ev[0]["d_L"] == pytest.approx(2 * D_L)
@@ -167,3 +168,56 @@ def test_size_scaling_shrinks_between_the_side_obstacles():
         assert m["scaling_events"][0]["kind"] == "shrink"
         assert m["scaling_events"][0]["d_L"] == pytest.approx(D_L / 2)
         assert m["min_obstacle_clearance"] > 0
+
+
+def _rearm_steps(rearm: str) -> list[tuple[float, str]]:
+    """One agent 0.5 from an obstacle, then 10 away, then back; the others far off; leader far from the obstacle."""
+    field = _field([(0.0, 0.0)], [1.0])
+    params = BatchParams.from_params(ControllerParams(), batch=1)
+    beta = BetaSettings(nominal_spacing=np.array([SPACING]))
+    cfg = ScalingConfig(trigger_fraction=1 / N, confirm_steps=1, hold_s=1.0, rearm=rearm)
+    sup = ScalingSupervisor(field, beta, params, cfg, Stationary(np.array([40.0, 0.0])))
+    far = np.column_stack([np.full(N, 60.0), np.arange(N, dtype=float)])
+    near = far.copy()
+    near[0] = (1.5, 0.0)  # clearance 0.5 < r′ = 1.2 · 0.6 · 2.5882 = 1.86
+    away = far.copy()
+    away[0] = (11.0, 0.0)
+    formation = Formation.uniform(1, D_L, N)
+    out = []
+    for k in range(40):
+        t = 0.1 * k
+        q = near if (k < 20 or k >= 25) else away  # away during t in [2.0, 2.5)
+        _, formation, ev = sup(t, State.at_rest(q[None]), formation)
+        out += [(round(e["time_s"], 1), e["kind"]) for e in ev]
+    return out
+
+
+def test_rearm_immediate_scales_again_at_once_and_leave_waits_until_the_agents_have_left():
+    # immediate (the paper's step 3 as printed): restore at 1.0 s and expand again in the same step
+    assert _rearm_steps("immediate")[:3] == [(0.0, "expand"), (1.0, "restore"), (1.0, "expand")]
+    # leave: the restore holds while the agent stays in range; it leaves at 2.0 s, comes back at 2.5 s
+    assert _rearm_steps("leave") == [(0.0, "expand"), (1.0, "restore"), (2.5, "expand"), (3.5, "restore")]
+
+
+def test_rearm_leave_waits_until_the_leaders_circle_clears_the_obstacle():
+    field = _field([(0.0, 0.0)], [1.0])
+    params = BatchParams.from_params(ControllerParams(), batch=1)
+    cfg = ScalingConfig(trigger_fraction=1 / N, confirm_steps=1, hold_s=1.0, rearm="leave")
+    # leader 6 from the obstacle's surface < d_L + r′ = 5 + 1.86: the obstacle stays disarmed
+    sup = ScalingSupervisor(field, BetaSettings(nominal_spacing=np.array([SPACING])), params, cfg, Stationary(np.array([7.0, 0.0])))
+    far = np.column_stack([np.full(N, 60.0), np.arange(N, dtype=float)])
+    near = far.copy()
+    near[0] = (1.5, 0.0)
+    away = far.copy()
+    away[0] = (11.0, 0.0)
+    formation = Formation.uniform(1, D_L, N)
+    kinds = []
+    for k in range(40):
+        _, formation, ev = sup(0.1 * k, State.at_rest((near if (k < 20 or k >= 25) else away)[None]), formation)
+        kinds += [e["kind"] for e in ev]
+    assert kinds == ["expand", "restore"]
+
+
+def test_rearm_leave_needs_the_leader():
+    with pytest.raises(ValueError, match="leader"):
+        _supervisor(_field([(0.0, 0.0)], [1.0]), rearm="leave")

@@ -20,7 +20,7 @@ from .scenarios import resolve_config
 from .state import State
 from .trajectory import Trajectory
 
-__all__ = ["ScenarioWarning", "EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+__all__ = ["ScenarioWarning", "PreparedRun", "prepare_scenario", "EXTENSIONS", "Extension", "SimulationParts", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
 
 
 class ScenarioWarning(UserWarning):
@@ -175,6 +175,74 @@ def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
     return out
 
 
+@dataclass
+class PreparedRun:
+    """A scenario built and ready to simulate (what :func:`run_scenario` integrates).
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+    seeds : list of int
+    params : BatchParams
+        Fields of shape (B,).
+    initial : State
+        Shape (B, N, D).
+    parts : SimulationParts
+        After every applicable extension has contributed.
+    extensions : list of Extension
+        The extensions that apply to ``config``.
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    params: BatchParams
+    initial: State
+    parts: SimulationParts
+    extensions: list
+
+    def simulate(self, supervisors: Sequence = (), record_every: int | None = None, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        """Integrate the run; ``supervisors`` are appended to the extensions' (e.g. monitors)."""
+        cfg, sim = self.config, self.config.simulation
+        return simulate(
+            self.initial,
+            self.params,
+            build_leader(cfg.leader),
+            t_final=sim.t_final,
+            dt=sim.dt,
+            integrator=sim.integrator,
+            formation=self.parts.formation,
+            failures=failure_schedule(cfg, self.seeds),
+            supervisors=[*self.parts.supervisors, *supervisors],
+            terms=self.parts.terms,
+            filters=self.parts.filters,
+            record_every=sim.record_every if record_every is None else record_every,
+            progress=progress,
+        )
+
+
+def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
+    """Build the parameters, initial state and simulation parts of ``cfg`` for ``seeds`` (no simulation).
+
+    Raises :class:`~flockform.config.ConfigError` where an extension rejects
+    the configuration (e.g. a start inside an obstacle).
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+    B = len(seeds)
+    params = BatchParams.from_params(cfg.controller_params, batch=B)
+    state = initial_state(cfg, seeds)
+    parts = SimulationParts(
+        terms=list(default_terms(cfg.simulation.backend)),
+        supervisors=[],
+        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+    )
+    active = [ext for ext in EXTENSIONS if ext.applies(cfg)]
+    for ext in active:
+        ext.contribute(cfg, seeds, parts, state)
+    return PreparedRun(cfg, seeds, params, state if parts.initial is None else parts.initial, parts, active)
+
+
 def run_scenario(
     scenario: str | Path | ScenarioConfig,
     seeds: Sequence[int] | None = None,
@@ -202,37 +270,11 @@ def run_scenario(
     """
     cfg = resolve_config(scenario, overrides)
     seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
-    if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
-    B = len(seeds)
-    params = BatchParams.from_params(cfg.controller_params, batch=B)
-    sim = cfg.simulation
-    state = initial_state(cfg, seeds)
-    parts = SimulationParts(
-        terms=list(default_terms(sim.backend)),
-        supervisors=[],
-        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
-    )
-    active = [ext for ext in EXTENSIONS if ext.applies(cfg)]
-    for ext in active:
-        ext.contribute(cfg, seeds, parts, state)
-    for message in parts.warnings:
+    prepared = prepare_scenario(cfg, seeds)
+    for message in prepared.parts.warnings:
         warnings.warn(message, ScenarioWarning, stacklevel=2)
-    traj = simulate(
-        state if parts.initial is None else parts.initial,
-        params,
-        build_leader(cfg.leader),
-        t_final=sim.t_final,
-        dt=sim.dt,
-        integrator=sim.integrator,
-        formation=parts.formation,
-        failures=failure_schedule(cfg, seeds),
-        supervisors=parts.supervisors,
-        terms=parts.terms,
-        filters=parts.filters,
-        record_every=sim.record_every,
-        progress=progress,
-    )
+    traj = prepared.simulate(progress=progress)
+    parts, active = prepared.parts, prepared.extensions
     metrics = [s.to_dict() | {"seed": seed} for s, seed in zip(summarize(traj), seeds)]
     for ext in active:
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
