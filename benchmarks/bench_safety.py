@@ -21,8 +21,8 @@ import warnings
 import numpy as np
 
 from flockform import __version__
-from flockform.runner import ScenarioWarning, prepare_scenario
-from flockform.scenarios import resolve_config
+from flockform.scenario.runner import ScenarioWarning, prepare_scenario
+from flockform.scenario.builtin import resolve_config
 
 SCENARIOS = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-scaling")
 REPEATS = 3

@@ -44,10 +44,10 @@ from collections import Counter
 import numpy as np
 
 from flockform.metrics import formed_mask
-from flockform.obstacle_checks import layout_problems, step_stability_warning
+from flockform.scenario.features.obstacle_checks import layout_problems, step_stability_warning
 from flockform.obstacles import ObstacleField
-from flockform.runner import ScenarioWarning, initial_state, prepare_scenario
-from flockform.scenarios import resolve_config
+from flockform.scenario.runner import ScenarioWarning, initial_state, prepare_scenario
+from flockform.scenario.builtin import resolve_config
 from flockform.io.atomic import atomic_write_text
 
 

@@ -1,4 +1,4 @@
-"""The obstacle safety filter (flockform.safety), the step-stability check and the layout checks."""
+"""The obstacle safety filter (flockform.terms.safety), the step-stability check and the layout checks."""
 
 from __future__ import annotations
 
@@ -10,17 +10,18 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 
-from flockform.beta import BetaSettings, BetaTerm
-from flockform.config import ConfigError, parse_config
-from flockform.engine import default_terms, simulate
+from flockform.terms.beta import BetaSettings, BetaTerm
+from flockform.scenario.config import ConfigError, parse_config
+from flockform.engine import simulate
+from flockform.terms.backends import default_terms
 from flockform.formation import Formation
 from flockform.leader import Stationary, StationaryThenConstant
-from flockform.obstacle_checks import blocked_arcs, layout_problems, polygon_fits, step_stability_warning
+from flockform.scenario.features.obstacle_checks import blocked_arcs, layout_problems, polygon_fits, step_stability_warning
 from flockform.obstacles import CircleConfig, ObstacleField, ObstaclesConfig, WallConfig
 from flockform.params import BatchParams, ControllerParams, Gains
-from flockform.safety import SafetyFilter, barrier_decay, safe_acceleration
-from flockform.scenarios import get_config, scenario_data
-from flockform.stability import mode_flip_dt, spectral_radius, step_matrix
+from flockform.terms.safety import SafetyFilter, barrier_decay, safe_acceleration
+from flockform.scenario.builtin import get_config, scenario_data
+from flockform.engine.stability import mode_flip_dt, spectral_radius, step_matrix
 from flockform.state import State
 
 
@@ -91,7 +92,7 @@ def test_no_agent_is_ever_inside_an_obstacle_with_the_safety_filter(case):
     field, q0, params, leader, dt, integrator, rate, d_L = case
     clear = _run(field, q0, params, leader, dt, integrator, steps=60, safety=True, rate=rate, d_L=d_L)
     # The guarantee is exact up to floating-point rounding of the positions (~1e-16 (|q| + dt |p|));
-    # runs that diverge (an unstable dt, flockform.stability) to |q| ~ 1e14 exceed the 1e-3 m margin.
+    # runs that diverge (an unstable dt, flockform.engine.stability) to |q| ~ 1e14 exceed the 1e-3 m margin.
     assume(np.all(np.abs(clear) < 1e6))
     assert clear.min() > 0.0
 
@@ -221,7 +222,7 @@ def test_obstacle_on_the_moving_leaders_path_is_a_warning():
 
 
 def test_run_refuses_a_layout_where_the_formation_cannot_exist():
-    from flockform.runner import run_scenario
+    from flockform.scenario.runner import run_scenario
 
     cfg = _cfg([{"center": [5.0, 0.0], "radius": 3.0}])
     with pytest.raises(ConfigError, match=r"obstacles.circles\[0\]"):

@@ -136,7 +136,7 @@ class WallConfig(_Placed):
 class ObstaclesConfig(BaseModel):
     """The ``[obstacles]`` table: obstacle shapes and the β-interaction settings.
 
-    ``safety = "cbf"`` adds the barrier filter of :mod:`flockform.safety`
+    ``safety = "cbf"`` adds the barrier filter of :mod:`flockform.terms.safety`
     (not in the paper) with rate ``safety_rate`` and margin ``safety_margin``.
 
     The paper gives no d′ or r′; the defaults are Olfati-Saber's (DESIGN §3):
@@ -155,7 +155,7 @@ class ObstaclesConfig(BaseModel):
     spacing: Literal["current", "nominal"] = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
     safety: Literal["off", "cbf"] = Field(
-        "off", description="'cbf' adds the barrier filter of flockform.safety on top of the β term (no agent enters an obstacle); 'off' is the paper's β term alone"
+        "off", description="'cbf' adds the barrier filter of flockform.terms.safety on top of the β term (no agent enters an obstacle); 'off' is the paper's β term alone"
     )
     safety_rate: float = Field(2.0, gt=0, le=1000, description="barrier rate α in 1/s: clearance decays at most like exp(−α t), 0 < α <= 1000")
     safety_margin: float = Field(1e-3, gt=0, le=1, description="clearance m in m the barrier decays toward, 0 < m <= 1")

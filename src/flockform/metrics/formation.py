@@ -1,0 +1,290 @@
+"""Formation quality metrics: leader distances, adjacent distances, eq. 15, RMSE.
+
+All functions take arrays with a leading time axis and a batch axis, and use an
+``alive`` mask: failed agents are excluded. Quantities that depend on the
+number of alive agents are padded with NaN to a fixed width N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..trajectory import Trajectory
+
+__all__ = [
+    "AdjacencyRule",
+    "ADJACENCY_RULES",
+    "leader_distances",
+    "pairwise_distances",
+    "adjacent_distances",
+    "fitness_eq15",
+    "distance_rmse",
+    "min_inter_agent_distance",
+    "formed_mask",
+    "time_to_form",
+    "FormationSummary",
+    "summarize",
+]
+
+AdjacencyRule = Literal["shortest", "angular"]
+ADJACENCY_RULES: tuple[str, ...] = ("shortest", "angular")
+
+
+def _check_qa(q: np.ndarray, alive: np.ndarray) -> None:
+    if q.ndim < 2 or q.shape[-1] not in (2, 3):
+        raise ValueError(f"q must have shape (..., N, D) with D in {{2, 3}}; got {q.shape}")
+    if alive.shape != q.shape[:-1]:
+        raise ValueError(f"alive must have shape {q.shape[:-1]}; got {alive.shape}")
+
+
+def leader_distances(q: np.ndarray, q_r: np.ndarray, alive: np.ndarray | None = None) -> np.ndarray:
+    """Euclidean distance of each agent to the leader, NaN for failed agents.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., N, D)
+    q_r : ndarray, shape (..., D), broadcastable against ``q[..., 0, :]``
+    alive : ndarray of bool, shape (..., N), optional
+
+    Returns
+    -------
+    ndarray, shape (..., N)
+    """
+    q = np.asarray(q, dtype=float)
+    alive = np.ones(q.shape[:-1], dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
+    _check_qa(q, alive)
+    dist = np.linalg.norm(q - np.asarray(q_r, dtype=float)[..., None, :], axis=-1)
+    return np.where(alive, dist, np.nan)
+
+
+def pairwise_distances(q: np.ndarray, alive: np.ndarray | None = None) -> np.ndarray:
+    """Distances of all pairs, ``inf`` on the diagonal and for failed agents.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., N, D)
+    alive : ndarray of bool, shape (..., N), optional
+
+    Returns
+    -------
+    ndarray, shape (..., N, N)
+    """
+    q = np.asarray(q, dtype=float)
+    alive = np.ones(q.shape[:-1], dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
+    _check_qa(q, alive)
+    diff = q[..., None, :, :] - q[..., :, None, :]
+    dist = np.sqrt(np.einsum("...d,...d->...", diff, diff))
+    n = q.shape[-2]
+    valid = alive[..., None, :] & alive[..., :, None] & ~np.eye(n, dtype=bool)
+    return np.where(valid, dist, np.inf)
+
+
+def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    n = q.shape[-2]
+    dist = pairwise_distances(q, alive)
+    iu = np.triu_indices(n, k=1)
+    flat = np.sort(dist[..., iu[0], iu[1]], axis=-1)[..., :n]
+    n_alive = alive.sum(axis=-1)
+    keep = np.arange(n) < n_alive[..., None]
+    # with two agents there is one pair only: the polygon has one side.
+    keep &= ~((n_alive[..., None] == 2) & (np.arange(n) >= 1))
+    return np.where(keep & np.isfinite(flat), flat, np.nan)
+
+
+def _angular(q: np.ndarray, q_r: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    rel = q[..., :2] - np.asarray(q_r, dtype=float)[..., None, :2]
+    angle = np.where(alive, np.arctan2(rel[..., 1], rel[..., 0]), np.inf)
+    order = np.argsort(angle, axis=-1)
+    qs = np.take_along_axis(q, order[..., None], axis=-2)
+    n_alive = alive.sum(axis=-1)
+    n = q.shape[-2]
+    idx = np.arange(n)
+    nxt = np.where(idx + 1 < n_alive[..., None], idx + 1, 0)
+    q_next = np.take_along_axis(qs, nxt[..., None], axis=-2)
+    gap = np.linalg.norm(q_next - qs, axis=-1)
+    keep = idx < n_alive[..., None]
+    keep &= ~((n_alive[..., None] == 2) & (idx >= 1))
+    return np.where(keep, gap, np.nan)
+
+
+def adjacent_distances(q: np.ndarray, alive: np.ndarray | None = None, rule: AdjacencyRule = "shortest", q_r: np.ndarray | None = None) -> np.ndarray:
+    """Distances between adjacent agents, one per alive agent, NaN-padded.
+
+    Two rules (DESIGN §9):
+
+    ``shortest``
+        the N shortest of the N(N−1)/2 pairwise distances among the N alive
+        agents (the paper's text below eq. 14);
+    ``angular``
+        agents sorted by their angle around the leader (in the x–y plane),
+        and the distance from each to the next, cyclically. Needs ``q_r``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., N, D)
+    alive : ndarray of bool, shape (..., N), optional
+    rule : {"shortest", "angular"}
+    q_r : ndarray, shape (..., D), required for ``angular``
+
+    Returns
+    -------
+    ndarray, shape (..., N)
+        The first ``n_alive`` entries are valid (one only when two agents are
+        alive), the rest NaN.
+    """
+    q = np.asarray(q, dtype=float)
+    alive = np.ones(q.shape[:-1], dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
+    _check_qa(q, alive)
+    if rule == "shortest":
+        return _shortest(q, alive)
+    if rule == "angular":
+        if q_r is None:
+            raise ValueError("the angular adjacency rule needs the leader position q_r")
+        return _angular(q, q_r, alive)
+    raise ValueError(f"rule must be one of {ADJACENCY_RULES}; got {rule!r}")
+
+
+def _window_mask(t: np.ndarray, window: tuple[float, float] | None) -> np.ndarray:
+    if window is None:
+        mask = np.zeros(t.shape, dtype=bool)
+        mask[-1] = True
+        return mask
+    lo, hi = window
+    if not lo <= hi:
+        raise ValueError(f"time window must satisfy start <= end; got {window!r}")
+    mask = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+    if not mask.any():
+        raise ValueError(f"time window {window!r} contains no recorded frame (t in [{t[0]}, {t[-1]}])")
+    return mask
+
+
+def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, rule: AdjacencyRule = "shortest") -> np.ndarray:
+    """Cost of eq. 15: ``sqrt(Σ_i Σ_j (d_ij − d)² + (d_Lij − d_L)²)`` per batch member.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    window : (float, float), optional
+        Time window ``[start, end]`` of the frames summed over; by default
+        only the final frame (DESIGN §9: the paper's costs fit a final-time
+        evaluation).
+    rule : {"shortest", "angular"}
+        How adjacent distances d_ij are chosen.
+
+    Returns
+    -------
+    ndarray, shape (B,)
+    """
+    mask = _window_mask(traj.t, window)
+    q = traj.q[mask]
+    alive = traj.alive[mask]
+    q_r = np.broadcast_to(traj.leader_q[mask][:, None, :], q.shape[:2] + (q.shape[-1],))
+    adj = adjacent_distances(q, alive, rule, q_r)
+    dl = leader_distances(q, q_r, alive)
+    e_adj = np.nansum((adj - traj.spacing[mask][..., None]) ** 2, axis=(0, 2))
+    e_lead = np.nansum((dl - traj.d_L[mask][..., None]) ** 2, axis=(0, 2))
+    return np.sqrt(e_adj + e_lead)
+
+
+def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np.ndarray, np.ndarray]:
+    """RMSE over the alive agents of both distance errors, per frame.
+
+    Returns
+    -------
+    leader_rmse, spacing_rmse : ndarray, shape (T, B)
+        ``sqrt(mean_i (‖q_i − q_r‖ − d_L)²)`` and
+        ``sqrt(mean_i (d_i − d)²)`` with adjacent distances by ``rule``.
+    """
+    q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
+    dl = leader_distances(traj.q, q_r, traj.alive)
+    adj = adjacent_distances(traj.q, traj.alive, rule, q_r)
+    lead = np.sqrt(np.nanmean((dl - traj.d_L[..., None]) ** 2, axis=-1))
+    spac = np.sqrt(np.nanmean((adj - traj.spacing[..., None]) ** 2, axis=-1))
+    return lead, spac
+
+
+def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
+    """Smallest distance between two alive agents over all frames, shape (B,)."""
+    dist = pairwise_distances(traj.q, traj.alive)
+    return dist.min(axis=(0, 2, 3))
+
+
+def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float = 0.05) -> np.ndarray:
+    """Whether the polygon is formed at each frame, shape (T, B).
+
+    Formed means every alive agent is within ``radius_tol`` (relative) of d_L
+    and every angular gap is within ``spacing_tol`` (relative) of d(t).
+    """
+    if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
+        raise ValueError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
+    q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
+    dl = leader_distances(traj.q, q_r, traj.alive)
+    adj = adjacent_distances(traj.q, traj.alive, "angular", q_r)
+    rad_ok = np.all(~traj.alive | (np.abs(dl - traj.d_L[..., None]) <= radius_tol * traj.d_L[..., None]), axis=-1)
+    gap_err = np.abs(adj - traj.spacing[..., None]) <= spacing_tol * traj.spacing[..., None]
+    gap_ok = np.all(np.isnan(adj) | gap_err, axis=-1)
+    return rad_ok & gap_ok
+
+
+def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarray:
+    """First frame time ``>= after`` at which the formation is formed; NaN if never. Shape (B,)."""
+    formed = formed_mask(traj, **tolerances) & (traj.t >= after - 1e-9)[:, None]
+    first = np.argmax(formed, axis=0)
+    return np.where(formed.any(axis=0), traj.t[first], np.nan)
+
+
+@dataclass(frozen=True)
+class FormationSummary:
+    """Headline metrics of one batch member (the keys of ``metrics.json``)."""
+
+    formed: bool
+    time_to_form_s: float | None
+    final_alive: int
+    final_leader_distance_max_error: float
+    final_spacing_max_error: float
+    fitness_eq15: float
+    fitness_rule: str
+    min_inter_agent_distance: float
+
+    def to_dict(self) -> dict:
+        return dict(vars(self))
+
+
+def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[FormationSummary]:
+    """Headline metrics of every batch member, computed once for the batch.
+
+    ``formed`` is the :func:`formed_mask` at the final frame; the relative
+    maximum errors are ``max_i |‖q_i − q_r‖ − d_L| / d_L`` and
+    ``max_i |d_i − d| / d`` (angular adjacency) at the final frame.
+
+    Returns
+    -------
+    list of FormationSummary, length B
+    """
+    q_r = np.broadcast_to(traj.leader_q[-1], (traj.batch_size, traj.q.shape[-1]))
+    q, alive = traj.q[-1], traj.alive[-1]
+    dl = leader_distances(q, q_r, alive)
+    adj = adjacent_distances(q, alive, "angular", q_r)
+    d_L, d = traj.d_L[-1], traj.spacing[-1]
+    lead_err = np.nanmax(np.abs(dl - d_L[:, None]), axis=1) / d_L
+    spac_err = np.nanmax(np.abs(adj - d[:, None]), axis=1) / d
+    formed_final = formed_mask(traj)[-1]
+    ttf = time_to_form(traj)
+    fit = fitness_eq15(traj, rule=rule)
+    min_dist = min_inter_agent_distance(traj)
+    return [
+        FormationSummary(
+            formed=bool(formed_final[b]),
+            time_to_form_s=None if np.isnan(ttf[b]) else float(ttf[b]),
+            final_alive=int(alive[b].sum()),
+            final_leader_distance_max_error=float(lead_err[b]),
+            final_spacing_max_error=float(spac_err[b]),
+            fitness_eq15=float(fit[b]),
+            fitness_rule=f"final-time, adjacency={rule}",
+            min_inter_agent_distance=float(min_dist[b]),
+        )
+        for b in range(traj.batch_size)
+    ]

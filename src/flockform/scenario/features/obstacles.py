@@ -1,0 +1,119 @@
+"""Plugs obstacles (β term) and size scaling into :func:`flockform.scenario.runner.run_scenario`.
+
+A scenario with an ``[obstacles]`` table gets the β term of eq. 4; with a
+``[scaling]`` table (``enabled = true``) also the Sec. II-D supervisor. Its
+metrics (per batch member, merged into ``metrics.json``):
+
+* ``min_obstacle_clearance``: smallest signed distance of any alive agent to any
+  obstacle surface over the recorded frames (negative means a collision);
+* ``min_clearance_per_obstacle``: the same per obstacle, keyed by config name;
+* ``min_inter_agent_distance``: smallest distance between two alive agents;
+* ``min_inter_agent_distance_after_forming``: the same over the frames from the
+  first time the polygon is formed (:func:`~flockform.metrics.formation.time_to_form`),
+  ``None`` if it never forms; the random initial positions do not count
+  (the paper's "smallest distance between agents is 2", Sec. III-C);
+* ``scaling_events``: ``[{time_s, kind, d_L}]`` with kind expand | shrink | restore;
+* ``formation_radius``: desired d_L and the measured mean agent–leader distance,
+  sampled once per second.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ...errors import ConfigError
+from ...metrics.formation import min_inter_agent_distance
+from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
+from ...obstacles import ObstacleField
+from ...params import BatchParams
+from ...state import State
+from ...supervisors.scaling import ScalingSupervisor
+from ...terms.beta import BetaSettings, BetaTerm
+from ...terms.safety import SafetyFilter
+from ...trajectory import Trajectory
+from ..extension import Extension, SimulationParts
+from .obstacle_checks import layout_problems, step_stability_warning
+
+if TYPE_CHECKING:
+    from ..config import ScenarioConfig
+
+__all__ = ["ObstacleExtension", "check_initial_clearance"]
+
+
+def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
+    """Raise :class:`ConfigError` if an agent starts inside (or on) an obstacle.
+
+    Parameters
+    ----------
+    field : ObstacleField
+    q : ndarray, shape (B, N, D)
+        Initial positions.
+    seeds : sequence of int, length B
+    """
+    clear = field.clearance(q, 0.0)
+    if np.all(clear > 0):
+        return
+    b, i, k = (int(x) for x in np.argwhere(clear <= 0)[0])
+    raise ConfigError(
+        f"obstacles.{field.names[k]}: agent {i} of seed {seeds[b]} starts inside the obstacle "
+        f"(clearance {clear[b, i, k]:.3g}); move the obstacle, or change agents.init_std or the seed"
+    )
+
+
+class ObstacleExtension(Extension):
+    """The :class:`~flockform.scenario.extension.Extension` for ``[obstacles]`` and ``[scaling]``."""
+
+    def applies(self, cfg: ScenarioConfig) -> bool:
+        return cfg.obstacles is not None or cfg.scaling is not None
+
+    def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        if cfg.obstacles is None:
+            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
+        if cfg.obstacles.dim != cfg.agents.dim:
+            raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
+        field = ObstacleField.from_config(cfg.obstacles)
+        check_initial_clearance(field, state.q, seeds)
+        errors, layout_warnings = layout_problems(cfg)
+        if errors:
+            raise ConfigError("; ".join(errors))
+        parts.warnings.extend(layout_warnings)
+        unstable = step_stability_warning(cfg)
+        if unstable is not None:
+            parts.warnings.append(unstable)
+        settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
+        parts.terms.append(BetaTerm(field, settings))
+        if cfg.obstacles.safety == "cbf":
+            parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
+        if cfg.scaling is not None and cfg.scaling.enabled:
+            from ..runner import build_leader  # the runner imports the features
+
+            params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader)))
+
+    def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        clear = obstacle_clearance(cfg, traj)
+        names = ObstacleField.from_config(cfg.obstacles).names
+        per_obstacle = np.nanmin(clear, axis=(0, 2))
+        radius = formation_radius(traj)
+        every = max(1, int(round(1.0 / (traj.dt * traj.stride))))
+        sample = slice(None, None, every)
+        min_dist = min_inter_agent_distance(traj)
+        after = min_distance_after_forming(traj)
+        return [
+            {
+                "min_obstacle_clearance": float(np.nanmin(per_obstacle[b])),
+                "min_clearance_per_obstacle": {n: float(v) for n, v in zip(names, per_obstacle[b])},
+                "min_inter_agent_distance": float(min_dist[b]),
+                "min_inter_agent_distance_after_forming": after[b],
+                "scaling_events": scaling_events(traj, b),
+                "formation_radius": {
+                    "time_s": [float(x) for x in traj.t[sample]],
+                    "desired": [float(x) for x in traj.d_L[sample, b]],
+                    "measured": [float(x) for x in radius[sample, b]],
+                },
+            }
+            for b in range(traj.batch_size)
+        ]
+

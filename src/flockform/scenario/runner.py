@@ -1,0 +1,237 @@
+"""Run a scenario configuration: build the model from config, simulate, measure."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+import warnings
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .config import LeaderConfig, ScenarioConfig
+from ..engine.reference import simulate
+from ..supervisors.failures import FailureSchedule, random_failure_times
+from ..formation import Formation
+from ..leader import Reference, Stationary, StationaryThenConstant, Waypoints
+from ..metrics.formation import formed_mask, summarize
+from ..params import BatchParams
+from .builtin import resolve_config
+from .extension import SimulationParts
+from .features import EXTENSIONS
+from ..state import State
+from ..terms.backends import default_terms
+from ..trajectory import Trajectory
+
+__all__ = ["ScenarioWarning", "PreparedRun", "prepare_scenario", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+
+
+class ScenarioWarning(UserWarning):
+    """A pre-run finding about a scenario that does not stop the run (see ``SimulationParts.warnings``)."""
+
+
+def build_leader(cfg: LeaderConfig) -> Reference:
+    """The :class:`~flockform.leader.Reference` described by a leader table."""
+    if cfg.kind == "stationary":
+        return Stationary(np.array(cfg.origin))
+    if cfg.kind == "stationary-then-constant":
+        return StationaryThenConstant(np.array(cfg.origin), np.array(cfg.velocity), cfg.t0)
+    return Waypoints(np.array(cfg.times), np.array(cfg.points))
+
+
+def _member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
+    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed)."""
+    out = []
+    for s in seeds:
+        init_ss, fail_ss = np.random.SeedSequence(int(s)).spawn(2)
+        out.append((np.random.default_rng(init_ss), np.random.default_rng(fail_ss)))
+    return out
+
+
+def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
+    """Initial positions ~ N(0, init_std²) per coordinate, zero velocities; shape (len(seeds), N, D).
+
+    Each seed gets its own ``SeedSequence(seed)``, split into an initial-state
+    and a failure stream; so a scenario's seed maps to a start differently
+    from :meth:`flockform.State.random_normal` (which spawns one child per
+    batch member from a single seed).
+    """
+    rngs = _member_rngs(seeds)
+    q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
+    return State.at_rest(q)
+
+
+def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
+    """The failure schedule of every seed (random draws or the listed events)."""
+    f = cfg.failures
+    n = cfg.agents.n
+    if f.events:
+        return FailureSchedule.from_events(f.events, len(seeds), n, f.detection_delay, f.mode)
+    rngs = _member_rngs(seeds)
+    ft = np.stack([random_failure_times(n, f.count, f.window, r_fail, f.min_separation) for _, r_fail in rngs])
+    return FailureSchedule(ft, f.detection_delay, f.mode)
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """A finished scenario run.
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+        The fully resolved configuration.
+    seeds : list of int
+        Seed of each batch member.
+    trajectory : Trajectory
+    metrics : list of dict
+        Headline metrics per batch member (see :func:`flockform.metrics.formation.summarize`).
+    warnings : list of str
+        Pre-run warnings of the extensions (also issued with :func:`warnings.warn`).
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    trajectory: Trajectory
+    metrics: list[dict]
+    warnings: list[str] = field(default_factory=list)
+
+
+def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
+    """Whether the polygon re-forms after each change of N (Assumption 3).
+
+    For the initial formation and after each failure detection, reports the
+    N in force, the eq. 8 spacing, and the first time the formation is formed
+    (:func:`~flockform.metrics.formation.formed_mask`) before N changes again.
+
+    Returns
+    -------
+    list of dict
+        One entry per phase with keys ``n_agents``, ``spacing``, ``start_s``,
+        ``end_s``, ``formed`` and ``time_to_form_s`` (from the phase start).
+    """
+    n = traj.n_agents[:, b]
+    formed = formed_mask(traj)[:, b]
+    change = np.flatnonzero(np.diff(n) != 0) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(n)]])
+    out = []
+    for s, e in zip(starts, ends):
+        hit = np.flatnonzero(formed[s:e])
+        out.append(
+            {
+                "n_agents": int(n[s]),
+                "spacing": float(traj.spacing[s, b]),
+                "start_s": float(traj.t[s]),
+                "end_s": float(traj.t[e - 1]),
+                "formed": bool(hit.size),
+                "time_to_form_s": float(traj.t[s + hit[0]] - traj.t[s]) if hit.size else None,
+            }
+        )
+    return out
+
+
+@dataclass
+class PreparedRun:
+    """A scenario built and ready to simulate (what :func:`run_scenario` integrates).
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+    seeds : list of int
+    params : BatchParams
+        Fields of shape (B,).
+    initial : State
+        Shape (B, N, D).
+    parts : SimulationParts
+        After every applicable extension has contributed.
+    extensions : list of Extension
+        The extensions that apply to ``config``.
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    params: BatchParams
+    initial: State
+    parts: SimulationParts
+    extensions: list
+
+    def simulate(self, supervisors: Sequence = (), record_every: int | None = None, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        """Integrate the run; ``supervisors`` are appended to the extensions' (e.g. monitors)."""
+        cfg, sim = self.config, self.config.simulation
+        return simulate(
+            self.initial,
+            self.params,
+            build_leader(cfg.leader),
+            t_final=sim.t_final,
+            dt=sim.dt,
+            integrator=sim.integrator,
+            formation=self.parts.formation,
+            failures=failure_schedule(cfg, self.seeds),
+            supervisors=[*self.parts.supervisors, *supervisors],
+            terms=self.parts.terms,
+            filters=self.parts.filters,
+            record_every=sim.record_every if record_every is None else record_every,
+            progress=progress,
+        )
+
+
+def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
+    """Build the parameters, initial state and simulation parts of ``cfg`` for ``seeds`` (no simulation).
+
+    Raises :class:`~flockform.errors.ConfigError` where an extension rejects
+    the configuration (e.g. a start inside an obstacle).
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+    B = len(seeds)
+    params = BatchParams.from_params(cfg.controller_params, batch=B)
+    state = initial_state(cfg, seeds)
+    parts = SimulationParts(
+        terms=list(default_terms(cfg.simulation.backend)),
+        supervisors=[],
+        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+    )
+    active = [ext for ext in EXTENSIONS.values() if ext.applies(cfg)]
+    for ext in active:
+        ext.contribute(cfg, seeds, parts, state)
+    return PreparedRun(cfg, seeds, params, state if parts.initial is None else parts.initial, parts, active)
+
+
+def run_scenario(
+    scenario: str | Path | ScenarioConfig,
+    seeds: Sequence[int] | None = None,
+    overrides: dict[str, Any] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> ScenarioResult:
+    """Run a built-in scenario (by name), a TOML file or a config, for one or several seeds.
+
+    Every seed is one batch member; all members are simulated together in one
+    call, and member ``b`` equals a run with ``seeds=[seeds[b]]`` bit for bit.
+
+    Parameters
+    ----------
+    scenario : str, Path or ScenarioConfig
+    seeds : sequence of int, optional
+        Default: the config's ``seed``.
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+    progress : callable, optional
+        ``progress(step, n_steps)``.
+
+    Returns
+    -------
+    ScenarioResult
+    """
+    cfg = resolve_config(scenario, overrides)
+    seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
+    prepared = prepare_scenario(cfg, seeds)
+    for message in prepared.parts.warnings:
+        warnings.warn(message, ScenarioWarning, stacklevel=2)
+    traj = prepared.simulate(progress=progress)
+    parts, active = prepared.parts, prepared.extensions
+    metrics = [s.to_dict() | {"seed": seed} for s, seed in zip(summarize(traj), seeds)]
+    for ext in active:
+        for m, extra in zip(metrics, ext.metrics(cfg, traj)):
+            m.update(extra)
+    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics, warnings=list(parts.warnings))
