@@ -43,7 +43,7 @@ from collections import Counter
 
 import numpy as np
 
-from flockform.metrics import formed_mask
+from flockform.metrics.formation import formed_mask
 from flockform.scenario.features.obstacle_checks import layout_problems, step_stability_warning
 from flockform.obstacles import ObstacleField
 from flockform.scenario.runner import ScenarioWarning, initial_state, prepare_scenario
