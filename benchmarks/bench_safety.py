@@ -1,10 +1,10 @@
 """Step time of the obstacle scenarios with and without the safety filter (``obstacles.safety``).
 
-Run: ``python benchmarks/bench_safety.py [B]`` (B seeds per batch, default 100).
+Run: ``python benchmarks/bench_safety.py [B]`` (B seeds per batch, default 50).
 
 For each shipped obstacle scenario, the whole run (seeds 1_000_000 …, every
 step, recording every 10th; building the run and the metrics are not timed) is simulated with ``obstacles.safety = "off"`` and
-``"cbf"``, alternating, three times each; the figure is the best wall and the
+``"cbf"``, alternating, twice each; the figure is the best wall and the
 best process CPU time per step. The ratio cbf/off is measured in the same
 process on the same machine, so it is robust to the machine's speed; the
 process CPU time (all threads summed) is robust to other processes sharing
@@ -25,7 +25,7 @@ from flockform.scenario.runner import ScenarioWarning, prepare_scenario
 from flockform.scenario.builtin import resolve_config
 
 SCENARIOS = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-scaling")
-REPEATS = 3
+REPEATS = 2
 
 
 def timed(name: str, seeds: list[int], safety: str) -> tuple[float, float, int]:
@@ -41,7 +41,7 @@ def timed(name: str, seeds: list[int], safety: str) -> tuple[float, float, int]:
 
 
 def main(argv: list[str]) -> int:
-    B = int(argv[1]) if len(argv) > 1 else 100
+    B = int(argv[1]) if len(argv) > 1 else 50
     seeds = list(range(1_000_000, 1_000_000 + B))
     print(f"flockform {__version__}, numpy {np.__version__}, {platform.processor() or platform.machine()}, B = {B}")
     print(f"{'scenario':<30} {'off ms/step':>12} {'cbf ms/step':>12} {'ratio (wall)':>13} {'ratio (CPU)':>12}")

@@ -83,12 +83,12 @@ def blocked_arcs(leader: np.ndarray, radius: float, cfg: ScenarioConfig) -> list
         rel = np.array(c.center, dtype=float)[:2] - leader[:2]
         D = float(np.linalg.norm(rel))
         if D + radius <= c.radius:
-            arcs.append((f"circles[{k}]", 0.0, math.pi, radius + c.radius - D))
+            arcs.append((f"circles[{k}] (centre {c.center}, R = {c.radius:g})", 0.0, math.pi, radius + c.radius - D))
             continue
         if abs(D - radius) >= c.radius:
             continue
         cos_t = (radius**2 + D**2 - c.radius**2) / (2 * radius * D)
-        arcs.append((f"circles[{k}]", math.atan2(rel[1], rel[0]), math.acos(max(-1.0, min(1.0, cos_t))), c.radius - abs(D - radius)))
+        arcs.append((f"circles[{k}] (centre {c.center}, R = {c.radius:g})", math.atan2(rel[1], rel[0]), math.acos(max(-1.0, min(1.0, cos_t))), c.radius - abs(D - radius)))
     for k, w in enumerate(obs.walls):
         if w.point is None:
             continue
@@ -97,7 +97,7 @@ def blocked_arcs(leader: np.ndarray, radius: float, cfg: ScenarioConfig) -> list
         if h >= radius:
             continue
         half = math.pi if h <= -radius else math.acos(h / radius)
-        arcs.append((f"walls[{k}]", math.atan2(-n[1], -n[0]), half, radius - h))
+        arcs.append((f"walls[{k}] (point {w.point}, normal {w.normal})", math.atan2(-n[1], -n[0]), half, radius - h))
     return arcs
 
 
