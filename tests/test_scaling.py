@@ -221,3 +221,17 @@ def test_rearm_leave_waits_until_the_leaders_circle_clears_the_obstacle():
 def test_rearm_leave_needs_the_leader():
     with pytest.raises(ValueError, match="leader"):
         _supervisor(_field([(0.0, 0.0)], [1.0]), rearm="leave")
+
+
+def test_report_claim_returns_after_the_hold_and_stays():
+    from flockform.report.experiments.obstacles import _scaling_claims
+
+    def events(*pairs):
+        d = {"expand": 10.0, "shrink": 2.5, "restore": 5.0}
+        return {"scaling_events": [{"time_s": t, "kind": k, "d_L": d[k]} for t, k in pairs]}
+
+    stays = events((45.0, "expand"), (65.0, "restore"), (89.0, "shrink"), (109.0, "restore"))
+    again = events((45.0, "expand"), (65.0, "restore"), (65.1, "expand"), (85.1, "restore"), (89.0, "shrink"), (109.0, "restore"))
+    claim = lambda ms: next(c for c in _scaling_claims(ms, 5.0, 20.0) if c.text.startswith("After 20 seconds"))
+    assert claim([stays]).held
+    assert not claim([stays, again]).held

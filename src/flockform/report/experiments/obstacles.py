@@ -152,7 +152,8 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
         if exp is not None and abs(exp["d_L"] - 2 * nominal) <= 1e-9 * nominal:
             doubled += 1
             back = first(ev, "restore", exp["time_s"])
-            if back is not None and abs(back["d_L"] - nominal) <= 1e-9 * nominal and abs(back["time_s"] - exp["time_s"] - hold_s) <= 0.5:
+            stays = back is not None and next((e["kind"] for e in ev if e["time_s"] > back["time_s"]), "shrink") == "shrink"
+            if back is not None and abs(back["d_L"] - nominal) <= 1e-9 * nominal and abs(back["time_s"] - exp["time_s"] - hold_s) <= 0.5 and stays:
                 restored1 += 1
         shr = first(ev, "shrink")
         if shr is not None and abs(shr["d_L"] - nominal / 2) <= 1e-9 * nominal:
@@ -167,9 +168,10 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
     return [
         Claim("The radius of the formation is doubled at the large obstacle (Fig. 10).", f"d_L: {nominal:g} → {2 * nominal:g}",
               ours("doubled", doubled), doubled == n, "an expand event to 2·d_L in every seed"),
-        Claim("After 20 seconds and passing the obstacle, the radius returns to the first state.", f"restore to {nominal:g} after 20 s",
-              ours("restored after the hold time", restored1), restored1 == n,
-              f"a restore to d_L {hold_s:g} s (±0.5 s) after the expansion, in every seed"),
+        Claim("After 20 seconds and passing the obstacle, the radius returns to the first state.", f"restore to {nominal:g} after 20 s, and stays",
+              ours("restored after the hold time and stayed", restored1), restored1 == n,
+              f"a restore to d_L {hold_s:g} s (±0.5 s) after the expansion, and no further expansion before the shrink "
+              "(the radius returns and stays), in every seed"),
         Claim("When agents reach the side obstacles, the formation radius is halved.", f"d_L: {nominal:g} → {nominal / 2:g}",
               ours("halved", halved), halved == n, "a shrink event to d_L/2 in every seed"),
         Claim("After passing the side obstacles, the radius returns to the first state.", "restored",
