@@ -36,7 +36,9 @@ def _beta_reading(cfg) -> Reading:
     """The β-agent settings this scenario runs with (the paper gives no d′ or r′)."""
     o = cfg.obstacles
     return Reading(f"β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: this scenario "
-                   f"uses d′ = {o.d_prime_ratio:g} d, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}.", "docs/report.md#beta-agents")
+                   f"uses d′ = {o.d_prime_ratio:g} d, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}; "
+                   + ("the safety filter (obstacles.safety = 'cbf', not in the paper) keeps agents out of obstacles."
+                      if o.safety == "cbf" else "the β term alone (obstacles.safety = 'off', the paper)."), "docs/report.md#beta-agents")
 
 
 def _scaling_reading(cfg) -> Reading:
@@ -44,7 +46,7 @@ def _scaling_reading(cfg) -> Reading:
     sc = cfg.scaling
     return Reading(f"Size scaling: trigger when ≥ {sc.trigger_fraction:g}·N agents are in an obstacle's range "
                    f"({sc.trigger_range}) for {sc.confirm_steps} steps; choice rule '{sc.rule}'; d_L × {sc.expand_factor:g} or "
-                   f"× {sc.shrink_factor:g}, held {sc.hold_s:g} s, changed over a {sc.ramp_s:g} s ramp.", "docs/report.md#size-scaling-rule")
+                   f"× {sc.shrink_factor:g}, held {sc.hold_s:g} s, changed over a {sc.ramp_s:g} s ramp; re-arm '{sc.rearm}'.", "docs/report.md#size-scaling-rule")
 
 
 def static_circles(cfg) -> list[dict]:
