@@ -227,3 +227,9 @@ def test_run_refuses_a_layout_where_the_formation_cannot_exist():
     cfg = _cfg([{"center": [5.0, 0.0], "radius": 3.0}])
     with pytest.raises(ConfigError, match=r"obstacles.circles\[0\]"):
         run_scenario(cfg, seeds=[0], overrides={"simulation.t_final": 1.0, "agents.init_std": 0.5})
+
+
+def test_safety_filter_with_a_moving_obstacle_is_a_warning():
+    cfg = parse_config({"obstacles": {"safety": "cbf", "circles": [{"radius": 1.0, "path": {"times": [0.0, 10.0], "points": [[30.0, 0.0], [30.0, 5.0]]}}]}})
+    _, warnings = layout_problems(cfg)
+    assert any("obstacles.circles[0] move" in w for w in warnings)
