@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_safety.py [B]`` (B seeds per batch, default 50).
 
-For each shipped obstacle scenario, the whole run (seeds 1_000_000 …, every
+For each shipped obstacle scenario, the whole run (the first B seeds from
+1_000_000 on whose start lies outside every obstacle, every
 step, recording every 10th; building the run and the metrics are not timed) is simulated with ``obstacles.safety = "off"`` and
 ``"cbf"``, alternating, twice each; the figure is the best wall and the
 best process CPU time per step. The ratio cbf/off is measured in the same
@@ -21,7 +22,8 @@ import warnings
 import numpy as np
 
 from flockform import __version__
-from flockform.scenario.runner import ScenarioWarning, prepare_scenario
+from flockform.obstacles import ObstacleField
+from flockform.scenario.runner import ScenarioWarning, initial_state, prepare_scenario
 from flockform.scenario.builtin import resolve_config
 
 SCENARIOS = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-scaling")
@@ -40,12 +42,21 @@ def timed(name: str, seeds: list[int], safety: str) -> tuple[float, float, int]:
     return wall, cpu, int(round(sim.t_final / sim.dt))
 
 
+def outside_seeds(name: str, B: int) -> list[int]:
+    """The first B seeds from 1_000_000 on whose random start lies outside every obstacle (others are refused)."""
+    cfg = resolve_config(name)
+    field = ObstacleField.from_config(cfg.obstacles)
+    pool = list(range(1_000_000, 1_000_000 + 2 * B + 10))
+    clear = field.clearance(initial_state(cfg, pool).q, 0.0).min(axis=(1, 2))
+    return [s for s, c in zip(pool, clear) if c > 0][:B]
+
+
 def main(argv: list[str]) -> int:
     B = int(argv[1]) if len(argv) > 1 else 50
-    seeds = list(range(1_000_000, 1_000_000 + B))
     print(f"flockform {__version__}, numpy {np.__version__}, {platform.processor() or platform.machine()}, B = {B}")
     print(f"{'scenario':<30} {'off ms/step':>12} {'cbf ms/step':>12} {'ratio (wall)':>13} {'ratio (CPU)':>12}")
     for name in SCENARIOS:
+        seeds = outside_seeds(name, B)
         best = {"off": [np.inf, np.inf], "cbf": [np.inf, np.inf]}
         for _ in range(REPEATS):
             for safety in ("off", "cbf"):
