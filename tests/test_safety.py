@@ -21,7 +21,7 @@ from flockform.obstacles import CircleConfig, ObstacleField, ObstaclesConfig, Wa
 from flockform.params import BatchParams, ControllerParams, Gains
 from flockform.terms.safety import SafetyFilter, barrier_decay, safe_acceleration
 from flockform.scenario.builtin import get_config, scenario_data
-from flockform.engine.stability import mode_flip_dt, spectral_radius, step_matrix
+from flockform.engine.stability import euler_dt_limit, spectral_radius, step_matrix
 from flockform.state import State
 
 
@@ -171,13 +171,18 @@ def test_shipped_obstacle_scenarios_turn_the_safety_filter_on(name):
 # --- step stability -------------------------------------------------------------------------------
 
 
-def test_mode_flip_dt_by_hand():
-    assert mode_flip_dt(10.0, 0.0) == pytest.approx(0.2)
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+@pytest.mark.parametrize("c, k", [(11.2, 100.0), (8.0, 10.0), (2.0, 30.0), (10.0, 0.0)])
+def test_step_matrix_agrees_with_the_single_mode_limit(integrator, c, k):
+    """The matrix map of one mode loses stability exactly at the closed-form limit of euler_dt_limit."""
+    dt = euler_dt_limit(c, k, integrator)
+    rho = lambda h: spectral_radius(step_matrix(np.array([[-k]]), np.array([[-c]]), h, integrator))
+    assert rho(0.99 * dt) <= 1.0 + 1e-12 < rho(1.01 * dt)
+
+
+def test_semi_implicit_flip_limit_by_hand():
     # k dt² + 2 c dt = 4 with c = 11.2, k = 100: dt = (−11.2 + sqrt(11.2² + 400)) / 100
-    dt = mode_flip_dt(11.2, 100.0)
-    assert dt == pytest.approx((-11.2 + math.sqrt(11.2**2 + 400)) / 100)
-    one = lambda h: spectral_radius(step_matrix(np.array([[-100.0]]), np.array([[-11.2]]), h, "semi-implicit"))
-    assert one(0.99 * dt) < 1.0 < one(1.01 * dt)
+    assert euler_dt_limit(11.2, 100.0, "semi-implicit") == pytest.approx((-11.2 + math.sqrt(11.2**2 + 400)) / 100)
 
 
 def test_moving_leader_gains_flip_at_the_papers_step():

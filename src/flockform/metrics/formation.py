@@ -23,6 +23,7 @@ __all__ = [
     "fitness_eq15",
     "distance_rmse",
     "min_inter_agent_distance",
+    "closest_pair_per_frame",
     "formed_mask",
     "time_to_form",
     "FormationSummary",
@@ -177,6 +178,9 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
     Returns
     -------
     ndarray, shape (B,)
+        ``+inf`` for a member that diverged (:attr:`Trajectory.diverged`) or
+        whose alive agents hold a non-finite position in the window: a blown-up
+        run is the worst possible score, never a good one.
     """
     mask = _window_mask(traj.t, window)
     q = traj.q[mask]
@@ -186,7 +190,9 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
     dl = leader_distances(q, q_r, alive)
     e_adj = np.nansum((adj - traj.spacing[mask][..., None]) ** 2, axis=(0, 2))
     e_lead = np.nansum((dl - traj.d_L[mask][..., None]) ** 2, axis=(0, 2))
-    return np.sqrt(e_adj + e_lead)
+    # nansum skips the NaN padding of failed agents; a non-finite state must not be skipped.
+    non_finite = ~np.all(np.isfinite(np.where(alive[..., None], q, 0.0)), axis=(0, 2, 3))
+    return np.where(non_finite | traj.diverged, np.inf, np.sqrt(e_adj + e_lead))
 
 
 def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np.ndarray, np.ndarray]:
@@ -206,10 +212,30 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
     return lead, spac
 
 
+def closest_pair_per_frame(q: np.ndarray, alive: np.ndarray, chunk_bytes: int = 256 * 2**20) -> np.ndarray:
+    """Smallest distance between two alive agents at every frame, ``inf`` when fewer than two.
+
+    Frames are processed in chunks of at most about ``chunk_bytes`` of pair
+    arrays, so memory stays ``O(B N²)`` instead of ``O(T B N²)``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (T, B, N, D)
+    alive : ndarray of bool, shape (T, B, N)
+
+    Returns
+    -------
+    ndarray, shape (T, B)
+    """
+    T, B, N, D = q.shape
+    per_frame = max(8 * B * N * N * (D + 3), 1)
+    step = max(1, chunk_bytes // per_frame)
+    return np.concatenate([pairwise_distances(q[i:i + step], alive[i:i + step]).min(axis=(2, 3)) for i in range(0, T, step)])
+
+
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
     """Smallest distance between two alive agents over all frames, shape (B,)."""
-    dist = pairwise_distances(traj.q, traj.alive)
-    return dist.min(axis=(0, 2, 3))
+    return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 
 def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float = 0.05) -> np.ndarray:
@@ -238,8 +264,17 @@ def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarr
 
 @dataclass(frozen=True)
 class FormationSummary:
-    """Headline metrics of one batch member (the keys of ``metrics.json``)."""
+    """Headline metrics of one batch member (the keys of ``metrics.json``).
 
+    ``status`` is ``"diverged"`` when the member's state left the finite range
+    (``diverged_at_s`` and ``diverged_agent`` say when and which agent first;
+    both None otherwise), else ``"ok"``. A diverged member is never ``formed``
+    and its ``fitness_eq15`` is +inf.
+    """
+
+    status: str
+    diverged_at_s: float | None
+    diverged_agent: int | None
     formed: bool
     time_to_form_s: float | None
     final_alive: int
@@ -275,9 +310,13 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[Format
     ttf = time_to_form(traj)
     fit = fitness_eq15(traj, rule=rule)
     min_dist = min_inter_agent_distance(traj)
+    div_t, div_agent = traj.divergence
     return [
         FormationSummary(
-            formed=bool(formed_final[b]),
+            status="diverged" if np.isfinite(div_t[b]) else "ok",
+            diverged_at_s=float(div_t[b]) if np.isfinite(div_t[b]) else None,
+            diverged_agent=int(div_agent[b]) if np.isfinite(div_t[b]) else None,
+            formed=bool(formed_final[b]) and not np.isfinite(div_t[b]),
             time_to_form_s=None if np.isnan(ttf[b]) else float(ttf[b]),
             final_alive=int(alive[b].sum()),
             final_leader_distance_max_error=float(lead_err[b]),
