@@ -4,7 +4,8 @@ Usage: ``python scripts/step_stability.py [--simulate]``
 
 1. For each built-in obstacle scenario: the spectral radius of one step of each
    integrator, linearised at the formed polygon (flockform.engine.stability), at
-   dt = 0.1 and 0.05, and the largest stable dt.
+   dt = 0.1 and 0.05, the largest stable dt, and the limit of the agent–leader mode
+   alone (``leader_dt_limit``, the general pre-run check).
 2. With ``--simulate``: ``obstacles-moving-leader`` for seeds 0–7 at dt = 0.1
    and 0.05 (safety filter on, as shipped): the largest agent speed relative to
    the leader at the final frame, and the cosine between the relative velocities
@@ -18,7 +19,7 @@ import warnings
 
 import numpy as np
 
-from flockform.engine.stability import largest_stable_dt, spectral_radius, step_matrix
+from flockform.engine.stability import largest_stable_dt, leader_dt_limit, spectral_radius, step_matrix
 from flockform.scenario.builtin import get_config
 from flockform.scenario.features.obstacle_checks import polygon_jacobians
 from flockform.scenario.runner import ScenarioWarning, run_scenario
@@ -27,13 +28,14 @@ SCENARIOS = ("obstacles-moving-leader", "obstacles-stationary-leader", "size-sca
 
 
 def linear_table() -> None:
-    print(f"{'scenario':<30} {'integrator':<14} {'rho(dt=0.1)':>11} {'rho(dt=0.05)':>12} {'largest stable dt':>18}")
+    print(f"{'scenario':<30} {'integrator':<14} {'rho(dt=0.1)':>11} {'rho(dt=0.05)':>12} {'largest stable dt':>18} {'leader-mode limit':>18}")
     for name in SCENARIOS:
         jq, jp = polygon_jacobians(get_config(name))
         for integ in ("euler", "semi-implicit"):
             r1 = spectral_radius(step_matrix(jq, jp, 0.1, integ))
             r2 = spectral_radius(step_matrix(jq, jp, 0.05, integ))
-            print(f"{name:<30} {integ:<14} {r1:>11.4f} {r2:>12.4f} {largest_stable_dt(jq, jp, integ):>18.4f}")
+            lead = leader_dt_limit(get_config(name, {"simulation.integrator": integ}))
+            print(f"{name:<30} {integ:<14} {r1:>11.4f} {r2:>12.4f} {largest_stable_dt(jq, jp, integ):>18.4f} {lead:>18.4f}")
 
 
 def flip() -> None:
