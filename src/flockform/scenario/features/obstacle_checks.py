@@ -198,7 +198,7 @@ def polygon_jacobians(cfg: ScenarioConfig, h: float = 1e-6) -> tuple[np.ndarray,
     params = BatchParams.from_params(cfg.controller_params, batch=B)
     ctx = StepContext(q=q, p=p, sensed=np.ones((B, n), dtype=bool), active=np.ones((B, n), dtype=bool), t=0.0,
                       q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=params, formation=Formation.uniform(B, d_L, n))
-    u = sum(term(ctx) for term in default_terms("dense")).reshape(B, m)
+    u = sum(term(ctx) for term in default_terms("dense", cfg.model.options)).reshape(B, m)
     jac_q = ((u[:m] - u[m : 2 * m]) / (2 * h)).T
     jac_p = ((u[2 * m : 3 * m] - u[3 * m :]) / (2 * h)).T
     return jac_q, jac_p

@@ -83,7 +83,7 @@ class ObstacleExtension(Extension):
         if unstable is not None:
             parts.warnings.append(unstable)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
-        parts.terms.append(BetaTerm(field, settings))
+        parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
         if cfg.obstacles.safety == "cbf":
             parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
         if cfg.scaling is not None and cfg.scaling.enabled:
