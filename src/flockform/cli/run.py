@@ -21,6 +21,7 @@ from ..scenario.resources import MEMORY_BUDGET_BYTES, check_resources
 from ..trajectory import Trajectory
 from .app import BadInput, Diverged, app
 from .progress import DelayedProgress
+from .summary import summary_line
 
 __all__ = ["parse_set", "parse_seeds", "resolve_run"]
 
@@ -133,16 +134,6 @@ def _check_formats(formats: list[str] | None) -> list[str]:
     return list(dict.fromkeys(chosen))
 
 
-def _summary_line(m: dict) -> str:
-    ttf = "never" if m["time_to_form_s"] is None else f"{m['time_to_form_s']:.1f} s"
-    status = "" if m.get("status", "ok") == "ok" else f"DIVERGED at t={m['diverged_at_s']:g} s (agent {m['diverged_agent']}) "
-    return (
-        f"seed {m['seed']}: {status}formed={m['formed']} time_to_form={ttf} final_alive={m['final_alive']} "
-        f"leader_err={m['final_leader_distance_max_error']:.3g} spacing_err={m['final_spacing_max_error']:.3g} "
-        f"fitness_eq15={m['fitness_eq15']:.4g} min_dist={m['min_inter_agent_distance']:.3g}"
-    )
-
-
 SET_HELP = "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 --set leader.velocity=[1,0]."
 
 
@@ -157,6 +148,7 @@ def run(
     no_figures: bool = typer.Option(False, "--no-figures", help="Do not draw the figures."),
     animate: bool = typer.Option(False, "--animate", help="Also write the animation (see --format)."),
     formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
+    report: bool = typer.Option(False, "--report", help="Also write report.html (as `flockform report`) into the run directory."),
     memory_budget: float = typer.Option(MEMORY_BUDGET_BYTES / 2**30, "--memory-budget", help="Refuse runs whose estimated memory exceeds this many GiB (see docs/cli.md)."),
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures).
@@ -191,9 +183,15 @@ def run(
         if anim_formats:
             files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
         diverged = [m for m in metrics if m["status"] == "diverged"]
-        complete_run(out, meta, files, "diverged" if diverged else "complete")
+        meta = complete_run(out, meta, files, "diverged" if diverged else "complete")
+        if report:
+            from ..report.run_report import write_run_report
+
+            written = write_run_report([out], out / "report.html", command=" ".join(argv))
+            record_files(out, meta, [written.out])
+    scaling = cfg.scaling is not None and cfg.scaling.enabled
     for m in metrics:
-        typer.echo(_summary_line(m))
+        typer.echo(summary_line(m, scaling=scaling))
     typer.echo(f"run directory: {out}")
     if diverged:
         where = ", ".join(f"seed {m['seed']} at t = {m['diverged_at_s']:g} s (agent {m['diverged_agent']})" for m in diverged[:3])

@@ -26,7 +26,8 @@ class ExperimentOutcome:
     Attributes
     ----------
     experiment : Experiment
-    status : {"ok", "unavailable", "error"}
+    status : {"ok", "unavailable", "error", "pending"}
+        ``"pending"``: not run yet (a partial report, written while the run goes on).
     result : ExperimentResult or None
         Set when ``status == "ok"``.
     reason : str
@@ -48,8 +49,8 @@ class ExperimentOutcome:
     laws: tuple["ExperimentOutcome", ...] = ()
 
     def __post_init__(self) -> None:
-        if self.status not in ("ok", "unavailable", "error"):
-            raise ValueError(f"status must be 'ok', 'unavailable' or 'error'; got {self.status!r}")
+        if self.status not in ("ok", "unavailable", "error", "pending"):
+            raise ValueError(f"status must be 'ok', 'unavailable', 'error' or 'pending'; got {self.status!r}")
 
 
 def _table(table: Table) -> str:
@@ -95,11 +96,21 @@ def _claims(claims: Sequence[Claim]) -> str:
             f"<th>Result</th><th>Criterion</th></tr>{rows}</table>")
 
 
-def _doc_href(doc: str, docs_root: str | None) -> str:
-    return doc if docs_root is None else f"{docs_root.rstrip('/')}/{doc}"
+def _doc_ref(doc: str, docs_url: str | None) -> str:
+    """Where the flockform docs explain a reading: a link under ``docs_url``, else a plain citation.
+
+    A shared report has no checkout beside it, so a relative path would not resolve;
+    without a published docs URL the reading's text in the page is all there is, and
+    the page names the docs section in words.
+    """
+    page, _, anchor = doc.removeprefix("docs/").partition("#")
+    label = f"flockform docs, {page}" + (f" § {anchor}" if anchor else "")
+    if docs_url is None:
+        return f"<span class='meta'>({escape(label)})</span>"
+    return f"<a href='{escape(docs_url.rstrip('/') + '/' + doc.removeprefix('docs/'))}'>{escape(label)}</a>"
 
 
-def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
+def _section(out: ExperimentOutcome, index: int, docs_url: str | None) -> str:
     exp = out.experiment
     parts = [f"<section id='{escape(exp.name)}'><h2>{escape(exp.paper_ref)}: {escape(exp.title)}</h2>"]
     if out.status == "unavailable":
@@ -107,6 +118,9 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
         return "".join(parts)
     if out.status == "error":
         parts.append(f"<p class='unavailable'>This experiment failed: {escape(out.reason)}</p></section>")
+        return "".join(parts)
+    if out.status == "pending":
+        parts.append("<p class='unavailable'>Not run yet: this report is partial and is rewritten after each experiment.</p></section>")
         return "".join(parts)
     res = out.result
     assert res is not None
@@ -121,7 +135,7 @@ def _section(out: ExperimentOutcome, index: int, docs_root: str | None) -> str:
     if res.claims:
         parts.append(_law_claims(out) if out.laws else _claims(res.claims))
     if res.readings:
-        items = "".join(f"<li>{escape(r.text)} <a href='{escape(_doc_href(r.doc, docs_root))}'>{escape(r.doc)}</a></li>" for r in res.readings)
+        items = "".join(f"<li>{escape(r.text)} {_doc_ref(r.doc, docs_url)}</li>" for r in res.readings)
         parts.append(f"<h4>Readings of the paper</h4><ul>{items}</ul>")
     for k, v in enumerate(res.viewers):
         pid = f"ff-data-{index}-{k}"
@@ -149,7 +163,14 @@ def _summary(outcomes: Sequence[ExperimentOutcome]) -> str:
     return ("<table><tr><th>Paper</th><th>Experiment</th><th>Outcome</th><th>Time [s]</th></tr>" + "".join(rows) + "</table>")
 
 
-def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_root: str | None = None) -> str:
+def _meta_value(v: Any) -> str:
+    """A header value as text: a dict as ``key = value`` pairs (the budget), not as a Python dict."""
+    if isinstance(v, dict):
+        return "; ".join(f"{k} = {'(each scenario’s own)' if x is None else ', '.join(map(str, x)) if isinstance(x, (list, tuple)) else x}" for k, x in v.items())
+    return str(v)
+
+
+def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], docs_url: str | None = None) -> str:
     """The whole report as one HTML string.
 
     Parameters
@@ -159,12 +180,13 @@ def render_report(outcomes: Sequence[ExperimentOutcome], meta: dict[str, Any], d
     meta : dict
         Shown in the header: at least ``version``, ``mode``, ``command``, ``started``,
         ``total_seconds``; any further keys are listed too.
-    docs_root : str, optional
-        Prefix that turns a reading's ``docs/…`` path into a link (e.g. the relative
-        path from the report to the repository); ``None`` links the bare path.
+    docs_url : str, optional
+        Absolute URL of the published flockform docs (the folder holding ``report.md``);
+        each reading then links to its section there. ``None`` (the default) names the
+        section in words and links nothing: the reading's text is in the page.
     """
-    meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>" for k, v in meta.items())
-    body = "".join(_section(o, i, docs_root) for i, o in enumerate(outcomes))
+    meta_rows = "".join(f"<tr><th>{escape(str(k))}</th><td>{escape(_meta_value(v))}</td></tr>" for k, v in meta.items())
+    body = "".join(_section(o, i, docs_url) for i, o in enumerate(outcomes))
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta http-equiv='Content-Security-Policy' content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"

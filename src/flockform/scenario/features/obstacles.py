@@ -90,7 +90,7 @@ class ObstacleExtension(Extension):
             from ..runner import build_leader  # the runner imports the features
 
             params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader)))
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader, cfg.agents.dim)))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         clear = obstacle_clearance(cfg, traj)
