@@ -45,6 +45,8 @@ def rest_positions(cfg: ScenarioConfig) -> list[tuple[np.ndarray, str]]:
         if lead.t0 <= 0 or all(v == 0 for v in lead.velocity):
             return [] if lead.t0 <= 0 else [(np.array(lead.origin, dtype=float), f"the whole run (leader at rest at {lead.origin})")]
         return [(np.array(lead.origin, dtype=float), f"t in [0, {min(lead.t0, t_final):g}] s (leader at rest at {lead.origin})")]
+    if lead.kind != "waypoints" or not lead.times:
+        return []  # other leader paths: no rest position is known in advance
     out = []
     if lead.times[0] > 0 or len(lead.times) == 1:
         out.append((np.array(lead.points[0], dtype=float), f"t in [0, {min(lead.times[0], t_final):g}] s (leader at rest at {lead.points[0]})"))
@@ -59,7 +61,7 @@ def _moving_segments(cfg: ScenarioConfig) -> list[tuple[np.ndarray, np.ndarray, 
     if lead.kind == "stationary-then-constant" and lead.t0 < t_final and any(v != 0 for v in lead.velocity):
         o, v = np.array(lead.origin, dtype=float), np.array(lead.velocity, dtype=float)
         return [(o, o + (t_final - lead.t0) * v, lead.t0, t_final)]
-    if lead.kind == "waypoints":
+    if lead.kind == "waypoints" and lead.times:
         pts, ts = np.array(lead.points, dtype=float), list(lead.times)
         return [(pts[k], pts[k + 1], ts[k], ts[k + 1]) for k in range(len(ts) - 1) if ts[k] < t_final]
     return []
