@@ -13,7 +13,7 @@ from ..state import State
 from ..supervisors.base import Supervisor
 from ..supervisors.failures import FailureSchedule, FailureSupervisor
 from ..terms.backends import default_terms
-from ..terms.control import ControlTerm, StepContext
+from ..terms.control import AccelerationFilter, ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from .checks import Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
 
@@ -32,6 +32,7 @@ def simulate(
     failures: FailureSchedule | None = None,
     supervisors: Sequence[Supervisor] = (),
     terms: Sequence[ControlTerm] | None = None,
+    filters: Sequence[AccelerationFilter] = (),
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
     leader_feedforward: bool = False,
@@ -62,6 +63,9 @@ def simulate(
         Extra discrete logic run after the failure supervisor at every step.
     terms : sequence of ControlTerm, optional
         The terms of eq. 4 to sum; by default :func:`default_terms`.
+    filters : sequence of AccelerationFilter
+        Applied in order to the summed acceleration (after failed agents'
+        accelerations are zeroed), e.g. the obstacle safety filter.
     record_every : int
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
@@ -127,6 +131,8 @@ def simulate(
             if leader_feedforward:
                 u = u + leader_velocity_increment(leader, t, dt)[None, None, :] / dt
             u = np.where(alive3, u, 0.0)
+            for filt in filters:
+                u = filt(ctx, u, dt, integrator)
             if integrator == "euler":
                 q_new = state.q + dt * state.p
                 p_new = state.p + dt * u

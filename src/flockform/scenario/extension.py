@@ -14,7 +14,7 @@ config that uses the feature, the runner calls, in registry order,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Sequence
 
 from ..formation import Formation
@@ -41,12 +41,19 @@ class SimulationParts:
         The initial desired geometry.
     initial : State, optional
         Replaces the initial state drawn from ``[agents]`` when set.
+    filters : list of AccelerationFilter
+        Applied to the summed acceleration before each step (the obstacle safety filter).
+    warnings : list of str
+        Pre-run findings that do not stop the run (infeasible-looking layouts,
+        an unstable step size); copied to ``ScenarioResult.warnings``.
     """
 
     terms: list
     supervisors: list
     formation: Formation
     initial: State | None = None
+    filters: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
 
 
 class Extension:

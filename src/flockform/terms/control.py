@@ -23,6 +23,7 @@ from ..potentials import phi, phi_L, phi_alpha_L, rho_h, sigma_norm_scalar
 __all__ = [
     "StepContext",
     "ControlTerm",
+    "AccelerationFilter",
     "LeaderAction",
     "SingleCircleAction",
     "AlphaTerm",
@@ -65,6 +66,17 @@ class ControlTerm(Protocol):
     """One term of eq. 4: ``term(ctx) -> u`` of shape ``(B, N, D)``."""
 
     def __call__(self, ctx: StepContext) -> np.ndarray: ...
+
+
+class AccelerationFilter(Protocol):
+    """A map applied to the summed commanded acceleration of eq. 4 before the step.
+
+    ``filter(ctx, u, dt, integrator) -> u`` with ``u`` of shape (B, N, D); it
+    may use ``dt`` and the integrator to reason about the positions the step
+    produces (e.g. :class:`flockform.terms.safety.SafetyFilter`).
+    """
+
+    def __call__(self, ctx: StepContext, u: np.ndarray, dt: float, integrator: str) -> np.ndarray: ...
 
 
 class LeaderAction(Protocol):

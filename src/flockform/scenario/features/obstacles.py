@@ -31,8 +31,10 @@ from ...params import BatchParams
 from ...state import State
 from ...supervisors.scaling import ScalingSupervisor
 from ...terms.beta import BetaSettings, BetaTerm
+from ...terms.safety import SafetyFilter
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
+from .obstacle_checks import layout_problems, step_stability_warning
 
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
@@ -73,11 +75,22 @@ class ObstacleExtension(Extension):
             raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
+        errors, layout_warnings = layout_problems(cfg)
+        if errors:
+            raise ConfigError("; ".join(errors))
+        parts.warnings.extend(layout_warnings)
+        unstable = step_stability_warning(cfg)
+        if unstable is not None:
+            parts.warnings.append(unstable)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
+        if cfg.obstacles.safety == "cbf":
+            parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
         if cfg.scaling is not None and cfg.scaling.enabled:
+            from ..runner import build_leader  # the runner imports the features
+
             params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader, cfg.agents.dim)))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         clear = obstacle_clearance(cfg, traj)
