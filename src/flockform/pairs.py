@@ -17,7 +17,6 @@ from __future__ import annotations
 from typing import Callable, Mapping, Protocol
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["PairwiseLaw", "PairBackend", "DensePairs", "KDTreePairs", "make_backend"]
 
@@ -83,6 +82,8 @@ class KDTreePairs:
     name = "kdtree"
 
     def pair_sum(self, q, p, sensed, law, params, cutoff):
+        from scipy.spatial import cKDTree  # imported on first use: scipy.spatial costs 0.2 s at startup
+
         B, N, D = q.shape
         out = np.zeros_like(q)
         for b in range(B):

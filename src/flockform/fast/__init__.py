@@ -6,8 +6,13 @@
   kernel, for the optimisers (no obstacles, failures or supervisors).
 
 Both equal the NumPy reference engine to round-off (``tests/test_fast.py``).
+From :data:`flockform.fast.kernels.CELL_MIN_N` agents on, both find the α
+pairs with the cell list of :mod:`flockform.fast.cells` and spread agents over
+threads. The compiled code is cached on disk per user
+(:mod:`flockform.fast.jitcache`).
 """
 
+from . import jitcache  # noqa: F401  (first: sets numba's cache folder before any kernel is decorated)
 from .fused import simulate_fused
 from .term import NumbaAlphaTerm
 

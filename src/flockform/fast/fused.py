@@ -6,9 +6,17 @@ loop runs inside numba with batch members spread over threads (``prange``).
 It covers what the optimisers need (Sec. II-F): one circle, no obstacles, no
 failures, no supervisors. The leader is sampled once per step beforehand, so
 every :class:`flockform.leader.Reference` works.
+
+Two loops: for small N (the optimisers' N = 31) every pair is tested and batch
+members are spread over threads; from
+:data:`flockform.fast.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
+list (:mod:`flockform.fast.cells`) and spreads the *agents* over threads, so
+B = 1 at large N uses every core.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numba
 import numpy as np
@@ -20,12 +28,18 @@ from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
 from ..trajectory import Trajectory
-from .kernels import alpha_member, gamma_member, member_coefficients
+from .cells import build_cells, default_max_cells
+from .jitcache import JIT_CACHE
+from .kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, member_coefficients
+from .term import chunks_for
 
-__all__ = ["simulate_fused", "record_slots"]
+__all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
+
+PairSearch = Literal["auto", "all", "cells"]
+PAIR_SEARCHES: tuple[str, ...] = ("auto", "all", "cells")
 
 
-@njit(cache=False, parallel=True)
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
@@ -69,6 +83,69 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                         p[i, d] += dt * u[i, d]
 
 
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, max_cells, n_chunks):
+    """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
+
+    Members run one after another; within a step, the cell list is rebuilt
+    (one thread), then the α sums (eq. 4), the γ term and the update of eq. 3
+    run over agents in parallel. A step whose positions are not all finite
+    falls back to testing every pair, as the reference does.
+
+    Parameters
+    ----------
+    q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p
+        As in :func:`_run`.
+    max_cells : int
+    n_chunks : int
+        Agent slices per α evaluation (see :func:`flockform.fast.term.chunks_for`).
+    """
+    n_batch, n, dim = q0.shape
+    n_steps = slots.shape[0] - 1
+    sensed = np.ones(n, dtype=np.bool_)
+    u = np.empty((n, dim))
+    qs = np.empty((n, dim))
+    ps = np.empty((n, dim))
+    us = np.empty((n, dim))
+    for b in range(n_batch):
+        q = q0[b].copy()
+        p = p0[b].copy()
+        c = coeffs[b]
+        for k in range(n_steps + 1):
+            if slots[k] >= 0:
+                rec_q[slots[k], b] = q
+                rec_p[slots[k], b] = p
+            if k == n_steps:
+                break
+            ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            if ok:
+                for a in prange(n):
+                    for d in range(dim):
+                        qs[a, d] = q[order[a], d]
+                        ps[a, d] = p[order[a], d]
+                chunk = (n + n_chunks - 1) // n_chunks
+                for t in prange(n_chunks):
+                    a0 = t * chunk
+                    a1 = min(n, a0 + chunk)
+                    if a0 < a1:
+                        _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, us)
+                for a in prange(n):
+                    for d in range(dim):
+                        u[order[a], d] = us[a, d]
+            else:
+                u[:] = 0.0
+                alpha_member(q, p, sensed, c, u)
+            gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            for i in prange(n):
+                for d in range(dim):
+                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        p[i, d] += dt * u[i, d]
+                        q[i, d] += dt * p[i, d]
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        q[i, d] += dt * p[i, d]
+                        p[i, d] += dt * u[i, d]
+
+
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
 
@@ -92,6 +169,7 @@ def simulate_fused(
     formation: Formation | None = None,
     record_every: int = 1,
     parallel: bool = True,
+    pair_search: PairSearch = "auto",
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -121,6 +199,10 @@ def simulate_fused(
     parallel : bool
         Spread batch members over numba's threads (``numba.set_num_threads``);
         False runs on one thread, for callers that already run one process per core.
+    pair_search : {"auto", "all", "cells"}
+        ``all`` tests every pair (batch members over threads), ``cells`` uses a
+        cell list (agents over threads); ``auto`` picks ``cells`` from
+        :data:`flockform.fast.kernels.CELL_MIN_N` agents on.
 
     Returns
     -------
@@ -132,6 +214,9 @@ def simulate_fused(
     if not np.all(initial.alive):
         raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = resolve_formation(formation, params, B, N)
+    if pair_search not in PAIR_SEARCHES:
+        raise ValueError(f"pair_search must be one of {PAIR_SEARCHES}; got {pair_search!r}")
+    use_cells = pair_search == "cells" or (pair_search == "auto" and N >= CELL_MIN_N)
 
     n_steps = int(round(t_final / dt))
     times = np.arange(n_steps + 1) * dt
@@ -145,19 +230,23 @@ def simulate_fused(
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel else 1)
+    args = (
+        np.ascontiguousarray(initial.q, dtype=np.float64),
+        np.ascontiguousarray(initial.p, dtype=np.float64),
+        coeffs,
+        leader_q,
+        leader_p,
+        float(dt),
+        integrator == "semi-implicit",
+        slots,
+        rec_q,
+        rec_p,
+    )
     try:
-        _run(
-            np.ascontiguousarray(initial.q, dtype=np.float64),
-            np.ascontiguousarray(initial.p, dtype=np.float64),
-            coeffs,
-            leader_q,
-            leader_p,
-            float(dt),
-            integrator == "semi-implicit",
-            slots,
-            rec_q,
-            rec_p,
-        )
+        if use_cells:
+            _run_cells(*args, default_max_cells(N), chunks_for(N))
+        else:
+            _run(*args)
     finally:
         numba.set_num_threads(n_threads)
     return Trajectory(

@@ -6,8 +6,22 @@ its accelerations to ``out``; the batch-parallel loops live in
 those of :func:`flockform.control.alpha_law` and
 :class:`flockform.control.GammaTerm`, written out as scalars.
 
+Two ways to find the pairs of the α term:
+
+* :func:`alpha_member` tests every unordered pair once (``+f`` on i, ``−f`` on
+  j): cheapest for small N;
+* :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
+  ``r`` with the cell list of :mod:`flockform.fast.cells`: ``O(N)`` work per
+  step. Each agent sums over its own neighbours, so agents can be spread over
+  threads without write conflicts (every pair is evaluated from both ends).
+
 Per-member scalar parameters travel as one float vector whose layout is given
-by the ``I_*`` indices below (built by :func:`member_coefficients`).
+by the ``I_*`` indices below (built by :func:`member_coefficients`); the
+reciprocals the kernels need (1/ε, 1/r_α, π/(1 − h)) are precomputed there, so
+a pair costs two square roots and one division. Every kernel uses numba's
+``error_model="numpy"`` (a division by zero gives inf/NaN, as in NumPy, with no
+per-division check) and no ``fastmath``: the results equal the NumPy reference
+to round-off (``tests/test_fast.py``).
 """
 
 from __future__ import annotations
@@ -15,18 +29,36 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..geometry import interaction_range
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
+from .cells import build_cells, cell_coords
+from .jitcache import JIT_CACHE
 
-__all__ = ["member_coefficients", "alpha_member", "gamma_member", "N_COEFFS"]
+__all__ = [
+    "member_coefficients",
+    "alpha_member",
+    "alpha_cells",
+    "alpha_cells_parallel",
+    "gamma_member",
+    "N_COEFFS",
+    "CELL_MIN_N",
+]
 
 # Layout of the per-member coefficient vector.
 I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = range(10)
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
-N_COEFFS = 18
+# Precomputed for the kernels: 1/ε, 1/r_α, π/(1 − h), the Euclidean pre-test range.
+I_INV_EPS, I_INV_R_ALPHA, I_RAMP, I_R_CUT = range(18, 22)
+N_COEFFS = 22
+
+#: From this many agents on, the α kernels use the cell list instead of
+#: testing every pair (the crossover measured by ``benchmarks/bench_scale.py``).
+CELL_MIN_N = 192
+
+_JIT = dict(cache=JIT_CACHE, error_model="numpy", nogil=True)
 
 #: Relative slack on the Euclidean pre-test ``‖q_j − q_i‖² < r²``; the exact
 #: cut-off is then the bump's own ``z / r_α > 1`` test, as in eq. 6.
@@ -65,6 +97,10 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C_L: sigmoid_offset(params.a_L, params.b_L),
         I_C1G: params.c1_gamma,
         I_C2G: params.c2_gamma,
+        I_INV_EPS: 1.0 / params.eps,
+        I_INV_R_ALPHA: 1.0 / sigma_norm_scalar(r, params.eps),
+        I_RAMP: np.pi / (1.0 - params.h),
+        I_R_CUT: r * np.sqrt(_CUTOFF_SLACK),
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -72,15 +108,63 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
     return out
 
 
-@njit(cache=False, nogil=True)
+@njit(**_JIT)
+def alpha_constants(c):
+    """The α law's scalars of one member as a tuple (kept in registers by the pair loops)."""
+    return (
+        c[I_EPS],
+        c[I_INV_EPS],
+        c[I_INV_R_ALPHA],
+        c[I_H],
+        c[I_RAMP],
+        c[I_D_ALPHA],
+        c[I_C_OFF],
+        c[I_A] + c[I_B],
+        c[I_A] - c[I_B],
+        c[I_C1A],
+        c[I_C2A],
+    )
+
+
+@njit(**_JIT)
+def alpha_pair(sq, k):
+    """Coefficients ``(c_q, c_p)`` of the α law for one pair at squared distance ``sq``.
+
+    ``s = sqrt(1 + ε sq)``, ``z = (s − 1)/ε = ‖q_j − q_i‖_σ`` (eq. 5),
+    ``a_ij = ρ_h(z / r_α)`` (eqs. 5–6) and
+    ``φ(z − d_α) = ½[(a+b) σ1(z − d_α + c) + (a − b)]`` (eq. 5);
+    ``c_q = c1α a_ij φ(z − d_α) / s`` (so ``c_q (q_j − q_i) = c1α φ_α(z) n_ij``)
+    and ``c_p = c2α a_ij``. Both are 0 beyond ``z > r_α`` (eq. 6).
+    With ``t = sqrt(1 + w²)``, ``φ / s = ½ ((a+b) w + (a−b) t) / (s t)``: one division.
+
+    Parameters
+    ----------
+    sq : float
+    k : tuple, from :func:`alpha_constants`
+    """
+    eps, inv_eps, inv_r_alpha, h, ramp, d_alpha, c_off, apb, amb, c1, c2 = k
+    s = math.sqrt(1.0 + eps * sq)
+    z = (s - 1.0) * inv_eps
+    x = z * inv_r_alpha
+    if x > 1.0:
+        return 0.0, 0.0
+    if x < h:  # ρ_h, eq. 6
+        bump = 1.0
+    else:
+        bump = 0.5 + 0.5 * math.cos(ramp * (x - h))
+    w = z - d_alpha + c_off
+    t = math.sqrt(1.0 + w * w)
+    c_q = (c1 * bump * 0.5) * (apb * w + amb * t) / (s * t)
+    return c_q, c2 * bump
+
+
+@njit(**_JIT)
 def alpha_member(q, p, sensed, c, out):
-    """Add the α term of eq. 4 for one member to ``out``.
+    """Add the α term of eq. 4 for one member to ``out``, testing every pair.
 
     ``u_i += Σ_j c1α φ_α(z_ij) n_ij + c2α a_ij (p_j − p_i)`` over sensed pairs
-    within ``r`` (eq. 1), with ``z_ij = ‖q_j − q_i‖_σ``, ``n_ij = (q_j − q_i)/s``,
-    ``s = sqrt(1 + ε‖q_j − q_i‖²)`` (eq. 5), ``a_ij = ρ_h(z_ij / r_α)`` (eqs. 5–6)
-    and ``φ_α(z) = ρ_h(z / r_α) φ(z − d_α)`` (eq. 5). The pair term is
-    antisymmetric, so each unordered pair is evaluated once.
+    within ``r`` (eq. 1), with the coefficients of :func:`alpha_pair`. The pair
+    term is antisymmetric, so each unordered pair is evaluated once.
 
     Parameters
     ----------
@@ -90,16 +174,8 @@ def alpha_member(q, p, sensed, c, out):
     out : ndarray, shape (N, D), updated in place
     """
     n, dim = q.shape
-    eps = c[I_EPS]
-    d_alpha = c[I_D_ALPHA]
-    r_alpha = c[I_R_ALPHA]
     r_sq = c[I_R_SQ]
-    h = c[I_H]
-    apb = c[I_A] + c[I_B]
-    amb = c[I_A] - c[I_B]
-    c1 = c[I_C1A]
-    c2 = c[I_C2A]
-    c_off = c[I_C_OFF]
+    k = alpha_constants(c)
     for i in range(n):
         if not sensed[i]:
             continue
@@ -107,31 +183,156 @@ def alpha_member(q, p, sensed, c, out):
             if not sensed[j]:
                 continue
             sq = 0.0
-            for k in range(dim):
-                dq = q[j, k] - q[i, k]
+            for d in range(dim):
+                dq = q[j, d] - q[i, d]
                 sq += dq * dq
             if sq >= r_sq:
                 continue
-            s = math.sqrt(1.0 + eps * sq)
-            z = (s - 1.0) / eps
-            x = z / r_alpha
-            if x > 1.0:
+            c_q, c_p = alpha_pair(sq, k)
+            for d in range(dim):
+                f = c_q * (q[j, d] - q[i, d]) + c_p * (p[j, d] - p[i, d])
+                out[i, d] += f
+                out[j, d] -= f
+
+
+@njit(**_JIT)
+def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
+    """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
+
+    Each agent sums over the agents of its own and the adjacent cells
+    (a row of three x-adjacent cells is one contiguous slice of the sorted
+    arrays), keeping those within the pre-test range ``r``.
+
+    Parameters
+    ----------
+    qs, ps : ndarray, shape (M, D)
+        Positions and velocities of the sensed agents in cell order.
+    cell_s : ndarray of int64, shape (M,)
+    starts : ndarray of int64, shape (C + 1,)
+    dims : ndarray of int64, shape (3,)
+    c : ndarray, shape (N_COEFFS,)
+    a0, a1 : int
+    out_s : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    """
+    dim = qs.shape[1]
+    r_sq = c[I_R_SQ]
+    k = alpha_constants(c)
+    zr = 1 if dim == 3 else 0
+    for a in range(a0, a1):
+        cx, cy, cz = cell_coords(cell_s[a], dims)
+        x_lo = cx - 1 if cx > 0 else cx
+        x_hi = cx + 1 if cx + 1 < dims[0] else cx
+        qa0 = qs[a, 0]
+        qa1 = qs[a, 1]
+        qa2 = qs[a, 2] if dim == 3 else 0.0
+        pa0 = ps[a, 0]
+        pa1 = ps[a, 1]
+        pa2 = ps[a, 2] if dim == 3 else 0.0
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        for oz in range(-zr, zr + 1):
+            z = cz + oz
+            if z < 0 or z >= dims[2]:
                 continue
-            if x < h:  # ρ_h, eq. 6
-                bump = 1.0
-            else:
-                bump = 0.5 * (1.0 + math.cos(math.pi * (x - h) / (1.0 - h)))
-            w = z - d_alpha + c_off  # φ, eq. 5: ½[(a+b) σ1(z − d_α + c) + (a − b)]
-            phi = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-            c_q = c1 * bump * phi / s
-            c_p = c2 * bump
-            for k in range(dim):
-                f = c_q * (q[j, k] - q[i, k]) + c_p * (p[j, k] - p[i, k])
-                out[i, k] += f
-                out[j, k] -= f
+            for oy in range(-1, 2):
+                y = cy + oy
+                if y < 0 or y >= dims[1]:
+                    continue
+                row = dims[0] * (y + dims[1] * z)
+                for b in range(starts[row + x_lo], starts[row + x_hi + 1]):
+                    d0 = qs[b, 0] - qa0
+                    d1 = qs[b, 1] - qa1
+                    sq = d0 * d0 + d1 * d1
+                    d2 = 0.0
+                    if dim == 3:
+                        d2 = qs[b, 2] - qa2
+                        sq += d2 * d2
+                    if sq >= r_sq or b == a:
+                        continue
+                    c_q, c_p = alpha_pair(sq, k)
+                    acc0 += c_q * d0 + c_p * (ps[b, 0] - pa0)
+                    acc1 += c_q * d1 + c_p * (ps[b, 1] - pa1)
+                    if dim == 3:
+                        acc2 += c_q * d2 + c_p * (ps[b, 2] - pa2)
+        out_s[a, 0] = acc0
+        out_s[a, 1] = acc1
+        if dim == 3:
+            out_s[a, 2] = acc2
 
 
-@njit(cache=False, nogil=True)
+@njit(**_JIT)
+def alpha_cells(q, p, sensed, c, out, max_cells):
+    """Add the α term of eq. 4 for one member to ``out``, pairs from a cell list, one thread.
+
+    Same sums as :func:`alpha_member`; falls back to it when a position is not
+    finite (so NaN/inf propagate as in the dense reference).
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    sensed : ndarray of bool, shape (N,)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), updated in place
+    max_cells : int
+        Grid size bound of :func:`flockform.fast.cells.build_cells`.
+    """
+    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    if not ok:
+        alpha_member(q, p, sensed, c, out)
+        return
+    m = order.shape[0]
+    dim = q.shape[1]
+    qs = np.empty((m, dim))
+    ps = np.empty((m, dim))
+    for a in range(m):
+        for d in range(dim):
+            qs[a, d] = q[order[a], d]
+            ps[a, d] = p[order[a], d]
+    out_s = np.empty((m, dim))
+    _cell_rows(qs, ps, cell_s, starts, dims, c, 0, m, out_s)
+    for a in range(m):
+        for d in range(dim):
+            out[order[a], d] += out_s[a, d]
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
+    """:func:`alpha_cells` with the agents spread over numba's threads (``prange``).
+
+    Parameters
+    ----------
+    q, p, sensed, c, out, max_cells
+        As in :func:`alpha_cells`.
+    n_chunks : int
+        Number of contiguous slices of cell-sorted agents handed to the threads
+        (a few per thread balances dense and sparse regions).
+    """
+    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    if not ok:
+        alpha_member(q, p, sensed, c, out)
+        return
+    m = order.shape[0]
+    dim = q.shape[1]
+    qs = np.empty((m, dim))
+    ps = np.empty((m, dim))
+    for a in prange(m):
+        for d in range(dim):
+            qs[a, d] = q[order[a], d]
+            ps[a, d] = p[order[a], d]
+    out_s = np.empty((m, dim))
+    chunk = (m + n_chunks - 1) // n_chunks
+    for t in prange(n_chunks):
+        a0 = t * chunk
+        a1 = min(m, a0 + chunk)
+        if a0 < a1:
+            _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s)
+    for a in prange(m):
+        for d in range(dim):
+            out[order[a], d] += out_s[a, d]
+
+
+@njit(**_JIT)
 def gamma_member(q, p, q_r, p_r, c, out):
     """Add the γ term of eq. 4 for one member to ``out``.
 

@@ -4,21 +4,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numba import njit
 
 from ..control import StepContext
-from .kernels import alpha_member, member_coefficients
+from .cells import default_max_cells
+from .jitcache import JIT_CACHE
+from .kernels import CELL_MIN_N, alpha_cells_parallel, alpha_member, member_coefficients
 
-__all__ = ["NumbaAlphaTerm"]
+__all__ = ["NumbaAlphaTerm", "chunks_for"]
 
 
-@njit(cache=False)
+@njit(cache=JIT_CACHE, error_model="numpy")
 def _alpha_batch(q, p, sensed, coeffs):
-    """α accelerations of every member, shape ``(B, N, D)`` (eq. 4, first two sums).
+    """α accelerations of every member by testing every pair, shape ``(B, N, D)`` (eq. 4, first two sums).
 
-    Serial on purpose: one step is too short to pay for waking a thread team,
-    and with a busy core a threaded step would stall.
+    Serial on purpose: for the small N this is used for, one step is too short
+    to pay for waking a thread team, and with a busy core a threaded step would stall.
     """
     out = np.zeros(q.shape)
     for b in range(q.shape[0]):
@@ -26,15 +29,32 @@ def _alpha_batch(q, p, sensed, coeffs):
     return out
 
 
+def chunks_for(n_agents: int) -> int:
+    """Number of agent slices a threaded cell-list kernel hands out: 8 per thread, at most one per 64 agents."""
+    return max(1, min(8 * numba.get_num_threads(), n_agents // 64))
+
+
 @dataclass(frozen=True)
 class NumbaAlphaTerm:
-    """Drop-in :class:`flockform.control.AlphaTerm` computed by a compiled loop over (b, i, j).
+    """Drop-in :class:`flockform.control.AlphaTerm` computed by compiled loops.
 
     Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
     sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
     formation's current spacing (eq. 8).
+
+    Below ``cell_min_n`` agents every pair is tested (one thread, all batch
+    members); from ``cell_min_n`` on, each member's neighbours come from a cell
+    list (:mod:`flockform.fast.cells`) and its agents are spread over numba's
+    threads, so a single large swarm uses every core.
+
+    Attributes
+    ----------
+    cell_min_n : int
+        Smallest N that uses the cell list (default
+        :data:`flockform.fast.kernels.CELL_MIN_N`).
     """
 
+    cell_min_n: int = CELL_MIN_N
     name = "numba"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
@@ -42,4 +62,11 @@ class NumbaAlphaTerm:
         q = np.ascontiguousarray(ctx.q, dtype=np.float64)
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)
         sensed = np.ascontiguousarray(ctx.sensed, dtype=np.bool_)
-        return _alpha_batch(q, p, sensed, coeffs)
+        B, N, _ = q.shape
+        if N < self.cell_min_n:
+            return _alpha_batch(q, p, sensed, coeffs)
+        out = np.zeros(q.shape)
+        max_cells, n_chunks = default_max_cells(N), chunks_for(N)
+        for b in range(B):
+            alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_chunks)
+        return out

@@ -1,0 +1,176 @@
+"""The cell-list neighbour search and the kernels that use it equal brute force / the dense reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flockform import runner
+from flockform.control import AlphaTerm, GammaTerm, StepContext
+from flockform.engine import simulate
+from flockform.failures import FailureSchedule
+from flockform.fast import NumbaAlphaTerm, simulate_fused
+from flockform.fast.cells import build_cells, neighbour_pairs
+from flockform.fast.kernels import CELL_MIN_N
+from flockform.formation import Formation
+from flockform.leader import StationaryThenConstant
+from flockform.pairs import DensePairs
+from flockform.params import BatchParams, ControllerParams
+from flockform.state import State
+
+TOL = 1e-10
+
+
+def brute_pairs(q, sensed, cutoff):
+    """Every sensed pair i < j closer than ``cutoff``, by testing all of them."""
+    n = q.shape[0]
+    i, j = np.triu_indices(n, k=1)
+    dist = np.linalg.norm(q[j] - q[i], axis=1)
+    keep = (dist < cutoff) & sensed[i] & sensed[j]
+    return set(zip(i[keep].tolist(), j[keep].tolist()))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("layout", ["uniform", "clustered", "line", "spread"])
+def test_neighbour_pairs_equal_brute_force(dim, layout):
+    rng = np.random.default_rng(dim * 10 + len(layout))
+    n = 400
+    if layout == "uniform":
+        q = rng.uniform(0.0, 10.0, (n, dim))
+    elif layout == "clustered":  # most agents in one cell, a few far away
+        q = np.concatenate([rng.normal(0.0, 0.3, (n - 20, dim)), rng.uniform(-50, 50, (20, dim))])
+    elif layout == "line":  # zero extent in every axis but one
+        q = np.zeros((n, dim))
+        q[:, 0] = rng.uniform(0.0, 30.0, n)
+    else:  # extent / cutoff so large that the grid must widen its cells
+        q = rng.uniform(-1e6, 1e6, (n, dim))
+        q[:50] = rng.uniform(0.0, 2.0, (50, dim))
+    sensed = rng.random(n) > 0.15
+    cutoff = 1.1
+    ok, pairs = neighbour_pairs(q, sensed, cutoff, 2 * n)
+    assert ok
+    expected = brute_pairs(q, sensed, cutoff)
+    assert len(expected) > 10
+    got = [tuple(x) for x in pairs.tolist()]
+    assert len(got) == len(set(got))
+    assert set(got) == expected
+
+
+def test_build_cells_sorts_every_sensed_agent_once():
+    rng = np.random.default_rng(1)
+    q = rng.uniform(0.0, 5.0, (300, 3))
+    sensed = rng.random(300) > 0.3
+    ok, order, cell_of, starts, dims = build_cells(q, sensed, 0.7, 10_000)
+    assert ok
+    assert sorted(order.tolist()) == np.flatnonzero(sensed).tolist()
+    assert starts[0] == 0 and starts[-1] == sensed.sum()
+    assert np.all(np.diff(cell_of) >= 0)  # sorted by cell
+    assert np.prod(dims) == starts.size - 1
+    # agents of one cell lie within one cell width of each other along every axis
+    for c in np.unique(cell_of):
+        members = q[order[starts[c] : starts[c + 1]]]
+        assert np.all(np.ptp(members, axis=0) <= 0.7 * 2 + 1e-12)
+
+
+def test_build_cells_refuses_non_finite_positions():
+    q = np.zeros((5, 2))
+    q[3, 1] = np.nan
+    ok, *_ = build_cells(q, np.ones(5, dtype=bool), 1.0, 100)
+    assert not ok
+    q[3, 1] = 1.0
+    q[4] = np.inf
+    ok, *_ = build_cells(q, np.array([True, True, True, True, False]), 1.0, 100)
+    assert ok  # the unsensed agent is ignored
+
+
+def _varied(batch: int) -> BatchParams:
+    eps = [0.1, 0.3, 0.05]
+    h = [0.2, 0.5, 0.8]
+    kappa = [1.2, 1.5, 1.9]
+    return BatchParams.from_params(
+        [ControllerParams().with_vector([eps[b % 3], h[b % 3], kappa[b % 3]], ["eps", "h", "kappa"]) for b in range(batch)]
+    )
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_list_term_equals_dense_at_large_n(dim):
+    rng = np.random.default_rng(40 + dim)
+    B, N = 3, max(CELL_MIN_N, 250)
+    params = _varied(B)
+    # d = 1.0 fixed: each agent has tens of neighbours in range, in the flat and ramp parts of ρ_h
+    formation = Formation(d_L=np.full(B, 5.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 0.8, 1.3]))
+    q = rng.uniform(-6.0, 6.0, (B, N, dim))
+    p = rng.normal(0.0, 1.0, (B, N, dim))
+    sensed = rng.random((B, N)) > 0.2
+    ctx = StepContext(q=q, p=p, sensed=sensed, active=sensed, t=0.0, q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=params, formation=formation)
+    ref = AlphaTerm(DensePairs())(ctx)
+    got = NumbaAlphaTerm()(ctx)
+    assert np.abs(ref).max() > 1.0
+    np.testing.assert_allclose(got, ref, rtol=0, atol=TOL)
+    assert np.all(got[~sensed] == 0.0)
+
+
+def test_cell_list_term_propagates_non_finite_positions_like_dense():
+    B, N = 1, 300
+    params = _varied(B)
+    formation = Formation(d_L=np.full(B, 5.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0]))
+    q = np.random.default_rng(0).uniform(-5.0, 5.0, (B, N, 2))
+    q[0, 7] = np.nan
+    p = np.zeros_like(q)
+    sensed = np.ones((B, N), dtype=bool)
+    ctx = StepContext(q=q, p=p, sensed=sensed, active=sensed, t=0.0, q_r=np.zeros((B, 2)), p_r=np.zeros((B, 2)), params=params, formation=formation)
+    with np.errstate(invalid="ignore"):
+        ref = AlphaTerm(DensePairs())(ctx)
+    got = NumbaAlphaTerm()(ctx)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+    np.testing.assert_allclose(got[~np.isnan(ref)], ref[~np.isnan(ref)], rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("mode", ["removed", "frozen"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_engine_with_cell_list_equals_dense_under_failures(dim, mode):
+    B, N = 2, 60
+    params = _varied(B)
+    state = State.random_normal(B, N, dim, std=2.5, seed=9)
+    formation = Formation(d_L=np.full(B, 4.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.2, 0.9]))
+    fail_time = np.full((B, N), np.inf)
+    fail_time[:, 3] = 0.5
+    fail_time[1, 40:45] = 1.2
+    failures = FailureSchedule(fail_time, detection_delay=0.3, mode=mode)
+    kw = dict(t_final=3.0, integrator="semi-implicit", failures=failures, formation=formation)
+    leader = StationaryThenConstant(np.zeros(dim), np.full(dim, 0.3), t0=1.0)
+    ref = simulate(state, params, leader, **kw)
+    got = simulate(state, params, leader, terms=(NumbaAlphaTerm(cell_min_n=2), GammaTerm()), **kw)
+    assert not ref.alive[-1].all()
+    assert np.abs(ref.q[-1] - ref.q[0]).max() > 0.1
+    np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=TOL)
+    np.testing.assert_allclose(got.p, ref.p, rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fused_cell_list_equals_reference_engine(dim, integrator):
+    B, N = 2, 80
+    params = _varied(B)
+    state = State.random_normal(B, N, dim, std=2.0, seed=5)
+    formation = Formation(d_L=np.full(B, 4.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.4]))
+    leader = StationaryThenConstant(np.zeros(dim), np.full(dim, 0.4), t0=0.5)
+    # A swarm this dense amplifies round-off exponentially (any two summation
+    # orders drift apart, the all-pairs kernel too), so compare 10 steps.
+    kw = dict(t_final=1.0, integrator=integrator, formation=formation, record_every=2)
+    ref = simulate(state, params, leader, **kw)
+    got = simulate_fused(state, params, leader, pair_search="cells", **kw)
+    assert np.abs(ref.p[-1]).max() > 0.1
+    np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=TOL)
+    np.testing.assert_allclose(got.p, ref.p, rtol=0, atol=TOL)
+    serial = simulate_fused(state, params, leader, pair_search="cells", parallel=False, **kw)
+    np.testing.assert_array_equal(serial.q, got.q)
+
+
+def test_obstacle_scenario_with_cell_list_equals_dense(monkeypatch):
+    over = {"simulation.t_final": 6.0}
+    ref = runner.run_scenario("obstacles-moving-leader", overrides=over)
+    monkeypatch.setattr(runner, "default_terms", lambda backend: (NumbaAlphaTerm(cell_min_n=2), GammaTerm()))
+    got = runner.run_scenario("obstacles-moving-leader", overrides=over)
+    np.testing.assert_allclose(got.trajectory.q, ref.trajectory.q, rtol=0, atol=TOL)
+    np.testing.assert_allclose(got.trajectory.p, ref.trajectory.p, rtol=0, atol=TOL)
