@@ -174,3 +174,12 @@ def test_obstacle_scenario_with_cell_list_equals_dense(monkeypatch):
     got = runner.run_scenario("obstacles-moving-leader", overrides=over)
     np.testing.assert_allclose(got.trajectory.q, ref.trajectory.q, rtol=0, atol=TOL)
     np.testing.assert_allclose(got.trajectory.p, ref.trajectory.p, rtol=0, atol=TOL)
+
+
+def test_ramp_polynomial_equals_cos():
+    from flockform.fast.kernels import ramp_bump
+
+    y = np.linspace(0.0, 1.0, 20001)
+    got = np.array([ramp_bump(v) for v in y])
+    np.testing.assert_allclose(got, 0.5 * (1.0 + np.cos(np.pi * y)), rtol=0, atol=1e-15)
+    assert ramp_bump(0.0) == pytest.approx(1.0, abs=1e-16) and abs(ramp_bump(1.0)) < 1e-16

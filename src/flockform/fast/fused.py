@@ -30,7 +30,7 @@ from ..state import State
 from ..trajectory import Trajectory
 from .cells import build_cells, default_max_cells
 from .jitcache import JIT_CACHE
-from .kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, member_coefficients
+from .kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
 from .term import chunks_for
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -118,12 +118,12 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
             if k == n_steps:
                 break
             ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            chunk = (n + n_chunks - 1) // n_chunks
             if ok:
                 for a in prange(n):
                     for d in range(dim):
                         qs[a, d] = q[order[a], d]
                         ps[a, d] = p[order[a], d]
-                chunk = (n + n_chunks - 1) // n_chunks
                 for t in prange(n_chunks):
                     a0 = t * chunk
                     a1 = min(n, a0 + chunk)
@@ -135,7 +135,10 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
             else:
                 u[:] = 0.0
                 alpha_member(q, p, sensed, c, u)
-            gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            for t in prange(n_chunks):
+                a0 = t * chunk
+                a1 = min(n, a0 + chunk)
+                gamma_rows(q, p, leader_q[k], leader_p[k], c, u, a0, a1)
             for i in prange(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new

@@ -9,11 +9,18 @@ so a read-only install works.
 
 Rules, applied once when :mod:`flockform.fast` is first imported:
 
-* ``NUMBA_CACHE_DIR`` set in the environment wins (numba's own setting);
+* ``NUMBA_CACHE_DIR`` set in the environment replaces the per-user folder;
 * ``FLOCKFORM_JIT_CACHE=0`` turns the on-disk cache off (compile every time);
 * otherwise the per-user folder is created and tested for writing; if that
   fails (read-only home, no home), the cache is off and the kernels compile in
   memory as before. Nothing is ever written into the package folder.
+
+numba checks a cached kernel only against the timestamp of its own source
+file, not against the kernels it calls from other files, so an edit of
+``kernels.py`` would leave a stale ``fused.py`` kernel in the cache. The folder
+is therefore keyed by a hash of every source file of :mod:`flockform.fast` and
+the numba version (``<cache>/<key>/``): any change of the compiled code starts
+a fresh folder.
 
 Concurrent processes are safe: numba writes every index and data file to a
 unique temporary name and renames it into place, and a stale or half-written
@@ -23,10 +30,23 @@ timestamp and the CPU).
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
+from pathlib import Path
 
-__all__ = ["JIT_CACHE", "cache_dir", "resolve_cache_dir"]
+__all__ = ["JIT_CACHE", "cache_dir", "resolve_cache_dir", "source_key"]
+
+
+def source_key() -> str:
+    """Hash of the compiled sources (every ``*.py`` of this package) and the numba version, 16 hex digits."""
+    from numba import __version__ as numba_version
+
+    digest = hashlib.sha1(numba_version.encode())
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def resolve_cache_dir() -> str | None:
@@ -35,17 +55,18 @@ def resolve_cache_dir() -> str | None:
     Returns
     -------
     str or None
-        An existing, writable folder; None if ``FLOCKFORM_JIT_CACHE=0`` or no
-        writable per-user folder exists.
+        An existing, writable folder ``<root>/<source key>``; None if
+        ``FLOCKFORM_JIT_CACHE=0`` or it cannot be created and written.
     """
-    if os.environ.get("FLOCKFORM_JIT_CACHE", "1").strip() in ("0", "false", "no", "off"):
+    if os.environ.get("FLOCKFORM_JIT_CACHE", "1").strip().lower() in ("0", "false", "no", "off"):
         return None
-    chosen = os.environ.get("NUMBA_CACHE_DIR")
-    if not chosen:
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
         from platformdirs import user_cache_dir
 
-        chosen = os.path.join(user_cache_dir("flockform", appauthor=False), "numba")
+        root = os.path.join(user_cache_dir("flockform", appauthor=False), "numba")
     try:
+        chosen = os.path.join(root, source_key())
         os.makedirs(chosen, exist_ok=True)
         tempfile.TemporaryFile(dir=chosen).close()
     except OSError:

@@ -17,8 +17,9 @@ Two ways to find the pairs of the α term:
 
 Per-member scalar parameters travel as one float vector whose layout is given
 by the ``I_*`` indices below (built by :func:`member_coefficients`); the
-reciprocals the kernels need (1/ε, 1/r_α, π/(1 − h)) are precomputed there, so
-a pair costs two square roots and one division. Every kernel uses numba's
+reciprocals the kernels need (1/ε, 1/r_α, 1/(1 − h)) are precomputed there, so
+a pair costs two square roots and one division, and the ramp of ρ_h is a
+polynomial (:func:`ramp_bump`) instead of a call to ``cos``. Every kernel uses numba's
 ``error_model="numpy"`` (a division by zero gives inf/NaN, as in NumPy, with no
 per-division check) and no ``fastmath``: the results equal the NumPy reference
 to round-off (``tests/test_fast.py``).
@@ -43,6 +44,7 @@ __all__ = [
     "alpha_cells",
     "alpha_cells_parallel",
     "gamma_member",
+    "gamma_rows",
     "N_COEFFS",
     "CELL_MIN_N",
 ]
@@ -50,8 +52,8 @@ __all__ = [
 # Layout of the per-member coefficient vector.
 I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = range(10)
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
-# Precomputed for the kernels: 1/ε, 1/r_α, π/(1 − h), the Euclidean pre-test range.
-I_INV_EPS, I_INV_R_ALPHA, I_RAMP, I_R_CUT = range(18, 22)
+# Precomputed for the kernels: 1/ε, 1/r_α, 1/(1 − h), the Euclidean pre-test range.
+I_INV_EPS, I_INV_R_ALPHA, I_INV_1MH, I_R_CUT = range(18, 22)
 N_COEFFS = 22
 
 #: From this many agents on, the α kernels use the cell list instead of
@@ -99,7 +101,7 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C2G: params.c2_gamma,
         I_INV_EPS: 1.0 / params.eps,
         I_INV_R_ALPHA: 1.0 / sigma_norm_scalar(r, params.eps),
-        I_RAMP: np.pi / (1.0 - params.h),
+        I_INV_1MH: 1.0 / (1.0 - params.h),
         I_R_CUT: r * np.sqrt(_CUTOFF_SLACK),
     }
     out = np.empty((params.batch_size, N_COEFFS))
@@ -116,7 +118,7 @@ def alpha_constants(c):
         c[I_INV_EPS],
         c[I_INV_R_ALPHA],
         c[I_H],
-        c[I_RAMP],
+        c[I_INV_1MH],
         c[I_D_ALPHA],
         c[I_C_OFF],
         c[I_A] + c[I_B],
@@ -124,6 +126,29 @@ def alpha_constants(c):
         c[I_C1A],
         c[I_C2A],
     )
+
+
+# Taylor coefficients (−1)^m / (2m + 1)! of sin, m = 0..9, for :func:`ramp_bump`.
+_S0, _S1, _S2, _S3, _S4 = 1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
+_S5, _S6, _S7, _S8, _S9 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0, -1.0 / 121645100408832000.0
+
+
+@njit(**_JIT)
+def ramp_bump(y):
+    """The ramp of ρ_h (eq. 6), ``½[1 + cos(π y)]`` for ``y = (x − h)/(1 − h)`` in [0, 1], without a libm call.
+
+    With ``θ = π (y − ½)`` in [−π/2, π/2], ``cos(π y) = −sin θ``, and ``sin θ``
+    is its Taylor polynomial to ``θ¹⁹``, evaluated in powers of ``θ²`` (two
+    independent Horner chains). The truncation error is below
+    ``(π/2)²¹ / 21! < 3e-16``; ``tests/test_fast.py`` checks the result against
+    ``numpy.cos`` to 1e-15.
+    """
+    t = math.pi * (y - 0.5)
+    u = t * t
+    u2 = u * u
+    even = _S0 + u2 * (_S2 + u2 * (_S4 + u2 * (_S6 + u2 * _S8)))
+    odd = _S1 + u2 * (_S3 + u2 * (_S5 + u2 * (_S7 + u2 * _S9)))
+    return 0.5 - 0.5 * t * (even + u * odd)
 
 
 @njit(**_JIT)
@@ -142,7 +167,7 @@ def alpha_pair(sq, k):
     sq : float
     k : tuple, from :func:`alpha_constants`
     """
-    eps, inv_eps, inv_r_alpha, h, ramp, d_alpha, c_off, apb, amb, c1, c2 = k
+    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2 = k
     s = math.sqrt(1.0 + eps * sq)
     z = (s - 1.0) * inv_eps
     x = z * inv_r_alpha
@@ -151,7 +176,7 @@ def alpha_pair(sq, k):
     if x < h:  # ρ_h, eq. 6
         bump = 1.0
     else:
-        bump = 0.5 + 0.5 * math.cos(ramp * (x - h))
+        bump = ramp_bump((x - h) * inv_1mh)
     w = z - d_alpha + c_off
     t = math.sqrt(1.0 + w * w)
     c_q = (c1 * bump * 0.5) * (apb * w + amb * t) / (s * t)
@@ -347,7 +372,13 @@ def gamma_member(q, p, q_r, p_r, c, out):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), updated in place
     """
-    n, dim = q.shape
+    gamma_rows(q, p, q_r, p_r, c, out, 0, q.shape[0])
+
+
+@njit(**_JIT)
+def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
+    """:func:`gamma_member` for agents ``i0 .. i1 − 1`` only (so threads can share the agents)."""
+    dim = q.shape[1]
     eps_L = c[I_EPS_L]
     d_aL = c[I_D_ALPHA_L]
     apb = c[I_A_L] + c[I_B_L]
@@ -356,7 +387,7 @@ def gamma_member(q, p, q_r, p_r, c, out):
     c_L = c[I_C_L]
     c1 = c[I_C1G]
     c2 = c[I_C2G]
-    for i in range(n):
+    for i in range(i0, i1):
         sq = 0.0
         for k in range(dim):
             rel = q[i, k] - q_r[k]
