@@ -170,7 +170,7 @@ def test_fused_cell_list_equals_reference_engine(dim, integrator):
 def test_obstacle_scenario_with_cell_list_equals_dense(monkeypatch):
     over = {"simulation.t_final": 6.0}
     ref = runner.run_scenario("obstacles-moving-leader", overrides=over)
-    monkeypatch.setattr(runner, "default_terms", lambda backend: (NumbaAlphaTerm(cell_min_n=2), GammaTerm()))
+    monkeypatch.setattr(runner, "default_terms", lambda *args: (NumbaAlphaTerm(cell_min_n=2), GammaTerm()))
     got = runner.run_scenario("obstacles-moving-leader", overrides=over)
     np.testing.assert_allclose(got.trajectory.q, ref.trajectory.q, rtol=0, atol=TOL)
     np.testing.assert_allclose(got.trajectory.p, ref.trajectory.p, rtol=0, atol=TOL)
@@ -183,3 +183,21 @@ def test_ramp_polynomial_equals_cos():
     got = np.array([ramp_bump(v) for v in y])
     np.testing.assert_allclose(got, 0.5 * (1.0 + np.cos(np.pi * y)), rtol=0, atol=1e-15)
     assert ramp_bump(0.0) == pytest.approx(1.0, abs=1e-16) and abs(ramp_bump(1.0)) < 1e-16
+
+
+def test_auto_backend_rule_and_forcing():
+    from flockform.engine import DENSE_MAX_N, DENSE_MAX_PAIRS, default_terms, resolve_backend
+
+    assert resolve_backend("auto", 1, 8) == "dense"
+    assert resolve_backend("auto", 1, DENSE_MAX_N - 1) == "dense"
+    assert resolve_backend("auto", 1, DENSE_MAX_N) == "numba"
+    n = 100
+    assert resolve_backend("auto", DENSE_MAX_PAIRS // (n * n), n) == "dense"
+    assert resolve_backend("auto", DENSE_MAX_PAIRS // (n * n) + 1, n) == "numba"
+    for forced in ("dense", "kdtree", "numba"):
+        assert resolve_backend(forced, 1000, 10**6) == forced
+    assert isinstance(default_terms("auto", 1, 10**5)[0], NumbaAlphaTerm)
+    with pytest.raises(ValueError, match="needs the batch size"):
+        default_terms("auto")
+    with pytest.raises(ValueError, match="backend must be one of"):
+        resolve_backend("gpu", 1, 10)

@@ -49,7 +49,7 @@ def test_config_prints_resolved_toml_with_overrides():
     assert data["gains"]["c1_alpha"] == 7.0
     assert data["leader"]["velocity"] == [1.0, 0.0]
     assert data["seed"] == 9
-    assert data["simulation"]["backend"] == "dense"  # defaults are filled in
+    assert data["simulation"]["backend"] == "auto"  # defaults are filled in
     assert get_config("polygon-failures", {"gains.c1_alpha": 7, "leader.velocity": [1, 0], "seed": 9}).model_dump(mode="json")["gains"] == data["gains"]
 
 

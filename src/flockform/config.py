@@ -69,7 +69,7 @@ class SimulationConfig(BaseModel):
     dt: float = Field(0.1, gt=0, le=1.0, description="sampling time in s, 0 < dt <= 1")
     integrator: Literal["euler", "semi-implicit"] = "euler"
     record_every: int = Field(1, ge=1, description="keep every k-th step, k >= 1")
-    backend: Literal["dense", "kdtree", "numba"] = "dense"
+    backend: Literal["auto", "dense", "kdtree", "numba"] = "auto"
 
 
 class AgentsConfig(BaseModel):

@@ -15,7 +15,18 @@ from .params import BatchParams
 from .state import State
 from .trajectory import Recorder, Trajectory
 
-__all__ = ["Supervisor", "check_run_arguments", "resolve_formation", "simulate", "default_terms", "INTEGRATORS", "BACKENDS"]
+__all__ = [
+    "Supervisor",
+    "check_run_arguments",
+    "resolve_formation",
+    "simulate",
+    "default_terms",
+    "resolve_backend",
+    "INTEGRATORS",
+    "BACKENDS",
+    "DENSE_MAX_N",
+    "DENSE_MAX_PAIRS",
+]
 
 Integrator = Literal["euler", "semi-implicit"]
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
@@ -32,20 +43,62 @@ class Supervisor(Protocol):
     def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]: ...
 
 
-#: Backends of the α term: the pair backends of :mod:`flockform.pairs` and the
-#: compiled term of :mod:`flockform.fast`.
-BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
+#: Backends of the α term: ``auto`` (chosen by :func:`resolve_backend`), the pair
+#: backends of :mod:`flockform.pairs` and the compiled term of :mod:`flockform.fast`.
+BACKENDS: tuple[str, ...] = ("auto", "dense", "kdtree", "numba")
+
+#: ``auto`` uses ``dense`` below this many agents ...
+DENSE_MAX_N = 192
+#: ... and while the batch's pair matrices hold at most this many entries (B·N²).
+DENSE_MAX_PAIRS = 4_000_000
 
 
-def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
+def resolve_backend(backend: str, batch: int, n_agents: int) -> str:
+    """The α backend a run of ``batch`` members of ``n_agents`` agents uses.
+
+    ``auto`` is ``dense`` (the NumPy reference, no compile step) when
+    ``N < DENSE_MAX_N`` and ``B·N² ≤ DENSE_MAX_PAIRS``, and ``numba`` otherwise
+    (the compiled term: every pair tested below
+    :data:`flockform.fast.kernels.CELL_MIN_N` agents, a threaded cell list from
+    there on). Any other name is returned unchanged, so every backend can be forced.
+
+    Parameters
+    ----------
+    backend : {"auto", "dense", "kdtree", "numba"}
+    batch, n_agents : int
+        B and N of the run.
+
+    Returns
+    -------
+    str
+        One of ``dense``, ``kdtree``, ``numba``.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    if backend != "auto":
+        return backend
+    if n_agents < DENSE_MAX_N and batch * n_agents * n_agents <= DENSE_MAX_PAIRS:
+        return "dense"
+    return "numba"
+
+
+def default_terms(backend: str = "dense", batch: int | None = None, n_agents: int | None = None) -> tuple[ControlTerm, ...]:
     """The α and γ terms of eq. 4 with the single-circle leader action.
 
     Parameters
     ----------
-    backend : {"dense", "kdtree", "numba"}
+    backend : {"auto", "dense", "kdtree", "numba"}
         How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
-        or ``"numba"`` for the compiled :class:`flockform.fast.NumbaAlphaTerm`.
+        ``"numba"`` for the compiled :class:`flockform.fast.NumbaAlphaTerm`, or
+        ``"auto"`` for the choice of :func:`resolve_backend` (needs ``batch``
+        and ``n_agents``).
+    batch, n_agents : int, optional
+        B and N of the run, for ``auto``.
     """
+    if backend == "auto":
+        if batch is None or n_agents is None:
+            raise ValueError("backend 'auto' needs the batch size and the number of agents")
+        backend = resolve_backend(backend, batch, n_agents)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
     if backend == "numba":

@@ -194,7 +194,7 @@ def run_scenario(
     sim = cfg.simulation
     state = initial_state(cfg, seeds)
     parts = SimulationParts(
-        terms=list(default_terms(sim.backend)),
+        terms=list(default_terms(sim.backend, B, cfg.agents.n)),
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
     )

@@ -83,7 +83,7 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
             return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
         return simulate(
             state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
-            terms=default_terms(sim.backend), record_every=record_every,
+            terms=default_terms(sim.backend, *state.q.shape[:2]), record_every=record_every,
         )
 
 
