@@ -23,6 +23,7 @@ __all__ = [
     "fitness_eq15",
     "distance_rmse",
     "min_inter_agent_distance",
+    "TREE_MIN_N",
     "formed_mask",
     "time_to_form",
     "FormationSummary",
@@ -82,8 +83,73 @@ def pairwise_distances(q: np.ndarray, alive: np.ndarray | None = None) -> np.nda
     return np.where(valid, dist, np.inf)
 
 
+#: From this many agents on, the pair metrics (``shortest`` adjacency, minimum
+#: inter-agent distance) use a k-d tree per frame, O(N log N) time and O(N)
+#: memory, instead of the (N, N) distance matrices.
+TREE_MIN_N = 256
+
+
+def _frames(q: np.ndarray, alive: np.ndarray):
+    """Yield ``(index, q_frame, alive_frame)`` over every leading index of ``q`` (shape (..., N, D))."""
+    for idx in np.ndindex(q.shape[:-2]):
+        yield idx, q[idx], alive[idx]
+
+
+def _shortest_frame_tree(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """The ``n_alive`` shortest pair distances of one frame, ascending, via a k-d tree.
+
+    Exact: the k nearest neighbours of every agent give at least ``n`` distinct
+    candidate pairs; the ``n``-th shortest candidate ``δ`` bounds the ``n``-th
+    shortest of all pairs from above, so every pair within ``δ`` (one
+    ``query_pairs`` call) contains the ``n`` shortest.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, D)
+    alive : ndarray of bool, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (n_alive,) (one entry when two are alive, none below two)
+    """
+    from scipy.spatial import cKDTree
+
+    pts = q[alive]
+    n = pts.shape[0]
+    want = 1 if n == 2 else n
+    if n < 2:
+        return np.empty(0)
+    if not np.all(np.isfinite(pts)):
+        dist = pairwise_distances(pts[None])[0]
+        iu = np.triu_indices(n, k=1)
+        return np.sort(dist[iu])[:want]
+    tree = cKDTree(pts)
+    k = min(n - 1, 4)
+    while True:
+        d, j = tree.query(pts, k=k + 1)
+        i = np.repeat(np.arange(n), k)
+        j = j[:, 1:].ravel()
+        lo, hi = np.minimum(i, j), np.maximum(i, j)
+        keys, first = np.unique(lo.astype(np.int64) * n + hi, return_index=True)
+        if keys.size >= want or k == n - 1:
+            break
+        k = min(n - 1, 2 * k)
+    cand = np.sort(d[:, 1:].ravel()[first])
+    delta = cand[want - 1]
+    pairs = tree.query_pairs(delta * (1.0 + 1e-12) + 1e-300, output_type="ndarray")
+    diff = pts[pairs[:, 1]] - pts[pairs[:, 0]]
+    dist = np.sqrt(np.einsum("pd,pd->p", diff, diff))
+    return np.sort(dist)[:want]
+
+
 def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
     n = q.shape[-2]
+    if n >= TREE_MIN_N:
+        out = np.full(q.shape[:-1], np.nan)
+        for idx, qf, af in _frames(q, alive):
+            vals = _shortest_frame_tree(qf, af)
+            out[idx][: vals.size] = vals
+        return out
     dist = pairwise_distances(q, alive)
     iu = np.triu_indices(n, k=1)
     flat = np.sort(dist[..., iu[0], iu[1]], axis=-1)[..., :n]
@@ -207,9 +273,33 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
 
 
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
-    """Smallest distance between two alive agents over all frames, shape (B,)."""
-    dist = pairwise_distances(traj.q, traj.alive)
-    return dist.min(axis=(0, 2, 3))
+    """Smallest distance between two alive agents over all frames, shape (B,).
+
+    Frame by frame, so memory stays O(N²) per frame for small N and O(N) from
+    :data:`TREE_MIN_N` agents on (nearest neighbour of every agent from a k-d
+    tree); ``inf`` where fewer than two agents are alive.
+    """
+    T, B, N, _ = traj.q.shape
+    best = np.full(B, np.inf)
+    if N < TREE_MIN_N:
+        chunk = max(1, 4_000_000 // (B * N * N))  # frames per (chunk, B, N, N) matrix
+        for t in range(0, T, chunk):
+            dist = pairwise_distances(traj.q[t : t + chunk], traj.alive[t : t + chunk])
+            best = np.minimum(best, dist.min(axis=(0, 2, 3)))
+        return best
+    from scipy.spatial import cKDTree
+
+    for t in range(T):
+        for b in range(B):
+            pts = traj.q[t, b][traj.alive[t, b]]
+            if pts.shape[0] < 2:
+                continue
+            if not np.all(np.isfinite(pts)):
+                best[b] = min(best[b], float(pairwise_distances(pts[None])[0].min()))
+                continue
+            d, _ = cKDTree(pts).query(pts, k=2)
+            best[b] = min(best[b], float(d[:, 1].min()))
+    return best
 
 
 def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float = 0.05) -> np.ndarray:
