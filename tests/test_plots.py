@@ -164,3 +164,34 @@ def test_draw_scene_marks_failed_agents(result):
     draw_scene(ax, Scene.of(traj, result.config), k)
     failed = [c for c in ax.collections if c.get_label() == "failed agents"]
     assert len(failed) == 1 and len(failed[0].get_offsets()) == n_failed
+
+
+def test_figures_of_a_huge_swarm_draw_a_sample_and_say_so(tmp_path, monkeypatch):
+    import flockform.plots as plots
+    from flockform.params import BatchParams, ControllerParams
+    from flockform.trajectory import Trajectory
+
+    monkeypatch.setattr(plots, "FIGURE_MAX_AGENTS", 50)
+    T, N = 3, 400
+    rng = np.random.default_rng(0)
+    q = rng.normal(0.0, 5.0, (T, 1, N, 2))
+    traj = Trajectory(
+        t=np.arange(T) * 0.1, q=q, p=np.zeros_like(q), alive=np.ones((T, 1, N), dtype=bool), leader_q=np.zeros((T, 2)),
+        leader_p=np.zeros((T, 2)), d_L=np.full((T, 1), 5.0), spacing=np.full((T, 1), 0.1), n_agents=np.full((T, 1), N),
+        params=BatchParams.from_params(ControllerParams(), batch=1), dt=0.1, stride=1,
+    )
+    sample = plots.figure_sample(N, 50)
+    assert sample.size == 50 and sample[0] == 0 and sample[-1] == N - 1 and np.all(np.diff(sample) > 0)
+    assert plots.figure_sample(50, 50) is None
+    titles = {}
+    real_save = plots.save_figure
+
+    def spy(fig, stem, formats):
+        titles[stem.name] = fig.axes[0].get_title()
+        return real_save(fig, stem, formats)
+
+    monkeypatch.setattr(plots, "save_figure", spy)
+    plots.write_figures(tmp_path, traj, formats=("png",))
+    assert "50 of 400 agents shown" in titles["trajectories"]
+    assert "50 of 400 agents shown" in titles["final_formation"]
+    assert "agents shown" not in titles["rmse"]  # computed from every agent

@@ -74,6 +74,33 @@ class Trajectory:
         )
 
 
+    def agents(self, index: np.ndarray) -> "Trajectory":
+        """The same frames restricted to the agents ``index`` (for drawing a sample of a huge swarm).
+
+        ``n_agents`` (N of eq. 8) and ``spacing`` keep the whole swarm's values.
+
+        Parameters
+        ----------
+        index : ndarray of int, shape (K,)
+        """
+        index = np.asarray(index, dtype=np.int64)
+        return Trajectory(
+            t=self.t,
+            q=self.q[:, :, index],
+            p=self.p[:, :, index],
+            alive=self.alive[:, :, index],
+            leader_q=self.leader_q,
+            leader_p=self.leader_p,
+            d_L=self.d_L,
+            spacing=self.spacing,
+            n_agents=self.n_agents,
+            params=self.params,
+            dt=self.dt,
+            stride=self.stride,
+            events=list(self.events),
+        )
+
+
 class Recorder:
     """Collects frames during a run and builds the :class:`Trajectory`."""
 

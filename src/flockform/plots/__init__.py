@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+import numpy as np
 from matplotlib.axes import Axes
 
 from ..config import ScenarioConfig
@@ -43,6 +44,9 @@ __all__ = [
     "plot_spacing",
     "plot_rmse",
     "write_function_figures",
+    "FIGURE_MAX_AGENTS",
+    "WHOLE_SWARM_FIGURES",
+    "figure_sample",
 ]
 
 
@@ -57,6 +61,27 @@ class FigureSpec:
     draw: Callable[[Axes, Scene], None]
     size: tuple[float, float] = (6.4, 4.8)
     applies: Callable[[ScenarioConfig | None], bool] | None = None
+
+
+#: Beyond this many agents, :func:`write_figures` draws an evenly spaced
+#: sample of this many agents (and says so in each title); the figures in
+#: :data:`WHOLE_SWARM_FIGURES` still use every agent.
+FIGURE_MAX_AGENTS = 2000
+
+#: Figures of swarm-wide statistics, computed from every agent even when the
+#: others show a sample (``spacing`` draws a sample of its curves).
+WHOLE_SWARM_FIGURES = ("spacing", "rmse")
+
+
+def figure_sample(n_agents: int, max_agents: int | None = None) -> np.ndarray | None:
+    """Indices of the agents drawn in a figure: None (all) up to ``max_agents``, else ``max_agents`` evenly spaced ones.
+
+    ``max_agents`` defaults to :data:`FIGURE_MAX_AGENTS`.
+    """
+    max_agents = FIGURE_MAX_AGENTS if max_agents is None else int(max_agents)
+    if n_agents <= max_agents:
+        return None
+    return np.unique(np.linspace(0, n_agents - 1, max_agents).round().astype(np.int64))
 
 
 #: Figures written by :func:`write_figures`, by file stem.
@@ -110,13 +135,19 @@ def write_figures(
     chosen = [n for n in chosen if FIGURES[n].applies is None or FIGURES[n].applies(config)]
     out = Path(out)
     paths: list[Path] = []
+    n_agents = traj.q.shape[2]
+    sample = figure_sample(n_agents)
     for b, seed in enumerate(seeds):
         scene = Scene.of(traj, config, member=b, seed=seed)
+        sampled = scene if sample is None else Scene(scene.traj.agents(sample), config, seed)
         suffix = "" if traj.batch_size == 1 else f"_seed{seed}"
         for name in chosen:
             spec = FIGURES[name]
             fig, ax = new_figure(spec.size)
-            spec.draw(ax, scene)
+            whole = name in WHOLE_SWARM_FIGURES
+            spec.draw(ax, scene if whole else sampled)
+            if sample is not None and not whole:
+                ax.set_title(f"{ax.get_title()}\n{sample.size} of {n_agents} agents shown (evenly spaced indices)", fontsize="small")
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
 

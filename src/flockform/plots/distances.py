@@ -15,14 +15,22 @@ from .scene import Scene
 
 __all__ = ["plot_leader_distances", "plot_spacing", "plot_rmse"]
 
+#: At most this many curves in :func:`plot_spacing` (ranks evenly spaced beyond).
+_MAX_CURVES = 2000
+#: Beyond this many agents the legend names no single agent.
+_MAX_LABELS = 100
+
 
 def plot_leader_distances(ax: Axes, scene: Scene) -> None:
     """‖q_i − q_r‖ of every alive agent over time, and the desired d_L(t)."""
     traj = scene.traj
     dist = leader_distances(traj.q[:, 0], traj.leader_q, traj.alive[:, 0])
     colors = agent_colors(dist.shape[1])
+    labelled = dist.shape[1] <= _MAX_LABELS
     for i in range(dist.shape[1]):
-        ax.plot(traj.t, dist[:, i], color=colors[i], linewidth=1.0, label=f"agent {i}")
+        ax.plot(traj.t, dist[:, i], color=colors[i], linewidth=1.0, label=f"agent {i}" if labelled else None)
+    if not labelled:
+        ax.plot([], [], color=colors[0], linewidth=1.0, label=f"{dist.shape[1]} agents")
     ax.step(traj.t, traj.d_L[:, 0], where="post", label="desired $d_L$", **DESIRED_STYLE)
     mark_failures(ax, traj)
     ax.set_xlabel("time (s)")
@@ -35,8 +43,10 @@ def plot_spacing(ax: Axes, scene: Scene) -> None:
     """The N shortest inter-agent distances (N = agents alive) against the desired d(t) of eq. 8."""
     traj = scene.traj
     adj = adjacent_distances(traj.q[:, 0], traj.alive[:, 0], "shortest")
-    ax.plot(traj.t, adj, color="tab:blue", linewidth=0.9, alpha=0.7)
-    ax.plot([], [], color="tab:blue", label="N shortest distances")
+    shown = np.unique(np.linspace(0, adj.shape[1] - 1, min(adj.shape[1], _MAX_CURVES)).round().astype(int))
+    ax.plot(traj.t, adj[:, shown], color="tab:blue", linewidth=0.9, alpha=0.7)
+    label = "N shortest distances" if shown.size == adj.shape[1] else f"{shown.size} of the N = {adj.shape[1]} shortest distances (evenly spaced ranks)"
+    ax.plot([], [], color="tab:blue", label=label)
     ax.step(traj.t, traj.spacing[:, 0], where="post", label="desired d(t), eq. 8", **DESIRED_STYLE)
     mark_failures(ax, traj)
     finite = adj[np.isfinite(adj)]
