@@ -201,3 +201,20 @@ def test_auto_backend_rule_and_forcing():
         default_terms("auto")
     with pytest.raises(ValueError, match="backend must be one of"):
         resolve_backend("gpu", 1, 10)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_numba_gamma_term_equals_numpy(dim):
+    from flockform.fast import NumbaGammaTerm
+
+    rng = np.random.default_rng(70 + dim)
+    B, N = 3, 500
+    params = _varied(B)
+    formation = Formation(d_L=np.array([5.0, 3.0, 8.0]), n_agents=np.full(B, N))
+    q = rng.normal(0.0, 6.0, (B, N, dim))
+    p = rng.normal(0.0, 1.0, (B, N, dim))
+    alive = np.ones((B, N), dtype=bool)
+    ctx = StepContext(q=q, p=p, sensed=alive, active=alive, t=0.0, q_r=rng.normal(size=(B, dim)), p_r=rng.normal(size=(B, dim)), params=params, formation=formation)
+    ref = GammaTerm()(ctx)
+    assert np.abs(ref).max() > 1.0
+    np.testing.assert_allclose(NumbaGammaTerm()(ctx), ref, rtol=0, atol=TOL)

@@ -93,7 +93,9 @@ def default_terms(backend: str = "dense", batch: int | None = None, n_agents: in
         ``"auto"`` for the choice of :func:`resolve_backend` (needs ``batch``
         and ``n_agents``).
     batch, n_agents : int, optional
-        B and N of the run, for ``auto``.
+        B and N of the run, for ``auto``; with ``numba`` and
+        ``N ≥ DENSE_MAX_N`` the γ term is the compiled
+        :class:`flockform.fast.NumbaGammaTerm` too.
     """
     if backend == "auto":
         if batch is None or n_agents is None:
@@ -102,8 +104,10 @@ def default_terms(backend: str = "dense", batch: int | None = None, n_agents: in
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
     if backend == "numba":
-        from .fast import NumbaAlphaTerm  # imported on demand: numba's import is slow
+        from .fast import NumbaAlphaTerm, NumbaGammaTerm  # imported on demand: numba's import is slow
 
+        if n_agents is not None and n_agents >= DENSE_MAX_N:
+            return (NumbaAlphaTerm(), NumbaGammaTerm())
         return (NumbaAlphaTerm(), GammaTerm())
     return (AlphaTerm(make_backend(backend)), GammaTerm())
 

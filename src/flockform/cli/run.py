@@ -138,7 +138,6 @@ def run(
     formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
-    from ..plots import write_figures
     from ..runner import reformation_report, run_scenario
 
     cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
@@ -152,6 +151,8 @@ def run(
     save_results(out, cfg, result.trajectory, seed_list, metrics)
     files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
     if not no_figures:
+        from ..plots import write_figures  # matplotlib only when drawing
+
         files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
     if anim_formats:
         files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)

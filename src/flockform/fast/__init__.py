@@ -14,6 +14,6 @@ threads. The compiled code is cached on disk per user
 
 from . import jitcache  # noqa: F401  (first: sets numba's cache folder before any kernel is decorated)
 from .fused import simulate_fused
-from .term import NumbaAlphaTerm
+from .term import NumbaAlphaTerm, NumbaGammaTerm
 
-__all__ = ["NumbaAlphaTerm", "simulate_fused"]
+__all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "simulate_fused"]

@@ -6,14 +6,14 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from ..control import StepContext
+from ..control import GammaTerm, SingleCircleAction, StepContext
 from .cells import default_max_cells
 from .jitcache import JIT_CACHE
-from .kernels import CELL_MIN_N, alpha_cells_parallel, alpha_member, member_coefficients
+from .kernels import CELL_MIN_N, alpha_cells_parallel, alpha_member, gamma_rows, member_coefficients
 
-__all__ = ["NumbaAlphaTerm", "chunks_for"]
+__all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "chunks_for"]
 
 
 @njit(cache=JIT_CACHE, error_model="numpy")
@@ -70,3 +70,35 @@ class NumbaAlphaTerm:
         for b in range(B):
             alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_chunks)
         return out
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def _gamma_batch(q, p, q_r, p_r, coeffs, n_chunks):
+    """γ accelerations of every member, shape ``(B, N, D)``, agents spread over threads (eq. 4, last term)."""
+    B, n, _ = q.shape
+    out = np.zeros(q.shape)
+    chunk = (n + n_chunks - 1) // n_chunks
+    for b in range(B):
+        for t in prange(n_chunks):
+            gamma_rows(q[b], p[b], q_r[b], p_r[b], coeffs[b], out[b], t * chunk, min(n, (t + 1) * chunk))
+    return out
+
+
+@dataclass(frozen=True)
+class NumbaGammaTerm(GammaTerm):
+    """:class:`flockform.control.GammaTerm` with the single-circle action, as a threaded compiled loop.
+
+    Used with :class:`NumbaAlphaTerm` for large N, where the NumPy γ term's
+    temporaries cost more than the α sums. Any other leader action (the
+    multi-circle one) falls back to the NumPy term.
+    """
+
+    def __call__(self, ctx: StepContext) -> np.ndarray:
+        if type(self.action) is not SingleCircleAction:
+            return GammaTerm.__call__(self, ctx)
+        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L)
+        q = np.ascontiguousarray(ctx.q, dtype=np.float64)
+        p = np.ascontiguousarray(ctx.p, dtype=np.float64)
+        q_r = np.ascontiguousarray(ctx.q_r, dtype=np.float64)
+        p_r = np.ascontiguousarray(ctx.p_r, dtype=np.float64)
+        return _gamma_batch(q, p, q_r, p_r, coeffs, chunks_for(q.shape[1]))
