@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flockform import runner
-from flockform.control import AlphaTerm, GammaTerm, StepContext
-from flockform.engine import simulate
-from flockform.failures import FailureSchedule
-from flockform.fast import NumbaAlphaTerm, simulate_fused
-from flockform.fast.cells import build_cells, neighbour_pairs
-from flockform.fast.kernels import CELL_MIN_N
+from flockform.engine.fused import simulate_fused
+from flockform.engine.reference import simulate
+from flockform.scenario import runner
+from flockform.terms.alpha_numba import NumbaAlphaTerm, NumbaGammaTerm
+from flockform.terms.cells import build_cells, neighbour_pairs
+from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
+from flockform.terms.kernels import CELL_MIN_N, ramp_bump
+from flockform.supervisors.failures import FailureSchedule
 from flockform.formation import Formation
 from flockform.leader import StationaryThenConstant
 from flockform.pairs import DensePairs
@@ -177,8 +178,6 @@ def test_obstacle_scenario_with_cell_list_equals_dense(monkeypatch):
 
 
 def test_ramp_polynomial_equals_cos():
-    from flockform.fast.kernels import ramp_bump
-
     y = np.linspace(0.0, 1.0, 20001)
     got = np.array([ramp_bump(v) for v in y])
     np.testing.assert_allclose(got, 0.5 * (1.0 + np.cos(np.pi * y)), rtol=0, atol=1e-15)
@@ -186,7 +185,7 @@ def test_ramp_polynomial_equals_cos():
 
 
 def test_auto_backend_rule_and_forcing():
-    from flockform.engine import DENSE_MAX_N, DENSE_MAX_PAIRS, default_terms, resolve_backend
+    from flockform.terms.backends import DENSE_MAX_N, DENSE_MAX_PAIRS, default_terms, resolve_backend
 
     assert resolve_backend("auto", 1, 8) == "dense"
     assert resolve_backend("auto", 1, DENSE_MAX_N - 1) == "dense"
@@ -205,8 +204,6 @@ def test_auto_backend_rule_and_forcing():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_numba_gamma_term_equals_numpy(dim):
-    from flockform.fast import NumbaGammaTerm
-
     rng = np.random.default_rng(70 + dim)
     B, N = 3, 500
     params = _varied(B)

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from flockform.fast import jitcache
+from flockform import jitcache
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -41,8 +41,8 @@ def _run(code: str, env: dict) -> subprocess.CompletedProcess:
 def test_a_second_process_loads_the_kernels_from_disk(tmp_path):
     code = (
         "import numpy as np\n"
-        "from flockform.fast.cells import build_cells\n"
-        "from flockform.fast.jitcache import cache_dir\n"
+        "from flockform.terms.cells import build_cells\n"
+        "from flockform.jitcache import cache_dir\n"
         "ok = build_cells(np.zeros((3, 2)), np.ones(3, dtype=bool), 1.0, 10)[0]\n"
         "print(cache_dir(), ok, sum(build_cells.stats.cache_hits.values()))\n"
     )
@@ -60,7 +60,7 @@ def test_a_second_process_loads_the_kernels_from_disk(tmp_path):
 
 def test_read_only_cache_still_runs_the_kernels(tmp_path):
     env = {**os.environ, "PYTHONPATH": SRC, "FLOCKFORM_JIT_CACHE": "0"}
-    code = "import numpy as np\nfrom flockform.fast.cells import build_cells\nfrom flockform.fast.jitcache import JIT_CACHE\nprint(JIT_CACHE, build_cells(np.zeros((3, 2)), np.ones(3, dtype=bool), 1.0, 10)[0])\n"
+    code = "import numpy as np\nfrom flockform.terms.cells import build_cells\nfrom flockform.jitcache import JIT_CACHE\nprint(JIT_CACHE, build_cells(np.zeros((3, 2)), np.ones(3, dtype=bool), 1.0, 10)[0])\n"
     out = _run(code, env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "True"]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flockform import metrics
-from flockform.metrics import TREE_MIN_N, adjacent_distances, min_inter_agent_distance, pairwise_distances
+from flockform.metrics import formation as metrics
+from flockform.metrics.formation import TREE_MIN_N, adjacent_distances, min_inter_agent_distance, pairwise_distances
 from flockform.params import BatchParams, ControllerParams
 from flockform.trajectory import Trajectory
 

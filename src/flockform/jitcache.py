@@ -1,13 +1,15 @@
 """Where numba keeps the compiled kernels between processes.
 
-The kernels of :mod:`flockform.fast` are compiled with ``cache=True`` so that
+The compiled kernels (:data:`COMPILED_SOURCES`: the cell list, the α/γ
+kernels and terms, the fused loop) are compiled with ``cache=True`` so that
 only the first process on a machine pays the JIT compile; later processes load
 the machine code from disk. The cache lives in a per-user folder
 (``platformdirs.user_cache_dir("flockform")/numba``, e.g.
 ``~/.cache/flockform/numba`` on Linux), never next to the installed sources,
 so a read-only install works.
 
-Rules, applied once when :mod:`flockform.fast` is first imported:
+Rules, applied once when this module is first imported (every compiled module
+imports it before decorating a kernel):
 
 * ``NUMBA_CACHE_DIR`` set in the environment replaces the per-user folder;
 * ``FLOCKFORM_JIT_CACHE=0`` turns the on-disk cache off (compile every time);
@@ -18,7 +20,7 @@ Rules, applied once when :mod:`flockform.fast` is first imported:
 numba checks a cached kernel only against the timestamp of its own source
 file, not against the kernels it calls from other files, so an edit of
 ``kernels.py`` would leave a stale ``fused.py`` kernel in the cache. The folder
-is therefore keyed by a hash of every source file of :mod:`flockform.fast` and
+is therefore keyed by a hash of every file of :data:`COMPILED_SOURCES` and
 the numba version (``<cache>/<key>/``): any change of the compiled code starts
 a fresh folder.
 
@@ -35,17 +37,27 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["JIT_CACHE", "cache_dir", "resolve_cache_dir", "source_key"]
+__all__ = ["JIT_CACHE", "COMPILED_SOURCES", "cache_dir", "resolve_cache_dir", "source_key"]
+
+#: The modules with numba kernels, relative to the package folder.
+COMPILED_SOURCES: tuple[str, ...] = (
+    "jitcache.py",
+    "terms/cells.py",
+    "terms/kernels.py",
+    "terms/alpha_numba.py",
+    "engine/fused.py",
+)
 
 
 def source_key() -> str:
-    """Hash of the compiled sources (every ``*.py`` of this package) and the numba version, 16 hex digits."""
+    """Hash of :data:`COMPILED_SOURCES` and the numba version, 16 hex digits."""
     from numba import __version__ as numba_version
 
+    root = Path(__file__).parent
     digest = hashlib.sha1(numba_version.encode())
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+    for name in COMPILED_SOURCES:
+        digest.update(name.encode())
+        digest.update((root / name).read_bytes())
     return digest.hexdigest()[:16]
 
 
@@ -81,7 +93,7 @@ def _configure() -> str | None:
     from numba.core import config
 
     # numba reads CACHE_DIR when a cached function is decorated, so this must
-    # run before the kernel modules are imported (flockform.fast does that).
+    # run before the kernels are decorated: every compiled module imports this one first.
     config.CACHE_DIR = path
     return path
 

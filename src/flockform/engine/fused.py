@@ -9,8 +9,8 @@ every :class:`flockform.leader.Reference` works.
 
 Two loops: for small N (the optimisers' N = 31) every pair is tested and batch
 members are spread over threads; from
-:data:`flockform.fast.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
-list (:mod:`flockform.fast.cells`) and spreads the *agents* over threads, so
+:data:`flockform.terms.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
+list (:mod:`flockform.terms.cells`) and spreads the *agents* over threads, so
 B = 1 at large N uses every core.
 """
 
@@ -22,16 +22,16 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..engine import Integrator, check_run_arguments, resolve_formation
+from .checks import Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
+from ..jitcache import JIT_CACHE
+from ..terms.alpha_numba import chunks_for
+from ..terms.cells import build_cells, default_max_cells
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
 from ..trajectory import Trajectory
-from .cells import build_cells, default_max_cells
-from .jitcache import JIT_CACHE
-from .kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
-from .term import chunks_for
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
 
@@ -98,7 +98,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
         As in :func:`_run`.
     max_cells : int
     n_chunks : int
-        Agent slices per α evaluation (see :func:`flockform.fast.term.chunks_for`).
+        Agent slices per α evaluation (see :func:`flockform.terms.alpha_numba.chunks_for`).
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -205,7 +205,7 @@ def simulate_fused(
     pair_search : {"auto", "all", "cells"}
         ``all`` tests every pair (batch members over threads), ``cells`` uses a
         cell list (agents over threads); ``auto`` picks ``cells`` from
-        :data:`flockform.fast.kernels.CELL_MIN_N` agents on.
+        :data:`flockform.terms.kernels.CELL_MIN_N` agents on.
 
     Returns
     -------

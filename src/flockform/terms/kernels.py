@@ -2,16 +2,16 @@
 
 Each kernel works on one batch member (arrays of shape ``(N, D)``) and *adds*
 its accelerations to ``out``; the batch-parallel loops live in
-:mod:`flockform.fast.term` and :mod:`flockform.fast.fused`. The formulas are
-those of :func:`flockform.control.alpha_law` and
-:class:`flockform.control.GammaTerm`, written out as scalars.
+:mod:`flockform.terms.alpha_numba` and :mod:`flockform.engine.fused`. The formulas are
+those of :func:`flockform.terms.control.alpha_law` and
+:class:`flockform.terms.control.GammaTerm`, written out as scalars.
 
 Two ways to find the pairs of the α term:
 
 * :func:`alpha_member` tests every unordered pair once (``+f`` on i, ``−f`` on
   j): cheapest for small N;
 * :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
-  ``r`` with the cell list of :mod:`flockform.fast.cells`: ``O(N)`` work per
+  ``r`` with the cell list of :mod:`flockform.terms.cells`: ``O(N)`` work per
   step. Each agent sums over its own neighbours, so agents can be spread over
   threads without write conflicts (every pair is evaluated from both ends).
 
@@ -36,7 +36,7 @@ from ..geometry import interaction_range
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
 from .cells import build_cells, cell_coords
-from .jitcache import JIT_CACHE
+from ..jitcache import JIT_CACHE
 
 __all__ = [
     "member_coefficients",
@@ -140,7 +140,7 @@ def ramp_bump(y):
     With ``θ = π (y − ½)`` in [−π/2, π/2], ``cos(π y) = −sin θ``, and ``sin θ``
     is its Taylor polynomial to ``θ¹⁹``, evaluated in powers of ``θ²`` (two
     independent Horner chains). The truncation error is below
-    ``(π/2)²¹ / 21! < 3e-16``; ``tests/test_fast.py`` checks the result against
+    ``(π/2)²¹ / 21! < 3e-16``; ``tests/test_cells.py`` checks the result against
     ``numpy.cos`` to 1e-15.
     """
     t = math.pi * (y - 0.5)
@@ -300,7 +300,7 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), updated in place
     max_cells : int
-        Grid size bound of :func:`flockform.fast.cells.build_cells`.
+        Grid size bound of :func:`flockform.terms.cells.build_cells`.
     """
     ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:

@@ -8,9 +8,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..control import GammaTerm, SingleCircleAction, StepContext
+from ..jitcache import JIT_CACHE
 from .cells import default_max_cells
-from .jitcache import JIT_CACHE
+from .control import GammaTerm, SingleCircleAction, StepContext
 from .kernels import CELL_MIN_N, alpha_cells_parallel, alpha_member, gamma_rows, member_coefficients
 
 __all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "chunks_for"]
@@ -36,22 +36,22 @@ def chunks_for(n_agents: int) -> int:
 
 @dataclass(frozen=True)
 class NumbaAlphaTerm:
-    """Drop-in :class:`flockform.control.AlphaTerm` computed by compiled loops.
+    """Drop-in :class:`flockform.terms.control.AlphaTerm` computed by compiled loops.
 
-    Same law (:func:`flockform.control.alpha_law`) and masks: only pairs of
+    Same law (:func:`flockform.terms.control.alpha_law`) and masks: only pairs of
     sensed agents within ``r = κ d`` (eq. 1) contribute; ``d`` follows the
     formation's current spacing (eq. 8).
 
     Below ``cell_min_n`` agents every pair is tested (one thread, all batch
     members); from ``cell_min_n`` on, each member's neighbours come from a cell
-    list (:mod:`flockform.fast.cells`) and its agents are spread over numba's
+    list (:mod:`flockform.terms.cells`) and its agents are spread over numba's
     threads, so a single large swarm uses every core.
 
     Attributes
     ----------
     cell_min_n : int
         Smallest N that uses the cell list (default
-        :data:`flockform.fast.kernels.CELL_MIN_N`).
+        :data:`flockform.terms.kernels.CELL_MIN_N`).
     """
 
     cell_min_n: int = CELL_MIN_N
@@ -86,7 +86,7 @@ def _gamma_batch(q, p, q_r, p_r, coeffs, n_chunks):
 
 @dataclass(frozen=True)
 class NumbaGammaTerm(GammaTerm):
-    """:class:`flockform.control.GammaTerm` with the single-circle action, as a threaded compiled loop.
+    """:class:`flockform.terms.control.GammaTerm` with the single-circle action, as a threaded compiled loop.
 
     Used with :class:`NumbaAlphaTerm` for large N, where the NumPy γ term's
     temporaries cost more than the α sums. Any other leader action (the

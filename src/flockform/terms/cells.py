@@ -20,7 +20,7 @@ is not finite; callers then fall back to testing every pair, which gives the
 same NaN/inf results as the dense reference.
 
 :func:`neighbour_pairs` lists every pair once (for tests and metrics);
-the force kernels in :mod:`flockform.fast.kernels` walk the cells directly.
+the force kernels in :mod:`flockform.terms.kernels` walk the cells directly.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .jitcache import JIT_CACHE
+from ..jitcache import JIT_CACHE
 
 __all__ = ["build_cells", "neighbour_pairs", "default_max_cells", "cell_coords"]
 

@@ -1,0 +1,81 @@
+"""The backend table of eq. 4's α term: how it is evaluated, by name, and the automatic choice."""
+
+from __future__ import annotations
+
+from ..pairs import make_backend
+from .control import AlphaTerm, ControlTerm, GammaTerm
+
+__all__ = ["BACKENDS", "DENSE_MAX_N", "DENSE_MAX_PAIRS", "default_terms", "resolve_backend"]
+
+#: Backends of the α term: ``auto`` (chosen by :func:`resolve_backend`), the pair
+#: backends of :mod:`flockform.pairs` and the compiled term of
+#: :mod:`flockform.terms.alpha_numba`.
+BACKENDS: tuple[str, ...] = ("auto", "dense", "kdtree", "numba")
+
+#: ``auto`` uses ``dense`` below this many agents ...
+DENSE_MAX_N = 192
+#: ... and while the batch's pair matrices hold at most this many entries (B·N²).
+DENSE_MAX_PAIRS = 4_000_000
+
+
+def resolve_backend(backend: str, batch: int, n_agents: int) -> str:
+    """The α backend a run of ``batch`` members of ``n_agents`` agents uses.
+
+    ``auto`` is ``dense`` (the NumPy reference, no compile step) when
+    ``N < DENSE_MAX_N`` and ``B·N² ≤ DENSE_MAX_PAIRS``, and ``numba`` otherwise
+    (the compiled term: every pair tested below
+    :data:`flockform.terms.kernels.CELL_MIN_N` agents, a threaded cell list from
+    there on). Any other name is returned unchanged, so every backend can be forced.
+
+    Parameters
+    ----------
+    backend : {"auto", "dense", "kdtree", "numba"}
+    batch, n_agents : int
+        B and N of the run.
+
+    Returns
+    -------
+    str
+        One of ``dense``, ``kdtree``, ``numba``.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    if backend != "auto":
+        return backend
+    if n_agents < DENSE_MAX_N and batch * n_agents * n_agents <= DENSE_MAX_PAIRS:
+        return "dense"
+    return "numba"
+
+
+def default_terms(backend: str = "dense", batch: int | None = None, n_agents: int | None = None) -> tuple[ControlTerm, ...]:
+    """The α and γ terms of eq. 4 with the single-circle leader action.
+
+    Parameters
+    ----------
+    backend : {"auto", "dense", "kdtree", "numba"}
+        How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
+        ``"numba"`` for the compiled :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`,
+        or ``"auto"`` for the choice of :func:`resolve_backend` (needs ``batch``
+        and ``n_agents``).
+    batch, n_agents : int, optional
+        B and N of the run, for ``auto``; with ``numba`` and ``N ≥ DENSE_MAX_N``
+        the γ term is the compiled :class:`flockform.terms.alpha_numba.NumbaGammaTerm` too.
+
+    Returns
+    -------
+    tuple of ControlTerm
+        The α term, then the γ term.
+    """
+    if backend == "auto":
+        if batch is None or n_agents is None:
+            raise ValueError("backend 'auto' needs the batch size and the number of agents")
+        backend = resolve_backend(backend, batch, n_agents)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    if backend == "numba":
+        from .alpha_numba import NumbaAlphaTerm, NumbaGammaTerm  # imported on demand: numba's import is slow
+
+        if n_agents is not None and n_agents >= DENSE_MAX_N:
+            return (NumbaAlphaTerm(), NumbaGammaTerm())
+        return (NumbaAlphaTerm(), GammaTerm())
+    return (AlphaTerm(make_backend(backend)), GammaTerm())
