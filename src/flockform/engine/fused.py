@@ -30,7 +30,7 @@ from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for
 from ..terms.cells import build_cells, default_max_cells
-from ..terms.kernels import CELL_MIN_N, I_R_CUT, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_agent, gamma_member, member_coefficients
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -88,8 +88,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
 
     Members run one after another; within a step, the cell list is rebuilt
-    (one thread), then the α sums (eq. 4), the γ term and the update of eq. 3
-    run over agents in parallel. A step whose positions are not all finite
+    (one thread), then three parallel regions over agents: the gather into
+    cell order, the α sums (eq. 4), and the γ term with the update of eq. 3. A step whose positions are not all finite
     falls back to testing every pair, as the reference does.
 
     Parameters
@@ -118,28 +118,30 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
             if k == n_steps:
                 break
             ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
-            chunk = (n + n_chunks - 1) // n_chunks
-            if ok:
+            if not ok:  # non-finite positions: every pair, one thread, as the reference
+                u[:] = 0.0
+                alpha_member(q, p, sensed, c, u)
+                for i in range(n):
+                    order[i] = i
+                    for d in range(dim):
+                        us[i, d] = u[i, d]
+            else:
                 for a in prange(n):
                     for d in range(dim):
                         qs[a, d] = q[order[a], d]
                         ps[a, d] = p[order[a], d]
+                chunk = (n + n_chunks - 1) // n_chunks
                 for t in prange(n_chunks):
                     a0 = t * chunk
                     a1 = min(n, a0 + chunk)
                     if a0 < a1:
                         _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, us)
-                for a in prange(n):
-                    for d in range(dim):
-                        u[order[a], d] = us[a, d]
-            else:
-                u[:] = 0.0
-                alpha_member(q, p, sensed, c, u)
-            for t in prange(n_chunks):
-                a0 = t * chunk
-                a1 = min(n, a0 + chunk)
-                gamma_rows(q, p, leader_q[k], leader_p[k], c, u, a0, a1)
-            for i in prange(n):
+            # α of agent order[a] is us[a]; add γ and move every agent (eq. 3), one region
+            for a in prange(n):
+                i = order[a]
+                for d in range(dim):
+                    u[i, d] = us[a, d]
+                gamma_agent(q, p, i, leader_q[k], leader_p[k], c, u)
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
                         p[i, d] += dt * u[i, d]
@@ -204,7 +206,9 @@ def simulate_fused(
         False runs on one thread, for callers that already run one process per core.
     pair_search : {"auto", "all", "cells"}
         ``all`` tests every pair (batch members over threads), ``cells`` uses a
-        cell list (agents over threads); ``auto`` picks ``cells`` from
+        cell list (agents over threads from
+        :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents on, one thread
+        below); ``auto`` picks ``cells`` from
         :data:`flockform.terms.kernels.CELL_MIN_N` agents on.
 
     Returns
@@ -232,7 +236,7 @@ def simulate_fused(
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
     n_threads = numba.get_num_threads()
-    numba.set_num_threads(n_threads if parallel else 1)
+    numba.set_num_threads(n_threads if parallel and not (use_cells and N < PARALLEL_MIN_N) else 1)
     args = (
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),

@@ -11,7 +11,7 @@ from numba import njit, prange
 from ..jitcache import JIT_CACHE
 from .cells import default_max_cells
 from .control import GammaTerm, SingleCircleAction, StepContext
-from .kernels import CELL_MIN_N, alpha_cells_parallel, alpha_member, gamma_rows, member_coefficients
+from .kernels import CELL_MIN_N, PARALLEL_MIN_N, alpha_cells, alpha_cells_parallel, alpha_member, gamma_member, gamma_rows, member_coefficients
 
 __all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "chunks_for"]
 
@@ -44,8 +44,9 @@ class NumbaAlphaTerm:
 
     Below ``cell_min_n`` agents every pair is tested (one thread, all batch
     members); from ``cell_min_n`` on, each member's neighbours come from a cell
-    list (:mod:`flockform.terms.cells`) and its agents are spread over numba's
-    threads, so a single large swarm uses every core.
+    list (:mod:`flockform.terms.cells`), and from
+    :data:`flockform.terms.kernels.PARALLEL_MIN_N` on its agents are spread
+    over numba's threads, so a single large swarm uses every core.
 
     Attributes
     ----------
@@ -68,8 +69,20 @@ class NumbaAlphaTerm:
         out = np.zeros(q.shape)
         max_cells, n_chunks = default_max_cells(N), chunks_for(N)
         for b in range(B):
-            alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_chunks)
+            if N < PARALLEL_MIN_N:
+                alpha_cells(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells)
+            else:
+                alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_chunks)
         return out
+
+
+@njit(cache=JIT_CACHE, error_model="numpy")
+def _gamma_batch_serial(q, p, q_r, p_r, coeffs):
+    """γ accelerations of every member, shape ``(B, N, D)``, one thread (eq. 4, last term)."""
+    out = np.zeros(q.shape)
+    for b in range(q.shape[0]):
+        gamma_member(q[b], p[b], q_r[b], p_r[b], coeffs[b], out[b])
+    return out
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
@@ -101,4 +114,6 @@ class NumbaGammaTerm(GammaTerm):
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)
         q_r = np.ascontiguousarray(ctx.q_r, dtype=np.float64)
         p_r = np.ascontiguousarray(ctx.p_r, dtype=np.float64)
+        if q.shape[1] < PARALLEL_MIN_N:
+            return _gamma_batch_serial(q, p, q_r, p_r, coeffs)
         return _gamma_batch(q, p, q_r, p_r, coeffs, chunks_for(q.shape[1]))

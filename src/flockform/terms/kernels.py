@@ -45,8 +45,10 @@ __all__ = [
     "alpha_cells_parallel",
     "gamma_member",
     "gamma_rows",
+    "gamma_agent",
     "N_COEFFS",
     "CELL_MIN_N",
+    "PARALLEL_MIN_N",
 ]
 
 # Layout of the per-member coefficient vector.
@@ -59,6 +61,11 @@ N_COEFFS = 22
 #: From this many agents on, the α kernels use the cell list instead of
 #: testing every pair (the crossover measured by ``benchmarks/bench_scale.py``).
 CELL_MIN_N = 192
+
+#: From this many agents on, the cell-list kernels spread agents over threads;
+#: below, a step is too short to pay for waking the thread team (which, on
+#: cores shared with other processes, can cost milliseconds per region).
+PARALLEL_MIN_N = 4096
 
 _JIT = dict(cache=JIT_CACHE, error_model="numpy", nogil=True)
 
@@ -378,24 +385,25 @@ def gamma_member(q, p, q_r, p_r, c, out):
 @njit(**_JIT)
 def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     """:func:`gamma_member` for agents ``i0 .. i1 − 1`` only (so threads can share the agents)."""
+    for i in range(i0, i1):
+        gamma_agent(q, p, i, q_r, p_r, c, out)
+
+
+@njit(**_JIT)
+def gamma_agent(q, p, i, q_r, p_r, c, out):
+    """Add the γ term of eq. 4 of agent ``i`` to ``out[i]`` (see :func:`gamma_member`)."""
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
     d_aL = c[I_D_ALPHA_L]
-    apb = c[I_A_L] + c[I_B_L]
-    amb = c[I_A_L] - c[I_B_L]
-    slope = c[I_A_SIGMA_L]
-    c_L = c[I_C_L]
-    c1 = c[I_C1G]
+    sq = 0.0
+    for k in range(dim):
+        rel = q[i, k] - q_r[k]
+        sq += rel * rel
+    s = math.sqrt(1.0 + eps_L * sq)
+    z = (s - 1.0) / eps_L
+    w = c[I_A_SIGMA_L] * (z - d_aL) / d_aL + c[I_C_L]  # φ_L with Assumption 2's slope
+    action = 0.5 * ((c[I_A_L] + c[I_B_L]) * (w / math.sqrt(1.0 + w * w)) + (c[I_A_L] - c[I_B_L]))
+    g = c[I_C1G] * action / s
     c2 = c[I_C2G]
-    for i in range(i0, i1):
-        sq = 0.0
-        for k in range(dim):
-            rel = q[i, k] - q_r[k]
-            sq += rel * rel
-        s = math.sqrt(1.0 + eps_L * sq)
-        z = (s - 1.0) / eps_L
-        w = slope * (z - d_aL) / d_aL + c_L  # φ_L with Assumption 2's slope
-        action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-        g = c1 * action / s
-        for k in range(dim):
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
+    for k in range(dim):
+        out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
