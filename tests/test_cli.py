@@ -289,3 +289,22 @@ def test_a_folder_named_like_a_builtin_scenario_does_not_shadow_it(tmp_path, cap
     code, out, err = run_main(["config", "polygon-failures"], capsys)
     assert code == 0, err
     assert tomllib.loads(out)["name"] == "polygon-failures"
+
+
+def test_help_imports_no_numerical_library():
+    """`flockform --help` stays fast: NumPy, pydantic, SciPy, numba, matplotlib and xarray load only when a command runs."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys\n"
+        "from flockform.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "heavy = ('numpy', 'pydantic', 'scipy', 'numba', 'matplotlib', 'xarray')\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))\n"
+    )
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**__import__("os").environ, "PYTHONPATH": src}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from ..scenario.config import ConfigError
+from ..errors import ConfigError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.

@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from ..io.atomic import ensure_dir
-from ..rings import RingPlan, plan_rings
 from .app import BadInput, app
+
+if TYPE_CHECKING:  # NumPy is imported when a command runs, so `--help` stays fast
+    from ..rings import RingPlan
 
 __all__ = ["plan_rings_command", "plot_ring_functions_command", "format_plan"]
 
@@ -52,6 +55,8 @@ def plan_rings_command(
     """Plan a multi-circle formation: spacing d, ring radii and counts, cut-offs r_Li, total N."""
     if (counts is None) == (radii is None):
         raise BadInput("give exactly one of --counts or --radii")
+    from ..rings import plan_rings
+
     plan = plan_rings(
         first,
         radius,

@@ -7,17 +7,15 @@ import sys
 import tomllib
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 
-from ..scenario.config import ScenarioConfig
-from ..io.atomic import ensure_dir
-from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
-from ..scenario.builtin import resolve_config, scenario_data, scenario_names
-from ..trajectory import Trajectory
 from .app import BadInput, app
-from .progress import DelayedProgress
+
+if TYPE_CHECKING:  # the commands import NumPy, pydantic and rich when they run, so `--help` stays fast
+    from ..scenario.config import ScenarioConfig
+    from ..trajectory import Trajectory
 
 __all__ = ["parse_set", "parse_seeds", "resolve_run"]
 
@@ -69,6 +67,8 @@ def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
 
 def resolve_run(scenario: str, sets: list[str] | None, seed: list[int] | None = None, seeds: str | None = None) -> tuple[ScenarioConfig, list[int]]:
     """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed."""
+    from ..scenario.builtin import resolve_config
+
     overrides = parse_set(sets)
     chosen = parse_seeds(seed, seeds)
     if chosen:
@@ -93,6 +93,7 @@ def _animation_name(fmt: str, seed: int, several: bool) -> str:
 def _write_animations(out: Path, traj: Trajectory, cfg: ScenarioConfig, seeds: list[int], formats: list[str], only_seed: int | None = None, fps: int = 20, max_frames: int = 300) -> list[Path]:
     """Animations of every seed (or ``only_seed``) in every format, into ``out``."""
     from ..animation import write_animation
+    from .progress import DelayedProgress
 
     paths = []
     for b, s in enumerate(seeds):
@@ -138,7 +139,9 @@ def run(
     formats: Optional[list[str]] = typer.Option(None, "--format", help="Animation format: mp4 (default) or gif; repeatable; implies --animate."),
 ) -> None:
     """Run a scenario and write its run directory (config, meta, trajectory, metrics, figures)."""
+    from ..io.rundir import RUN_FILES, begin_run, complete_run, save_results
     from ..scenario.runner import reformation_report, run_scenario
+    from .progress import DelayedProgress
 
     cfg, seed_list = resolve_run(scenario, set_, seed, seeds)
     anim_formats = _check_formats(formats) if animate or formats else []
@@ -165,6 +168,8 @@ def run(
 @app.command()
 def scenarios() -> None:
     """List the built-in scenarios, one per line with its description."""
+    from ..scenario.builtin import scenario_data, scenario_names
+
     names = scenario_names()
     width = max(len(n) for n in names)
     for name in names:
@@ -179,6 +184,8 @@ def config(
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed to put in the config."),
 ) -> None:
     """Print the fully resolved configuration as TOML."""
+    from ..io.rundir import config_to_toml
+
     cfg, _ = resolve_run(scenario, set_, None if seed is None else [seed])
     typer.echo(config_to_toml(cfg), nl=False)
 
@@ -192,6 +199,8 @@ def animate_cmd(
     max_frames: int = typer.Option(300, "--max-frames", min=2, help="At most this many frames, evenly spaced in time."),
 ) -> None:
     """Write the animation of a finished run into its directory."""
+    from ..io.rundir import load_run, record_files
+
     chosen = _check_formats(formats)
     try:
         run_data = load_run(run_dir)
@@ -214,7 +223,10 @@ def plot_functions(
     d: float = typer.Option(5.0, "--d", help="Desired inter-agent distance d of Fig. 1, > 0."),
 ) -> None:
     """Draw the action and potential functions (the paper's Figs. 1 and 2), with and without cut-off."""
+    from ..io.atomic import ensure_dir
+    from ..scenario.builtin import resolve_config
     from ..plots.functions import write_function_figures
+    from ..scenario.config import ScenarioConfig
 
     if not (d > 0 and math.isfinite(d)):
         raise BadInput(f"--d must be > 0 and finite; got {d}")
