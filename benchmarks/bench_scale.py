@@ -131,8 +131,10 @@ def measure_paths(sizes, paths) -> list[dict]:
             if path == "dense" and n > 3_000:
                 continue
             steps, k = steps_for(n)
-            if path in ("dense", "kdtree") and n >= 300_000:
-                steps, k = 2, 1
+            if path == "dense":  # a reference point only: its step costs O(N²)
+                steps, k = 5, 2
+            elif path == "kdtree" and n >= 300_000:
+                steps, k = 2, 2
             out = subprocess.run([sys.executable, __file__, "--child", path, str(n), str(steps), str(k)], capture_output=True, text=True, env=_env())
             if out.returncode != 0:
                 print(f"{path} N={n}: failed\n{out.stderr[-2000:]}", flush=True)
