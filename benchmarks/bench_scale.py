@@ -1,8 +1,10 @@
 """Scale study: ms/step, ns/agent-step and peak RSS from N = 10³ to 10⁶, per backend and for ``flockform run``.
 
-Run (about 10 minutes on 2 busy cores)::
+Run (about 15 minutes on 2 busy cores)::
 
-    /work/venv/bin/python benchmarks/bench_scale.py --plot docs/figures/scale.png
+    python benchmarks/bench_scale.py --plot docs/figures/scale.png
+    NUMBA_NUM_THREADS=1 python benchmarks/bench_scale.py --paths fused numba --sizes 1000 10000 100000 1000000 --no-cli
+    python benchmarks/bench_scale.py --only-cli
 
 Every (path, N) is measured in a fresh child process, so its peak RSS
 (``ru_maxrss``) is that path's alone (the interpreter, NumPy, SciPy and numba
@@ -47,7 +49,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = (1_000, 3_000, 10_000, 30_000, 100_000, 300_000, 1_000_000)
 PATHS = ("kdtree", "numba", "fused", "dense")
-CLI = [sys.executable, "-c", "from flockform.cli import entry; entry()"]
+#: The CLI, run so that it reports its own peak RSS on stderr (``MAXRSS_KB n``).
+CLI = [
+    sys.executable,
+    "-c",
+    "import resource, sys\n"
+    "from flockform.cli import main\n"
+    "rc = main(sys.argv[1:])\n"
+    "print('MAXRSS_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+    "sys.exit(rc)\n",
+]
 
 
 def load() -> str:
@@ -157,16 +168,14 @@ def _env(**extra) -> dict:
 
 
 def timed(cmd: list[str], env: dict, cwd: str) -> tuple[float, float, int]:
-    """(wall s, peak RSS MB of the child, return code) of one command."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    """(wall s, peak RSS MB the command reported, return code) of one CLI command."""
     t0 = time.perf_counter()
     out = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     if out.returncode != 0:
         print(out.stderr[-2000:], flush=True)
-    # ru_maxrss of children is the largest child so far: report it only when this one raised it
-    return wall, (after / 1024 if after > before else float("nan")), out.returncode
+    rss = [line.split()[1] for line in out.stderr.splitlines() if line.startswith("MAXRSS_KB ")]
+    return wall, (int(rss[-1]) / 1024 if rss else float("nan")), out.returncode
 
 
 def measure_cli() -> None:
@@ -251,6 +260,7 @@ def main() -> None:
     parser.add_argument("--plot", help="write the log-log plot here (PNG)")
     parser.add_argument("--json", help="write the measured rows here")
     parser.add_argument("--no-cli", action="store_true", help="skip the CLI measurements")
+    parser.add_argument("--only-cli", action="store_true", help="only the CLI measurements")
     args = parser.parse_args()
     if args.child:
         path, n, steps, k = args.child
@@ -261,6 +271,10 @@ def main() -> None:
 
     print(f"python {platform.python_version()}, numpy {numpy.__version__}, numba {numba.__version__}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
     print(f"load average at start: {load()}", flush=True)
+    if args.only_cli:
+        measure_cli()
+        print(f"load average at end: {load()}")
+        return
     rows = measure_paths(args.sizes, args.paths)
     print()
     print(table(rows))

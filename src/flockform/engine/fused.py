@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .checks import Integrator, check_run_arguments, resolve_formation
+from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
@@ -40,8 +40,13 @@ PAIR_SEARCHES: tuple[str, ...] = ("auto", "all", "cells")
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p):
+def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
+
+    A member whose next state would hold a component that is non-finite or
+    beyond ``bound`` in magnitude is frozen at its current state; its step
+    ``k + 1`` and first such agent go to ``div_step[b]`` and ``div_agent[b]``
+    (as :func:`flockform.engine.simulate` does).
 
     Parameters
     ----------
@@ -54,7 +59,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
     slots : ndarray of int, shape (K + 1,)
         Frame index of step k, or −1 when it is not recorded.
     rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
-
+    bound : float
+    div_step, div_agent : ndarray of int, shape (B,), filled in place (−1: did not diverge)
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -70,31 +76,54 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                 rec_p[slots[k], b] = p
             if k == n_steps:
                 break
+            if div_step[b] >= 0:  # diverged: frozen at its last finite state
+                continue
             u[:] = 0.0
             alpha_member(q, p, sensed, c, u)
             gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            bad = -1
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        p_new = p[i, d] + dt * u[i, d]
+                        q_new = q[i, d] + dt * p_new
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        q_new = q[i, d] + dt * p[i, d]
+                        p_new = p[i, d] + dt * u[i, d]
+                    if not (abs(q_new) <= bound and abs(p_new) <= bound):
+                        bad = i
+                        break
+                if bad >= 0:
+                    break
+            if bad >= 0:
+                div_step[b] = k + 1
+                div_agent[b] = bad
+                continue
+            for i in range(n):
+                for d in range(dim):
+                    if semi_implicit:
                         p[i, d] += dt * u[i, d]
                         q[i, d] += dt * p[i, d]
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                    else:
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, max_cells, n_chunks):
+def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, bound, div_step, div_agent, max_cells, n_chunks):
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
 
     Members run one after another; within a step, the cell list is rebuilt
     (one thread), then three parallel regions over agents: the gather into
-    cell order, the α sums (eq. 4), and the γ term with the update of eq. 3. A step whose positions are not all finite
-    falls back to testing every pair, as the reference does.
+    cell order, the α sums (eq. 4), and the γ term with the candidate update of
+    eq. 3. A member whose candidate state holds a component that is non-finite
+    or beyond ``bound`` is frozen, with the step and its lowest such agent in
+    ``div_step``, ``div_agent``, as in :func:`_run`. A step whose positions are
+    not all finite falls back to testing every pair, as the reference does.
 
     Parameters
     ----------
-    q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p
+    q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, bound, div_step, div_agent
         As in :func:`_run`.
     max_cells : int
     n_chunks : int
@@ -107,9 +136,12 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
     qs = np.empty((n, dim))
     ps = np.empty((n, dim))
     us = np.empty((n, dim))
+    bad_agent = np.zeros(n, dtype=np.bool_)
     for b in range(n_batch):
         q = q0[b].copy()
         p = p0[b].copy()
+        q_new = np.empty((n, dim))
+        p_new = np.empty((n, dim))
         c = coeffs[b]
         for k in range(n_steps + 1):
             if slots[k] >= 0:
@@ -117,6 +149,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
                 rec_p[slots[k], b] = p
             if k == n_steps:
                 break
+            if div_step[b] >= 0:  # diverged: frozen at its last finite state
+                continue
             ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
             if not ok:  # non-finite positions: every pair, one thread, as the reference
                 u[:] = 0.0
@@ -136,19 +170,36 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec
                     a1 = min(n, a0 + chunk)
                     if a0 < a1:
                         _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, us)
-            # α of agent order[a] is us[a]; add γ and move every agent (eq. 3), one region
+            # α of agent order[a] is us[a]; add γ and form the candidate state of eq. 3
             for a in prange(n):
                 i = order[a]
                 for d in range(dim):
                     u[i, d] = us[a, d]
                 gamma_agent(q, p, i, leader_q[k], leader_p[k], c, u)
+                flag = False
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                        p[i, d] += dt * u[i, d]
-                        q[i, d] += dt * p[i, d]
+                        pn = p[i, d] + dt * u[i, d]
+                        qn = q[i, d] + dt * pn
                     else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
-                        q[i, d] += dt * p[i, d]
-                        p[i, d] += dt * u[i, d]
+                        qn = q[i, d] + dt * p[i, d]
+                        pn = p[i, d] + dt * u[i, d]
+                    q_new[i, d] = qn
+                    p_new[i, d] = pn
+                    if not (abs(qn) <= bound and abs(pn) <= bound):
+                        flag = True
+                bad_agent[i] = flag
+            bad = -1
+            for i in range(n):
+                if bad_agent[i]:
+                    bad = i
+                    break
+            if bad >= 0:
+                div_step[b] = k + 1
+                div_agent[b] = bad
+                continue
+            q, q_new = q_new, q
+            p, p_new = p_new, p
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -214,7 +265,8 @@ def simulate_fused(
     Returns
     -------
     Trajectory
-        With ``alive`` all True and no events.
+        With ``alive`` all True; its only events are the ``diverged`` events
+        of :func:`flockform.engine.simulate`, with the same freezing.
     """
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
@@ -235,6 +287,8 @@ def simulate_fused(
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L)
+    div_step = np.full(B, -1, dtype=np.int64)
+    div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
     numba.set_num_threads(n_threads if parallel and not (use_cells and N < PARALLEL_MIN_N) else 1)
     args = (
@@ -251,9 +305,9 @@ def simulate_fused(
     )
     try:
         if use_cells:
-            _run_cells(*args, default_max_cells(N), chunks_for(N))
+            _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N))
         else:
-            _run(*args)
+            _run(*args, DIVERGENCE_BOUND, div_step, div_agent)
     finally:
         numba.set_num_threads(n_threads)
     return Trajectory(
@@ -269,5 +323,8 @@ def simulate_fused(
         params=params,
         dt=float(dt),
         stride=int(record_every),
-        events=[],
+        events=[
+            {"time_s": float(div_step[b] * dt), "batch": int(b), "kind": "diverged", "agent": int(div_agent[b])}
+            for b in np.flatnonzero(div_step >= 0)
+        ],
     )
