@@ -61,7 +61,7 @@ CASES = [
     ([S, "gains.c9_alpha=1"], 2, "gains.c9_alpha: unknown key"),
     ([S, "seed=-1"], 2, "seed"),
     ([S, "seed=true"], 2, "seed: must be a number, not a boolean"),
-    ([S, "agents.n=100000"], 2, "dense fits at most agents.n ="),
+    ([S, "agents.n=100000", S, "simulation.backend=\"dense\""], 2, "dense fits at most agents.n ="),
     (["--seeds", "0:100000000"], 2, "seeds fit"),
     (["--seeds", "5:2"], 2, "--seeds"),
     (["--seed", "-1"], 2, "--seed"),
