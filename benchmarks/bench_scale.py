@@ -49,14 +49,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = (1_000, 3_000, 10_000, 30_000, 100_000, 300_000, 1_000_000)
 PATHS = ("kdtree", "numba", "fused", "dense")
-#: The CLI, run so that it reports its own peak RSS on stderr (``MAXRSS_KB n``).
+#: The CLI, run so that it reports its own peak RSS and CPU time on stderr
+#: (``MAXRSS_KB n``, ``CPU_S x``: user + system, the interpreter's start included).
 CLI = [
     sys.executable,
     "-c",
     "import resource, sys\n"
-    "from flockform.cli import main\n"
-    "rc = main(sys.argv[1:])\n"
-    "print('MAXRSS_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+    "rc = 1\n"
+    "try:\n"
+    "    from flockform.cli import main\n"
+    "    rc = main(sys.argv[1:])\n"
+    "except SystemExit as exit:\n"
+    "    rc = exit.code or 0\n"
+    "finally:\n"
+    "    use = resource.getrusage(resource.RUSAGE_SELF)\n"
+    "    print('MAXRSS_KB', use.ru_maxrss, file=sys.stderr)\n"
+    "    print('CPU_S', use.ru_utime + use.ru_stime, file=sys.stderr)\n"
     "sys.exit(rc)\n",
 ]
 
@@ -167,22 +175,27 @@ def _env(**extra) -> dict:
     return env
 
 
-def timed(cmd: list[str], env: dict, cwd: str) -> tuple[float, float, int]:
-    """(wall s, peak RSS MB the command reported, return code) of one CLI command."""
+def timed(cmd: list[str], env: dict, cwd: str, cpu: list | None = None) -> tuple[float, float, int]:
+    """(wall s, peak RSS MB the command reported, return code) of one CLI command; its CPU s is appended to ``cpu``."""
     t0 = time.perf_counter()
     out = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if out.returncode != 0:
         print(out.stderr[-2000:], flush=True)
     rss = [line.split()[1] for line in out.stderr.splitlines() if line.startswith("MAXRSS_KB ")]
+    if cpu is not None:
+        cpu += [float(line.split()[1]) for line in out.stderr.splitlines() if line.startswith("CPU_S ")][-1:]
     return wall, (int(rss[-1]) / 1024 if rss else float("nan")), out.returncode
 
 
-def measure_cli() -> None:
+def measure_cli(args_help_only: bool = False) -> None:
     tmp = tempfile.mkdtemp(prefix="flockform-bench-")
     env = _env()
-    best_help = min(timed(CLI + ["--help"], env, tmp)[0] for _ in range(5))
-    print(f"flockform --help: best of 5 {best_help:.3f} s  (load {load()})", flush=True)
+    cpu: list[float] = []
+    best_help = min(timed(CLI + ["--help"], env, tmp, cpu)[0] for _ in range(5))
+    print(f"flockform --help: best of 5 {best_help:.3f} s wall, {min(cpu):.3f} s CPU  (load {load()})", flush=True)
+    if args_help_only:
+        return
     pipeline = CLI + [
         "run", "polygon-failures", "--out", "scale-run", "--no-figures",
         "--set", "agents.n=100000", "--set", "shape.d_L=2000", "--set", "failures.count=0",
@@ -261,6 +274,7 @@ def main() -> None:
     parser.add_argument("--json", help="write the measured rows here")
     parser.add_argument("--no-cli", action="store_true", help="skip the CLI measurements")
     parser.add_argument("--only-cli", action="store_true", help="only the CLI measurements")
+    parser.add_argument("--only-help", action="store_true", help="only `flockform --help`")
     args = parser.parse_args()
     if args.child:
         path, n, steps, k = args.child
@@ -271,8 +285,8 @@ def main() -> None:
 
     print(f"python {platform.python_version()}, numpy {numpy.__version__}, numba {numba.__version__}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
     print(f"load average at start: {load()}", flush=True)
-    if args.only_cli:
-        measure_cli()
+    if args.only_cli or args.only_help:
+        measure_cli(args.only_help)
         print(f"load average at end: {load()}")
         return
     rows = measure_paths(args.sizes, args.paths)
