@@ -215,3 +215,15 @@ def test_numba_gamma_term_equals_numpy(dim):
     ref = GammaTerm()(ctx)
     assert np.abs(ref).max() > 1.0
     np.testing.assert_allclose(NumbaGammaTerm()(ctx), ref, rtol=0, atol=TOL)
+
+
+def test_resource_check_follows_the_auto_backend():
+    from flockform.errors import ResourceLimitError
+    from flockform.scenario.builtin import resolve_config
+    from flockform.scenario.resources import check_resources, metrics_bytes
+
+    big = {"agents.n": 7328, "failures.count": 0, "simulation.record_every": 1000}
+    check_resources(resolve_config("polygon-failures", big), 1)  # auto -> numba: no (N, N) arrays
+    with pytest.raises(ResourceLimitError, match="dense fits at most"):
+        check_resources(resolve_config("polygon-failures", big | {"simulation.backend": "dense"}), 1)
+    assert metrics_bytes(1, 100_000, 2) == 8 * 100_000 * 42  # k-d tree metrics: O(N)

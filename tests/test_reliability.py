@@ -225,7 +225,7 @@ def test_resource_bounds_are_the_hand_computed_ones():
     from flockform.scenario.resources import check_resources
 
     # dense, 2-D, 4 GiB: 8 · N² · (2 + 8) <= 2**32  ->  N <= sqrt(2**32 / 80) = 7327.1
-    cfg = resolve_config("polygon-failures", {"agents.n": 7328, "failures.count": 0, "simulation.record_every": 1000})
+    cfg = resolve_config("polygon-failures", {"agents.n": 7328, "failures.count": 0, "simulation.record_every": 1000, "simulation.backend": "dense"})
     with pytest.raises(ResourceLimitError, match="dense fits at most agents.n = 7327"):
         check_resources(cfg, 1)
     # polygon-failures (N = 8, 1202 frames): 1202 · (8 · 33 + 24) + 8 · 8² · 10 = 351 296 bytes per seed -> 12 226 seeds in 4 GiB

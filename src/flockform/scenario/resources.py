@@ -79,7 +79,9 @@ def check_resources(cfg, n_seeds: int, budget: int = MEMORY_BUDGET_BYTES) -> Non
     """
     sim, n, dim = cfg.simulation, cfg.agents.n, cfg.agents.dim
     limit = f"the {_gib(budget)} memory budget"
-    dense = sim.backend == "dense"
+    from ..terms.backends import resolve_backend  # "auto" is dense only for small N (and B·N²)
+
+    dense = resolve_backend(sim.backend, int(n_seeds), n) == "dense"
     if dense and dense_step_bytes(1, n, dim) > budget:
         n_max = math.isqrt(budget // (8 * (dim + 8)))
         raise ResourceLimitError(
