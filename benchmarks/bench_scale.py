@@ -18,7 +18,7 @@ Paths
 ``kdtree``  the engine with :class:`flockform.pairs.KDTreePairs` (the baseline: the
             fastest path before cell lists), ``simulate`` with the default γ term;
 ``numba``   the engine with the compiled cell-list α term and the compiled γ term
-            (``default_terms("numba", B, N)``);
+            (``default_terms("numba", batch=B, n_agents=N)``);
 ``fused``   :func:`flockform.engine.fused.simulate_fused` (cell list, agents over threads);
 ``dense``   the NumPy reference, only up to N = 3000 (its (N, N) matrices).
 
@@ -105,7 +105,7 @@ def child(path: str, n: int, steps: int, k: int) -> dict:
     if path == "fused":
         run = lambda: simulate_fused(state, params, leader, **kw)  # noqa: E731
     else:
-        terms = default_terms(path, 1, n)
+        terms = default_terms(path, batch=1, n_agents=n)
         run = lambda: simulate(state, params, leader, terms=terms, **kw)  # noqa: E731
     t0 = time.perf_counter()
     run()

@@ -171,7 +171,7 @@ def test_fused_cell_list_equals_reference_engine(dim, integrator):
 def test_obstacle_scenario_with_cell_list_equals_dense(monkeypatch):
     over = {"simulation.t_final": 6.0}
     ref = runner.run_scenario("obstacles-moving-leader", overrides=over)
-    monkeypatch.setattr(runner, "default_terms", lambda *args: (NumbaAlphaTerm(cell_min_n=2), GammaTerm()))
+    monkeypatch.setattr(runner, "default_terms", lambda *args, **kwargs: (NumbaAlphaTerm(cell_min_n=2), GammaTerm()))
     got = runner.run_scenario("obstacles-moving-leader", overrides=over)
     np.testing.assert_allclose(got.trajectory.q, ref.trajectory.q, rtol=0, atol=TOL)
     np.testing.assert_allclose(got.trajectory.p, ref.trajectory.p, rtol=0, atol=TOL)
@@ -195,7 +195,7 @@ def test_auto_backend_rule_and_forcing():
     assert resolve_backend("auto", DENSE_MAX_PAIRS // (n * n) + 1, n) == "numba"
     for forced in ("dense", "kdtree", "numba"):
         assert resolve_backend(forced, 1000, 10**6) == forced
-    assert isinstance(default_terms("auto", 1, 10**5)[0], NumbaAlphaTerm)
+    assert isinstance(default_terms("auto", batch=1, n_agents=10**5)[0], NumbaAlphaTerm)
     with pytest.raises(ValueError, match="needs the batch size"):
         default_terms("auto")
     with pytest.raises(ValueError, match="backend must be one of"):
@@ -227,3 +227,34 @@ def test_resource_check_follows_the_auto_backend():
     with pytest.raises(ResourceLimitError, match="dense fits at most"):
         check_resources(resolve_config("polygon-failures", big | {"simulation.backend": "dense"}), 1)
     assert metrics_bytes(1, 100_000, 2) == 8 * 100_000 * 42  # k-d tree metrics: O(N)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_list_kernels_follow_the_authors_law(dim):
+    from flockform.law import LawOptions
+
+    rng = np.random.default_rng(90 + dim)
+    B, N = 2, 300
+    params = _varied(B)
+    formation = Formation(d_L=np.array([4.0, 6.0]), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.4]))
+    q = rng.uniform(-6.0, 6.0, (B, N, dim))
+    p = rng.normal(0.0, 1.0, (B, N, dim))
+    alive = np.ones((B, N), dtype=bool)
+    ctx = StepContext(q=q, p=p, sensed=alive, active=alive, t=0.0, q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=params, formation=formation)
+    ref = AlphaTerm(DensePairs(), sigmoid="authors")(ctx)
+    assert np.abs(ref - AlphaTerm(DensePairs())(ctx)).max() > 1e-3  # the law differs from the paper's
+    np.testing.assert_allclose(NumbaAlphaTerm(sigmoid="authors")(ctx), ref, rtol=0, atol=TOL)
+    from flockform.terms.control import SingleCircleAction
+
+    action = SingleCircleAction(sigmoid="authors")
+    np.testing.assert_allclose(NumbaGammaTerm(action=action)(ctx), GammaTerm(action=action)(ctx), rtol=0, atol=TOL)
+    state = State(q=q, p=np.zeros_like(q), alive=alive)
+    law = LawOptions(alpha_sigmoid="authors", leader_sigmoid="authors")
+    from flockform.leader import Stationary
+    from flockform.terms.backends import default_terms
+
+    # dense swarm: round-off grows exponentially, so compare 5 steps
+    kw = dict(t_final=0.5, integrator="semi-implicit", formation=formation, record_every=5)
+    ref_run = simulate(state, params, Stationary(np.zeros(dim)), terms=default_terms("dense", law), **kw)
+    got_run = simulate_fused(state, params, Stationary(np.zeros(dim)), pair_search="cells", law=law, **kw)
+    np.testing.assert_allclose(got_run.q, ref_run.q, rtol=0, atol=TOL)

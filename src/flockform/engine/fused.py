@@ -24,6 +24,7 @@ from numba import njit, prange
 
 from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, resolve_formation
 from ..formation import Formation
+from ..law import LawOptions
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
@@ -226,6 +227,7 @@ def simulate_fused(
     record_every: int = 1,
     parallel: bool = True,
     pair_search: PairSearch = "auto",
+    law: LawOptions = LawOptions(),
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -261,6 +263,9 @@ def simulate_fused(
         :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents on, one thread
         below); ``auto`` picks ``cells`` from
         :data:`flockform.terms.kernels.CELL_MIN_N` agents on.
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` apply (the kernel has no
+        β term and no failures).
 
     Returns
     -------
@@ -286,7 +291,7 @@ def simulate_fused(
     T = int(kept.sum())
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
-    coeffs = member_coefficients(params, formation.spacing, formation.d_L)
+    coeffs = member_coefficients(params, formation.spacing, formation.d_L, law)
     div_step = np.full(B, -1, dtype=np.int64)
     div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()

@@ -81,10 +81,14 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
         if resolve_kernel(kernel) == "fused":
             from ..engine.fused import simulate_fused
 
-            return simulate_fused(state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every)
+            return simulate_fused(
+                state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, record_every=record_every,
+                law=cfg.model.options,
+            )
         return simulate(
             state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
-            terms=default_terms(sim.backend, *state.q.shape[:2]), record_every=record_every,
+            terms=default_terms(sim.backend, cfg.model.options, batch=state.q.shape[0], n_agents=state.q.shape[1]),
+            record_every=record_every,
         )
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..jitcache import JIT_CACHE
+from ..law import LawOptions, Variant
 from .cells import default_max_cells
 from .control import GammaTerm, SingleCircleAction, StepContext
 from .kernels import CELL_MIN_N, PARALLEL_MIN_N, alpha_cells, alpha_cells_parallel, alpha_member, gamma_member, gamma_rows, member_coefficients
@@ -53,13 +54,17 @@ class NumbaAlphaTerm:
     cell_min_n : int
         Smallest N that uses the cell list (default
         :data:`flockform.terms.kernels.CELL_MIN_N`).
+    sigmoid : {"paper", "authors"}
+        ``model.alpha_sigmoid`` (:class:`flockform.terms.control.AlphaTerm`).
     """
 
     cell_min_n: int = CELL_MIN_N
+    sigmoid: Variant = "paper"
     name = "numba"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
-        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L)
+        law = LawOptions(alpha_sigmoid=self.sigmoid)
+        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L, law)
         q = np.ascontiguousarray(ctx.q, dtype=np.float64)
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)
         sensed = np.ascontiguousarray(ctx.sensed, dtype=np.bool_)
@@ -103,13 +108,15 @@ class NumbaGammaTerm(GammaTerm):
 
     Used with :class:`NumbaAlphaTerm` for large N, where the NumPy γ term's
     temporaries cost more than the α sums. Any other leader action (the
-    multi-circle one) falls back to the NumPy term.
+    multi-circle one) falls back to the NumPy term. The action's ``sigmoid``
+    (``model.leader_sigmoid``) applies.
     """
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         if type(self.action) is not SingleCircleAction:
             return GammaTerm.__call__(self, ctx)
-        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L)
+        law = LawOptions(leader_sigmoid=self.action.sigmoid)
+        coeffs = member_coefficients(ctx.params, ctx.formation.spacing, ctx.formation.d_L, law)
         q = np.ascontiguousarray(ctx.q, dtype=np.float64)
         p = np.ascontiguousarray(ctx.p, dtype=np.float64)
         q_r = np.ascontiguousarray(ctx.q_r, dtype=np.float64)

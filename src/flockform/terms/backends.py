@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from ..law import LawOptions
 from ..pairs import make_backend
-from .control import AlphaTerm, ControlTerm, GammaTerm
+from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
 
 __all__ = ["BACKENDS", "DENSE_MAX_N", "DENSE_MAX_PAIRS", "default_terms", "resolve_backend"]
 
@@ -47,7 +48,9 @@ def resolve_backend(backend: str, batch: int, n_agents: int) -> str:
     return "numba"
 
 
-def default_terms(backend: str = "dense", batch: int | None = None, n_agents: int | None = None) -> tuple[ControlTerm, ...]:
+def default_terms(
+    backend: str = "dense", law: LawOptions = LawOptions(), *, batch: int | None = None, n_agents: int | None = None
+) -> tuple[ControlTerm, ...]:
     """The α and γ terms of eq. 4 with the single-circle leader action.
 
     Parameters
@@ -57,6 +60,9 @@ def default_terms(backend: str = "dense", batch: int | None = None, n_agents: in
         ``"numba"`` for the compiled :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`,
         or ``"auto"`` for the choice of :func:`resolve_backend` (needs ``batch``
         and ``n_agents``).
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
+        the paper's law by default.
     batch, n_agents : int, optional
         B and N of the run, for ``auto``; with ``numba`` and ``N ≥ DENSE_MAX_N``
         the γ term is the compiled :class:`flockform.terms.alpha_numba.NumbaGammaTerm` too.
@@ -72,10 +78,12 @@ def default_terms(backend: str = "dense", batch: int | None = None, n_agents: in
         backend = resolve_backend(backend, batch, n_agents)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
     if backend == "numba":
         from .alpha_numba import NumbaAlphaTerm, NumbaGammaTerm  # imported on demand: numba's import is slow
 
+        alpha = NumbaAlphaTerm(sigmoid=law.alpha_sigmoid)
         if n_agents is not None and n_agents >= DENSE_MAX_N:
-            return (NumbaAlphaTerm(), NumbaGammaTerm())
-        return (NumbaAlphaTerm(), GammaTerm())
-    return (AlphaTerm(make_backend(backend)), GammaTerm())
+            return (alpha, NumbaGammaTerm(action=gamma.action))
+        return (alpha, gamma)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid), gamma)

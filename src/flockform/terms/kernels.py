@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import interaction_range
+from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
 from .cells import build_cells, cell_coords
@@ -54,9 +55,11 @@ __all__ = [
 # Layout of the per-member coefficient vector.
 I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = range(10)
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
-# Precomputed for the kernels: 1/ε, 1/r_α, 1/(1 − h), the Euclidean pre-test range.
-I_INV_EPS, I_INV_R_ALPHA, I_INV_1MH, I_R_CUT = range(18, 22)
-N_COEFFS = 22
+# Law switches (flockform.law): the α sigmoid's divisor w and the leader sigmoid's divisor.
+I_ALPHA_W, I_L_DIV = 18, 19
+# Precomputed for the kernels: 1/ε, 1/r_α, 1/(1 − h), the Euclidean pre-test range, 1/w.
+I_INV_EPS, I_INV_R_ALPHA, I_INV_1MH, I_R_CUT, I_INV_ALPHA_W = range(20, 25)
+N_COEFFS = 25
 
 #: From this many agents on, the α kernels use the cell list instead of
 #: testing every pair (the crossover measured by ``benchmarks/bench_scale.py``).
@@ -74,7 +77,7 @@ _JIT = dict(cache=JIT_CACHE, error_model="numpy", nogil=True)
 _CUTOFF_SLACK = 1.0 + 1e-9
 
 
-def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray) -> np.ndarray:
+def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray, law: LawOptions = LawOptions()) -> np.ndarray:
     """Per-member scalars of the α and γ terms, shape ``(B, N_COEFFS)``.
 
     Parameters
@@ -85,8 +88,14 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         ``r_α = ‖r‖_σ`` (text below eq. 7).
     d_L : ndarray, shape (B,)
         Desired leader distance; ``d_αL = ‖d_L‖_σ`` with ε_L.
+    law : LawOptions
+        ``alpha_sigmoid`` sets the α sigmoid's divisor (1, or d for the
+        authors); ``leader_sigmoid`` the leader slope ``a_σL / d_αL`` (paper)
+        or ``1 / d_L`` (authors).
     """
     r = interaction_range(spacing, params.kappa)
+    authors_leader = law.leader_sigmoid == "authors"
+    d_alpha_L = sigma_norm_scalar(d_L, params.eps_L)
     cols = {
         I_EPS: params.eps,
         I_D_ALPHA: sigma_norm_scalar(spacing, params.eps),
@@ -99,10 +108,10 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C2A: params.c2_alpha,
         I_C_OFF: sigmoid_offset(params.a, params.b),
         I_EPS_L: params.eps_L,
-        I_D_ALPHA_L: sigma_norm_scalar(d_L, params.eps_L),
+        I_D_ALPHA_L: d_alpha_L,
         I_A_L: params.a_L,
         I_B_L: params.b_L,
-        I_A_SIGMA_L: params.a_sigma_L,
+        I_A_SIGMA_L: 1.0 if authors_leader else params.a_sigma_L,
         I_C_L: sigmoid_offset(params.a_L, params.b_L),
         I_C1G: params.c1_gamma,
         I_C2G: params.c2_gamma,
@@ -110,6 +119,9 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_INV_R_ALPHA: 1.0 / sigma_norm_scalar(r, params.eps),
         I_INV_1MH: 1.0 / (1.0 - params.h),
         I_R_CUT: r * np.sqrt(_CUTOFF_SLACK),
+        I_ALPHA_W: spacing if law.alpha_sigmoid == "authors" else 1.0,
+        I_L_DIV: d_L if authors_leader else d_alpha_L,
+        I_INV_ALPHA_W: 1.0 / spacing if law.alpha_sigmoid == "authors" else 1.0,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -132,6 +144,7 @@ def alpha_constants(c):
         c[I_A] - c[I_B],
         c[I_C1A],
         c[I_C2A],
+        c[I_INV_ALPHA_W],
     )
 
 
@@ -164,8 +177,9 @@ def alpha_pair(sq, k):
 
     ``s = sqrt(1 + ε sq)``, ``z = (s − 1)/ε = ‖q_j − q_i‖_σ`` (eq. 5),
     ``a_ij = ρ_h(z / r_α)`` (eqs. 5–6) and
-    ``φ(z − d_α) = ½[(a+b) σ1(z − d_α + c) + (a − b)]`` (eq. 5);
-    ``c_q = c1α a_ij φ(z − d_α) / s`` (so ``c_q (q_j − q_i) = c1α φ_α(z) n_ij``)
+    ``φ((z − d_α)/w) = ½[(a+b) σ1((z − d_α)/w + c) + (a − b)]`` (eq. 5; ``w = 1``
+    as printed, ``w = d`` for the authors' ``model.alpha_sigmoid``);
+    ``c_q = c1α a_ij φ / s`` (so ``c_q (q_j − q_i) = c1α φ_α(z) n_ij``)
     and ``c_p = c2α a_ij``. Both are 0 beyond ``z > r_α`` (eq. 6).
     With ``t = sqrt(1 + w²)``, ``φ / s = ½ ((a+b) w + (a−b) t) / (s t)``: one division.
 
@@ -174,7 +188,7 @@ def alpha_pair(sq, k):
     sq : float
     k : tuple, from :func:`alpha_constants`
     """
-    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2 = k
+    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2, inv_w = k
     s = math.sqrt(1.0 + eps * sq)
     z = (s - 1.0) * inv_eps
     x = z * inv_r_alpha
@@ -184,7 +198,7 @@ def alpha_pair(sq, k):
         bump = 1.0
     else:
         bump = ramp_bump((x - h) * inv_1mh)
-    w = z - d_alpha + c_off
+    w = (z - d_alpha) * inv_w + c_off  # w = 1 as printed in eq. 5, w = d for the authors' law
     t = math.sqrt(1.0 + w * w)
     c_q = (c1 * bump * 0.5) * (apb * w + amb * t) / (s * t)
     return c_q, c2 * bump
@@ -370,7 +384,9 @@ def gamma_member(q, p, q_r, p_r, c, out):
 
     ``u_i += −c1γ φ_αL(‖q_i − q_r‖_σ) n_{i,r} − c2γ (p_i − p_r)`` with the σ-norm
     in ε_L, ``n_{i,r} = (q_i − q_r)/sqrt(1 + ε_L‖q_i − q_r‖²)`` (DESIGN §1) and
-    the single-circle ``φ_αL(z) = φ_L(z − d_αL)`` (eq. 5, Assumptions 1–2).
+    the single-circle ``φ_αL(z) = φ_L(z − d_αL)`` (eq. 5, Assumptions 1–2), whose
+    sigmoid argument is ``slope (z − d_αL)/div + c_L`` with ``slope/div`` equal to
+    ``a_σL/d_αL`` (Assumption 2) or the authors' ``1/d_L``.
 
     Parameters
     ----------
@@ -401,7 +417,7 @@ def gamma_agent(q, p, i, q_r, p_r, c, out):
         sq += rel * rel
     s = math.sqrt(1.0 + eps_L * sq)
     z = (s - 1.0) / eps_L
-    w = c[I_A_SIGMA_L] * (z - d_aL) / d_aL + c[I_C_L]  # φ_L with Assumption 2's slope
+    w = c[I_A_SIGMA_L] * (z - d_aL) / c[I_L_DIV] + c[I_C_L]  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
     action = 0.5 * ((c[I_A_L] + c[I_B_L]) * (w / math.sqrt(1.0 + w * w)) + (c[I_A_L] - c[I_B_L]))
     g = c[I_C1G] * action / s
     c2 = c[I_C2G]
