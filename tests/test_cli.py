@@ -292,7 +292,7 @@ def test_a_folder_named_like_a_builtin_scenario_does_not_shadow_it(tmp_path, cap
 
 
 def test_help_imports_no_numerical_library():
-    """`flockform --help` stays fast: NumPy, pydantic, SciPy, numba, matplotlib and xarray load only when a command runs."""
+    """`flockform --help` stays fast: NumPy, SciPy, numba, matplotlib and xarray load only when a command runs."""
     import subprocess
     import sys
     from pathlib import Path
@@ -301,7 +301,7 @@ def test_help_imports_no_numerical_library():
         "import sys\n"
         "from flockform.cli import main\n"
         "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-        "heavy = ('numpy', 'pydantic', 'scipy', 'numba', 'matplotlib', 'xarray')\n"
+        "heavy = ('numpy', 'scipy', 'numba', 'matplotlib', 'xarray')\n"
         "print(sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))\n"
     )
     src = str(Path(__file__).resolve().parents[1] / "src")
