@@ -14,13 +14,16 @@ A scenario file has these tables (every key optional unless noted)::
                    velocities (flockform.initial)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
-    [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
-                   origin, velocity, t0, times, points
+    [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints" | "spline"
+                   | "circle" | "sinusoid" | "figure-eight" | "csv", origin, velocity, t0,
+                   times, points, radius, amplitude, period, bc, file, interpolation
     [failures]     count, window, min_separation, detection_delay, mode, events
     [obstacles]    circles, walls, d_prime_ratio, d_prime, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.scenario.features.rings_config)
+    [formation]    plane_normal, plane_c1, plane_c2 (3-D: the formation's plane,
+                   flockform.scenario.features.plane)
     [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
@@ -48,6 +51,7 @@ from ..obstacles import ObstaclesConfig
 from ..optimize.settings import OptimizeConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.scaling import ScalingConfig
+from .features.plane_config import FormationConfig
 from .features.rings_config import RingsConfig
 from .initial import InitialConfig
 from .validation import describe_field, field_info_at, model_at, raw_problems
@@ -70,7 +74,7 @@ _STRICT = ConfigDict(frozen=True, extra="forbid")
 
 
 class SimulationConfig(BaseModel):
-    """Integration settings (DESIGN §11)."""
+    """Integration settings (reading 11, docs/readings.md)."""
 
     model_config = _STRICT
 
@@ -82,42 +86,90 @@ class SimulationConfig(BaseModel):
 
 
 class AgentsConfig(BaseModel):
-    """Number of agents and their initial positions (velocities start at zero)."""
+    """Number of agents and their initial positions (velocities start at zero; kinds in :mod:`flockform.scenario.starts`)."""
 
     model_config = _STRICT
 
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
-    init: Literal["normal"] = "normal"
+    init: Literal["normal", "box", "annulus", "lattice"] = "normal"
     init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
+    init_center: list[float] | None = Field(None, min_length=2, max_length=3, description="centre of the start (agents.dim entries; default the origin)")
+    init_half_width: float = Field(10.0, gt=0, allow_inf_nan=False, description="half width of the box start, > 0")
+    init_radii: tuple[float, float] = Field((5.0, 15.0), description="inner and outer radius of the annulus start, 0 <= inner < outer")
+    init_spacing: float = Field(3.0, gt=0, allow_inf_nan=False, description="pitch of the lattice start, > 0")
+    init_jitter: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of the per-seed jitter of the lattice start, >= 0")
+
+    @model_validator(mode="after")
+    def _start_ranges(self) -> "AgentsConfig":
+        inner, outer = self.init_radii
+        if not (math.isfinite(outer) and 0 <= inner < outer):
+            raise ValueError(f"agents.init_radii must satisfy 0 <= inner < outer < inf; got {list(self.init_radii)}")
+        if self.init_center is not None:
+            if len(self.init_center) != self.dim:
+                raise ValueError(f"agents.init_center must have agents.dim={self.dim} entries; got {len(self.init_center)}")
+            if not all(math.isfinite(v) for v in self.init_center):
+                raise ValueError(f"agents.init_center must hold finite numbers; got {self.init_center}")
+        return self
 
 
 class LeaderConfig(BaseModel):
-    """The virtual leader's reference trajectory (DESIGN §12)."""
+    """The virtual leader's reference trajectory (reading 12, docs/readings.md)."""
 
     model_config = _STRICT
 
-    kind: Literal["stationary", "stationary-then-constant", "waypoints"] = "stationary"
-    origin: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
+    kind: Literal["stationary", "stationary-then-constant", "waypoints", "spline", "circle", "sinusoid", "figure-eight", "csv"] = "stationary"
+    origin: list[float] | None = Field(None, min_length=2, max_length=3, description="start of the leader (agents.dim entries; default the origin; unused by waypoints, spline and csv)")
     velocity: list[float] = Field(default_factory=lambda: [0.0, 0.0], min_length=2, max_length=3)
     t0: float = Field(20.0, ge=0, allow_inf_nan=False, description="time the leader starts moving, finite and >= 0")
     times: list[float] = Field(default_factory=list)
     points: list[list[float]] = Field(default_factory=list)
+    radius: float = Field(20.0, gt=0, allow_inf_nan=False, description="radius of the circle path, > 0")
+    amplitude: float = Field(20.0, gt=0, allow_inf_nan=False, description="sideways amplitude (sinusoid) or half width (figure-eight), > 0")
+    period: float = Field(120.0, gt=0, allow_inf_nan=False, description="period of the circle, sinusoid or figure-eight in s, > 0")
+    bc: Literal["clamped", "natural"] = "clamped"
+    file: str | None = Field(None, description="CSV file of the csv path: columns t, x, y[, z]")
+    interpolation: Literal["spline", "linear"] = "spline"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read_csv(cls, data: Any) -> Any:
+        """``kind = "csv"``: read ``file`` into ``times`` and ``points`` (once; the resolved config keeps them)."""
+        if isinstance(data, dict) and data.get("kind") == "csv" and not data.get("times"):
+            if not data.get("file"):
+                raise ValueError("leader.file must name a CSV file (columns t, x, y[, z]) for kind='csv'")
+            from ..leader_csv import read_path_csv
+
+            times, points = read_path_csv(data["file"])
+            data = {**data, "times": times, "points": points}
+        return data
 
     @model_validator(mode="after")
     def _consistent(self) -> "LeaderConfig":
-        values = {"origin": self.origin, "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
+        values = {"origin": self.origin or [], "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
         for name, vals in values.items():
             if not all(math.isfinite(v) for v in vals):
                 raise ValueError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
-        if self.kind == "stationary-then-constant" and len(self.velocity) != len(self.origin):
+        if self.kind in ("stationary-then-constant", "sinusoid") and self.origin is not None and len(self.velocity) != len(self.origin):
             raise ValueError("leader.velocity must have the length of leader.origin")
-        if self.kind == "waypoints":
-            if len(self.times) < 1 or len(self.times) != len(self.points):
-                raise ValueError("leader.times and leader.points must be non-empty and of equal length for kind='waypoints'")
+        if self.kind == "sinusoid" and math.hypot(*self.velocity[:2]) <= 0:
+            raise ValueError("leader.velocity must have a non-zero x–y part for kind='sinusoid' (the drift of the path)")
+        if self.kind in ("waypoints", "spline", "csv"):
+            need = 1 if self.kind == "waypoints" else 2
+            if len(self.times) < need or len(self.times) != len(self.points):
+                raise ValueError(f"leader.times and leader.points must have equal length >= {need} for kind={self.kind!r}")
             if any(b <= a for a, b in zip(self.times, self.times[1:])):
                 raise ValueError("leader.times must be strictly increasing")
         return self
+
+    @property
+    def uses_origin(self) -> bool:
+        """Whether the kind starts at ``origin`` (the path kinds start at their first point)."""
+        return self.kind not in ("waypoints", "spline", "csv")
+
+    def start_point(self, dim: int) -> list[float]:
+        """``origin``, or the origin of D-space when it is not given."""
+        return list(self.origin) if self.origin is not None else [0.0] * dim
 
 
 class FailuresConfig(BaseModel):
@@ -175,6 +227,7 @@ class ScenarioConfig(BaseModel):
     obstacles: ObstaclesConfig | None = None
     scaling: ScalingConfig | None = None
     rings: RingsConfig | None = None
+    formation: FormationConfig | None = None
     optimize: OptimizeConfig | None = None
 
     @model_validator(mode="before")
@@ -194,9 +247,11 @@ class ScenarioConfig(BaseModel):
                 f"simulation.dt = {sim.dt} is larger than simulation.t_final = {sim.t_final}: the run would take "
                 f"{round(sim.t_final / sim.dt)} steps (allowed: dt <= t_final, at least one step)"
             )
-        if len(self.leader.origin) != dim:
+        if self.leader.origin is not None and len(self.leader.origin) != dim:
             raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
-        if self.leader.kind == "waypoints":
+        if self.leader.kind in ("stationary-then-constant", "sinusoid") and len(self.leader.velocity) != dim:
+            raise ValueError(f"leader.velocity must have agents.dim={dim} entries; got {len(self.leader.velocity)}")
+        if self.leader.kind in ("waypoints", "spline", "csv"):
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
                     raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
@@ -205,6 +260,11 @@ class ScenarioConfig(BaseModel):
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
                 raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        if self.formation is not None:
+            if dim != 3:
+                raise ValueError(f"formation.plane_normal needs agents.dim = 3; got agents.dim = {dim}")
+            if self.rings is not None:
+                raise ValueError("formation (a plane) cannot be combined with rings yet: drop the [formation] or the [rings] table")
         if len(self.failures.events) > self.agents.n - 3:
             raise ValueError(
                 f"failures.events lists {len(self.failures.events)} failures; at most agents.n - 3 = {self.agents.n - 3} "
