@@ -155,7 +155,7 @@ def run(
     Exits 3 after writing the run when a member diverged (``meta.json`` status ``diverged``).
     """
     from ..engine.stability import stability_warning
-    from ..io.rundir import RUN_FILES, begin_run, complete_run, run_lock, save_results
+    from ..io.rundir import RUN_FILES, begin_run, complete_run, record_files, run_lock, save_results
     from ..scenario.runner import reformation_report, run_scenario
     from .progress import DelayedProgress
 
