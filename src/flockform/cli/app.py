@@ -22,9 +22,8 @@ import sys
 import typer
 import typer.core
 
+from ..errors import ConfigError, NumericalError, RunDirBusyError
 from ..version import __version__
-from ..errors import NumericalError, RunDirBusyError
-from ..scenario.config import ConfigError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.

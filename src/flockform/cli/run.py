@@ -8,20 +8,17 @@ import warnings
 import tomllib
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 
-from ..scenario.config import ScenarioConfig
-from ..io.atomic import ensure_dir
-from ..engine.stability import stability_warning
-from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, run_lock, save_results
-from ..scenario.builtin import resolve_config, scenario_data, scenario_names
 from ..scenario.resources import MEMORY_BUDGET_BYTES, check_resources
-from ..trajectory import Trajectory
 from .app import BadInput, Diverged, app
-from .progress import DelayedProgress
 from .summary import summary_line
+
+if TYPE_CHECKING:  # the commands import NumPy, pydantic and rich when they run, so `--help` stays fast
+    from ..scenario.config import ScenarioConfig
+    from ..trajectory import Trajectory
 
 __all__ = ["parse_set", "parse_seeds", "resolve_run"]
 
@@ -85,6 +82,8 @@ def resolve_run(
     With ``memory_budget`` (bytes), a run above it is refused
     (:func:`flockform.scenario.resources.check_resources`) before the seed list is built.
     """
+    from ..scenario.builtin import resolve_config
+
     overrides = parse_set(sets)
     explicit, span = [int(s) for s in seed or []], _seed_range(seeds)
     if any(s < 0 for s in explicit):
@@ -114,6 +113,7 @@ def _animation_name(fmt: str, seed: int, several: bool) -> str:
 def _write_animations(out: Path, traj: Trajectory, cfg: ScenarioConfig, seeds: list[int], formats: list[str], only_seed: int | None = None, fps: int = 20, max_frames: int = 300) -> list[Path]:
     """Animations of every seed (or ``only_seed``) in every format, into ``out``."""
     from ..animation import write_animation
+    from .progress import DelayedProgress
 
     paths = []
     for b, s in enumerate(seeds):
@@ -155,8 +155,10 @@ def run(
 
     Exits 3 after writing the run when a member diverged (``meta.json`` status ``diverged``).
     """
-    from ..plots import write_figures
+    from ..engine.stability import stability_warning
+    from ..io.rundir import RUN_FILES, begin_run, complete_run, record_files, run_lock, save_results
     from ..scenario.runner import ScenarioWarning, reformation_report, run_scenario
+    from .progress import DelayedProgress
 
     if not (math.isfinite(memory_budget) and memory_budget > 0):
         raise BadInput(f"--memory-budget must be a finite number of GiB > 0; got {memory_budget}")
@@ -179,6 +181,8 @@ def run(
         save_results(out, cfg, result.trajectory, seed_list, metrics)
         files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]
         if not no_figures:
+            from ..plots import write_figures  # matplotlib only when drawing
+
             files += write_figures(out / RUN_FILES["figures"], result.trajectory, cfg, seed_list)
         if anim_formats:
             files += _write_animations(out, result.trajectory, cfg, seed_list, anim_formats)
@@ -205,6 +209,8 @@ def run(
 @app.command()
 def scenarios() -> None:
     """List the built-in scenarios, one per line with its description."""
+    from ..scenario.builtin import scenario_data, scenario_names
+
     names = scenario_names()
     width = max(len(n) for n in names)
     for name in names:
@@ -219,6 +225,8 @@ def config(
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed to put in the config."),
 ) -> None:
     """Print the fully resolved configuration as TOML."""
+    from ..io.rundir import config_to_toml
+
     cfg, _ = resolve_run(scenario, set_, None if seed is None else [seed])
     typer.echo(config_to_toml(cfg), nl=False)
 
@@ -232,6 +240,8 @@ def animate_cmd(
     max_frames: int = typer.Option(300, "--max-frames", min=2, help="At most this many frames, evenly spaced in time."),
 ) -> None:
     """Write the animation of a finished run into its directory."""
+    from ..io.rundir import load_run, record_files, run_lock
+
     chosen = _check_formats(formats)
     try:
         run_data = load_run(run_dir)
@@ -260,7 +270,10 @@ def plot_functions(
     d: float = typer.Option(5.0, "--d", help="Desired inter-agent distance d of Fig. 1, > 0."),
 ) -> None:
     """Draw the action and potential functions (the paper's Figs. 1 and 2), with and without cut-off."""
+    from ..io.atomic import ensure_dir
+    from ..scenario.builtin import resolve_config
     from ..plots.functions import write_function_figures
+    from ..scenario.config import ScenarioConfig
 
     if not (d > 0 and math.isfinite(d)):
         raise BadInput(f"--d must be > 0 and finite; got {d}")

@@ -6,11 +6,18 @@ loop runs inside numba with batch members spread over threads (``prange``).
 It covers what the optimisers need (Sec. II-F): one circle, no obstacles, no
 failures, no supervisors. The leader is sampled once per step beforehand, so
 every :class:`flockform.leader.Reference` works.
+
+Two loops: for small N (the optimisers' N = 31) every pair is tested and batch
+members are spread over threads; from
+:data:`flockform.terms.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
+list (:mod:`flockform.terms.cells`) and spreads the *agents* over threads, so
+B = 1 at large N uses every core.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numba
 import numpy as np
@@ -22,13 +29,19 @@ from ..law import LawOptions
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
-from ..terms.kernels import alpha_member, gamma_member, member_coefficients
+from ..jitcache import JIT_CACHE
+from ..terms.alpha_numba import chunks_for
+from ..terms.cells import build_cells, default_max_cells
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_agent, gamma_member, member_coefficients
 from ..trajectory import Trajectory
 
-__all__ = ["simulate_fused", "record_slots"]
+__all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
+
+PairSearch = Literal["auto", "all", "cells"]
+PAIR_SEARCHES: tuple[str, ...] = ("auto", "all", "cells")
 
 
-@njit(cache=False, parallel=True)
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
@@ -120,6 +133,111 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
         min_pair[b] = math.sqrt(closest)
 
 
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks):
+    """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
+
+    Members run one after another; within a step, the cell list is rebuilt
+    (one thread), then three parallel regions over agents: the gather into
+    cell order, the α sums (eq. 4), and the γ term with the candidate update of
+    eq. 3. A member whose candidate state holds a component that is non-finite
+    or beyond ``bound`` is frozen, with the step and its lowest such agent in
+    ``div_step``, ``div_agent``, as in :func:`_run`. A step whose positions are
+    not all finite falls back to testing every pair, as the reference does.
+
+    Parameters
+    ----------
+    q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent
+        As in :func:`_run` (the closest pair, when tracked, tests every pair: O(N²) per step).
+    max_cells : int
+    n_chunks : int
+        Agent slices per α evaluation (see :func:`flockform.terms.alpha_numba.chunks_for`).
+    """
+    n_batch, n, dim = q0.shape
+    n_steps = slots.shape[0] - 1
+    sensed = np.ones(n, dtype=np.bool_)
+    u = np.empty((n, dim))
+    qs = np.empty((n, dim))
+    ps = np.empty((n, dim))
+    us = np.empty((n, dim))
+    bad_agent = np.zeros(n, dtype=np.bool_)
+    for b in range(n_batch):
+        q = q0[b].copy()
+        p = p0[b].copy()
+        q_new = np.empty((n, dim))
+        p_new = np.empty((n, dim))
+        c = coeffs[b]
+        closest = np.inf
+        for k in range(n_steps + 1):
+            if slots[k] >= 0:
+                rec_q[slots[k], b] = q
+                rec_p[slots[k], b] = p
+            if pair_from >= 0 and k >= pair_from:
+                for i in range(n):
+                    for j in range(i + 1, n):
+                        sq = 0.0
+                        for d in range(dim):
+                            sq += (q[j, d] - q[i, d]) ** 2
+                        if sq < closest:
+                            closest = sq
+            if k == n_steps:
+                break
+            if div_step[b] >= 0:  # diverged: frozen at its last finite state
+                continue
+            ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            if not ok:  # non-finite positions: every pair, one thread, as the reference
+                u[:] = 0.0
+                alpha_member(q, p, sensed, c, u)
+                for i in range(n):
+                    order[i] = i
+                    for d in range(dim):
+                        us[i, d] = u[i, d]
+            else:
+                for a in prange(n):
+                    for d in range(dim):
+                        qs[a, d] = q[order[a], d]
+                        ps[a, d] = p[order[a], d]
+                chunk = (n + n_chunks - 1) // n_chunks
+                for t in prange(n_chunks):
+                    a0 = t * chunk
+                    a1 = min(n, a0 + chunk)
+                    if a0 < a1:
+                        _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, us)
+            # α of agent order[a] is us[a]; add γ and form the candidate state of eq. 3
+            for a in prange(n):
+                i = order[a]
+                for d in range(dim):
+                    u[i, d] = us[a, d]
+                gamma_agent(q, p, i, leader_q[k], leader_p[k], c, u)
+                for d in range(dim):
+                    u[i, d] += leader_dv[k, d] / dt
+                flag = False
+                for d in range(dim):
+                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        pn = p[i, d] + dt * u[i, d]
+                        qn = q[i, d] + dt * pn
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        qn = q[i, d] + dt * p[i, d]
+                        pn = p[i, d] + dt * u[i, d]
+                    q_new[i, d] = qn
+                    p_new[i, d] = pn
+                    if not (abs(qn) <= bound and abs(pn) <= bound):
+                        flag = True
+                bad_agent[i] = flag
+            bad = -1
+            for i in range(n):
+                if bad_agent[i]:
+                    bad = i
+                    break
+            if bad >= 0:
+                div_step[b] = k + 1
+                div_agent[b] = bad
+                continue
+            q, q_new = q_new, q
+            p, p_new = p_new, p
+        min_pair[b] = math.sqrt(closest)
+
+
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
 
@@ -143,6 +261,7 @@ def simulate_fused(
     formation: Formation | None = None,
     record_every: int = 1,
     parallel: bool = True,
+    pair_search: PairSearch = "auto",
     law: LawOptions = LawOptions(),
     closest_pair_after: float | None = None,
     closest_pair_out: np.ndarray | None = None,
@@ -175,6 +294,12 @@ def simulate_fused(
     parallel : bool
         Spread batch members over numba's threads (``numba.set_num_threads``);
         False runs on one thread, for callers that already run one process per core.
+    pair_search : {"auto", "all", "cells"}
+        ``all`` tests every pair (batch members over threads), ``cells`` uses a
+        cell list (agents over threads from
+        :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents on, one thread
+        below); ``auto`` picks ``cells`` from
+        :data:`flockform.terms.kernels.CELL_MIN_N` agents on.
     law : LawOptions
         Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
         (``c2_gamma_tangential``, ``alpha_unit_repulsion``,
@@ -197,6 +322,9 @@ def simulate_fused(
     if not np.all(initial.alive):
         raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = resolve_formation(formation, params, B, N)
+    if pair_search not in PAIR_SEARCHES:
+        raise ValueError(f"pair_search must be one of {PAIR_SEARCHES}; got {pair_search!r}")
+    use_cells = pair_search == "cells" or (pair_search == "auto" and N >= CELL_MIN_N)
 
     n_steps = int(round(t_final / dt))
     times = np.arange(n_steps + 1) * dt
@@ -220,26 +348,27 @@ def simulate_fused(
     div_step = np.full(B, -1, dtype=np.int64)
     div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
-    numba.set_num_threads(n_threads if parallel else 1)
+    numba.set_num_threads(n_threads if parallel and not (use_cells and N < PARALLEL_MIN_N) else 1)
+    args = (
+        np.ascontiguousarray(initial.q, dtype=np.float64),
+        np.ascontiguousarray(initial.p, dtype=np.float64),
+        coeffs,
+        leader_q,
+        leader_p,
+        leader_dv,
+        float(dt),
+        integrator == "semi-implicit",
+        slots,
+        rec_q,
+        rec_p,
+        pair_from,
+        min_pair,
+    )
     try:
-        _run(
-            np.ascontiguousarray(initial.q, dtype=np.float64),
-            np.ascontiguousarray(initial.p, dtype=np.float64),
-            coeffs,
-            leader_q,
-            leader_p,
-            leader_dv,
-            float(dt),
-            integrator == "semi-implicit",
-            slots,
-            rec_q,
-            rec_p,
-            pair_from,
-            min_pair,
-            DIVERGENCE_BOUND,
-            div_step,
-            div_agent,
-        )
+        if use_cells:
+            _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N))
+        else:
+            _run(*args, DIVERGENCE_BOUND, div_step, div_agent)
     finally:
         numba.set_num_threads(n_threads)
     if closest_pair_out is not None:

@@ -23,6 +23,7 @@ __all__ = [
     "fitness_eq15",
     "distance_rmse",
     "min_inter_agent_distance",
+    "TREE_MIN_N",
     "closest_pair_per_frame",
     "formed_mask",
     "time_to_form",
@@ -89,8 +90,73 @@ def pairwise_distances(q: np.ndarray, alive: np.ndarray | None = None) -> np.nda
     return np.where(valid, dist, np.inf)
 
 
+#: From this many agents on, the pair metrics (``shortest`` adjacency, minimum
+#: inter-agent distance) use a k-d tree per frame, O(N log N) time and O(N)
+#: memory, instead of the (N, N) distance matrices.
+TREE_MIN_N = 256
+
+
+def _frames(q: np.ndarray, alive: np.ndarray):
+    """Yield ``(index, q_frame, alive_frame)`` over every leading index of ``q`` (shape (..., N, D))."""
+    for idx in np.ndindex(q.shape[:-2]):
+        yield idx, q[idx], alive[idx]
+
+
+def _shortest_frame_tree(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """The ``n_alive`` shortest pair distances of one frame, ascending, via a k-d tree.
+
+    Exact: the k nearest neighbours of every agent give at least ``n`` distinct
+    candidate pairs; the ``n``-th shortest candidate ``δ`` bounds the ``n``-th
+    shortest of all pairs from above, so every pair within ``δ`` (one
+    ``query_pairs`` call) contains the ``n`` shortest.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, D)
+    alive : ndarray of bool, shape (N,)
+
+    Returns
+    -------
+    ndarray, shape (n_alive,) (one entry when two are alive, none below two)
+    """
+    from scipy.spatial import cKDTree
+
+    pts = q[alive]
+    n = pts.shape[0]
+    want = 1 if n == 2 else n
+    if n < 2:
+        return np.empty(0)
+    if not np.all(np.isfinite(pts)):
+        dist = pairwise_distances(pts[None])[0]
+        iu = np.triu_indices(n, k=1)
+        return np.sort(dist[iu])[:want]
+    tree = cKDTree(pts)
+    k = min(n - 1, 4)
+    while True:
+        d, j = tree.query(pts, k=k + 1)
+        i = np.repeat(np.arange(n), k)
+        j = j[:, 1:].ravel()
+        lo, hi = np.minimum(i, j), np.maximum(i, j)
+        keys, first = np.unique(lo.astype(np.int64) * n + hi, return_index=True)
+        if keys.size >= want or k == n - 1:
+            break
+        k = min(n - 1, 2 * k)
+    cand = np.sort(d[:, 1:].ravel()[first])
+    delta = cand[want - 1]
+    pairs = tree.query_pairs(delta * (1.0 + 1e-12) + 1e-300, output_type="ndarray")
+    diff = pts[pairs[:, 1]] - pts[pairs[:, 0]]
+    dist = np.sqrt(np.einsum("pd,pd->p", diff, diff))
+    return np.sort(dist)[:want]
+
+
 def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
     n = q.shape[-2]
+    if n >= TREE_MIN_N:
+        out = np.full(q.shape[:-1], np.nan)
+        for idx, qf, af in _frames(q, alive):
+            vals = _shortest_frame_tree(qf, af)
+            out[idx][: vals.size] = vals
+        return out
     dist = pairwise_distances(q, alive)
     iu = np.triu_indices(n, k=1)
     flat = np.sort(dist[..., iu[0], iu[1]], axis=-1)[..., :n]
@@ -221,8 +287,10 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
 def closest_pair_per_frame(q: np.ndarray, alive: np.ndarray, chunk_bytes: int = 256 * 2**20) -> np.ndarray:
     """Smallest distance between two alive agents at every frame, ``inf`` when fewer than two.
 
-    Frames are processed in chunks of at most about ``chunk_bytes`` of pair
-    arrays, so memory stays ``O(B N²)`` instead of ``O(T B N²)``.
+    Below :data:`TREE_MIN_N` agents, frames are processed in chunks of at most
+    about ``chunk_bytes`` of pair arrays, so memory stays ``O(B N²)`` instead of
+    ``O(T B N²)``; from :data:`TREE_MIN_N` on, a k-d tree nearest-neighbour
+    query per frame keeps it ``O(N)``.
 
     Parameters
     ----------
@@ -234,13 +302,44 @@ def closest_pair_per_frame(q: np.ndarray, alive: np.ndarray, chunk_bytes: int = 
     ndarray, shape (T, B)
     """
     T, B, N, D = q.shape
+    if N >= TREE_MIN_N:
+        return _closest_pair_tree(q, alive)
     per_frame = max(8 * B * N * N * (D + 3), 1)
     step = max(1, chunk_bytes // per_frame)
     return np.concatenate([pairwise_distances(q[i:i + step], alive[i:i + step]).min(axis=(2, 3)) for i in range(0, T, step)])
 
 
+def _closest_pair_tree(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """:func:`closest_pair_per_frame` by a k-d tree nearest-neighbour query per frame: O(N log N) time, O(N) memory.
+
+    Parameters
+    ----------
+    q : ndarray, shape (T, B, N, D)
+    alive : ndarray of bool, shape (T, B, N)
+
+    Returns
+    -------
+    ndarray, shape (T, B)
+    """
+    from scipy.spatial import cKDTree
+
+    T, B = q.shape[:2]
+    out = np.full((T, B), np.inf)
+    for t in range(T):
+        for b in range(B):
+            pts = q[t, b][alive[t, b]]
+            if pts.shape[0] < 2:
+                continue
+            if not np.all(np.isfinite(pts)):
+                out[t, b] = float(pairwise_distances(pts[None])[0].min())
+                continue
+            d, _ = cKDTree(pts).query(pts, k=2)
+            out[t, b] = float(d[:, 1].min())
+    return out
+
+
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
-    """Smallest distance between two alive agents over all frames, shape (B,)."""
+    """Smallest distance between two alive agents over all frames, shape (B,); see :func:`closest_pair_per_frame`."""
     return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 

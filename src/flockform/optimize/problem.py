@@ -87,7 +87,8 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
             )
         return simulate(
             state, params, leader, t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator,
-            terms=default_terms(sim.backend, cfg.model.options), record_every=record_every,
+            terms=default_terms(sim.backend, cfg.model.options, batch=state.q.shape[0], n_agents=state.q.shape[1]),
+            record_every=record_every,
             leader_feedforward=cfg.model.options.leader_feedforward,
         )
 

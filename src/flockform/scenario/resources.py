@@ -7,7 +7,9 @@ Two estimates, both in bytes of float64 arrays:
   bump, φ, the two coefficients, the mask, a product):
   ``8 · B · N² · (D + 8)``;
 * the metrics compare all pairs of a frame (eq. 15's shortest rule, the
-  closest pair), on every backend: ``8 · B · N² · (D + 4)`` bytes;
+  closest pair), on every backend: ``8 · B · N² · (D + 4)`` bytes below 256
+  agents, and about ``8 · B · N · (D + 40)`` bytes from there on, where they
+  use a k-d tree per frame (:func:`metrics_bytes`);
 * the recorded trajectory keeps ``q`` and ``p`` (float64) and ``alive`` (one
   byte) for ``T`` frames, plus three float64 per frame and member:
   ``T · B · (N · (16 D + 1) + 24)``, with ``T = n_steps // record_every + 2``.
@@ -39,7 +41,17 @@ def dense_step_bytes(batch: int, n: int, dim: int) -> int:
 
 
 def metrics_bytes(batch: int, n: int, dim: int) -> int:
-    """Pair arrays of the frame metrics, ``8 · B · N² · (D + 4)`` bytes."""
+    """Working memory of the frame metrics.
+
+    ``8 · B · N² · (D + 4)`` bytes for their pair arrays below
+    :data:`flockform.metrics.formation.TREE_MIN_N` agents; from there on the
+    pair metrics use a k-d tree per frame (the tree, the k-nearest-neighbour
+    arrays, the pairs within the bound δ): about ``8 · B · N · (D + 40)`` bytes.
+    """
+    from ..metrics.formation import TREE_MIN_N
+
+    if int(n) >= TREE_MIN_N:
+        return 8 * int(batch) * int(n) * (int(dim) + 40)
     return 8 * int(batch) * int(n) ** 2 * (int(dim) + 4)
 
 
@@ -67,7 +79,9 @@ def check_resources(cfg, n_seeds: int, budget: int = MEMORY_BUDGET_BYTES) -> Non
     """
     sim, n, dim = cfg.simulation, cfg.agents.n, cfg.agents.dim
     limit = f"the {_gib(budget)} memory budget"
-    dense = sim.backend == "dense"
+    from ..terms.backends import resolve_backend  # "auto" is dense only for small N (and B·N²)
+
+    dense = resolve_backend(sim.backend, int(n_seeds), n) == "dense"
     if dense and dense_step_bytes(1, n, dim) > budget:
         n_max = math.isqrt(budget // (8 * (dim + 8)))
         raise ResourceLimitError(

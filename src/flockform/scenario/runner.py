@@ -220,7 +220,7 @@ def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
     params = BatchParams.from_params(cfg.controller_params, batch=B)
     state = initial_state(cfg, seeds)
     parts = SimulationParts(
-        terms=list(default_terms(cfg.simulation.backend, cfg.model.options)),
+        terms=list(default_terms(cfg.simulation.backend, cfg.model.options, batch=B, n_agents=cfg.agents.n)),
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
     )

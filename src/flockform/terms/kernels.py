@@ -6,8 +6,23 @@ its accelerations to ``out``; the batch-parallel loops live in
 those of :func:`flockform.terms.control.alpha_law` and
 :class:`flockform.terms.control.GammaTerm`, written out as scalars.
 
+Two ways to find the pairs of the α term:
+
+* :func:`alpha_member` tests every unordered pair once (``+f`` on i, ``−f`` on
+  j): cheapest for small N;
+* :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
+  ``r`` with the cell list of :mod:`flockform.terms.cells`: ``O(N)`` work per
+  step. Each agent sums over its own neighbours, so agents can be spread over
+  threads without write conflicts (every pair is evaluated from both ends).
+
 Per-member scalar parameters travel as one float vector whose layout is given
-by the ``I_*`` indices below (built by :func:`member_coefficients`).
+by the ``I_*`` indices below (built by :func:`member_coefficients`); the
+reciprocals the kernels need (1/ε, 1/r_α, 1/(1 − h)) are precomputed there, so
+a pair costs two square roots and one division, and the ramp of ρ_h is a
+polynomial (:func:`ramp_bump`) instead of a call to ``cos``. Every kernel uses numba's
+``error_model="numpy"`` (a division by zero gives inf/NaN, as in NumPy, with no
+per-division check) and no ``fastmath``: the results equal the NumPy reference
+to round-off (``tests/test_fast.py``).
 """
 
 from __future__ import annotations
@@ -15,26 +30,52 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..geometry import interaction_range
 from .control import RADIAL_DELTA_SQ
 from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
+from .cells import build_cells, cell_coords
+from ..jitcache import JIT_CACHE
 
-__all__ = ["member_coefficients", "alpha_member", "gamma_member", "N_COEFFS"]
+__all__ = [
+    "member_coefficients",
+    "alpha_member",
+    "alpha_cells",
+    "alpha_cells_parallel",
+    "gamma_member",
+    "gamma_rows",
+    "gamma_agent",
+    "N_COEFFS",
+    "CELL_MIN_N",
+    "PARALLEL_MIN_N",
+]
 
 # Layout of the per-member coefficient vector.
 I_EPS, I_D_ALPHA, I_R_ALPHA, I_R_SQ, I_A, I_B, I_H, I_C1A, I_C2A, I_C_OFF = range(10)
 I_EPS_L, I_D_ALPHA_L, I_A_L, I_B_L, I_A_SIGMA_L, I_C_L, I_C1G, I_C2G = range(10, 18)
 # Law switches (flockform.law): the α sigmoid's divisor w and the leader sigmoid's divisor.
 I_ALPHA_W, I_L_DIV = 18, 19
+# Precomputed for the kernels: 1/ε, 1/r_α, 1/(1 − h), the Euclidean pre-test range, 1/w.
+I_INV_EPS, I_INV_R_ALPHA, I_INV_1MH, I_R_CUT, I_INV_ALPHA_W = range(20, 25)
 # Tangential leader damping of the robust law (< 0: the paper's isotropic damping).
-I_C2G_T = 20
+I_C2G_T = 25
 # Robust α repulsion gain g = d/sqrt(1 + ε d²) (<= 0: eq. 5's σ-gradient).
-I_REP_G = 21
-N_COEFFS = 22
+I_REP_G = 26
+N_COEFFS = 27
+
+#: From this many agents on, the α kernels use the cell list instead of
+#: testing every pair (the crossover measured by ``benchmarks/bench_scale.py``).
+CELL_MIN_N = 192
+
+#: From this many agents on, the cell-list kernels spread agents over threads;
+#: below, a step is too short to pay for waking the thread team (which, on
+#: cores shared with other processes, can cost milliseconds per region).
+PARALLEL_MIN_N = 4096
+
+_JIT = dict(cache=JIT_CACHE, error_model="numpy", nogil=True)
 
 #: Relative slack on the Euclidean pre-test ``‖q_j − q_i‖² < r²``; the exact
 #: cut-off is then the bump's own ``z / r_α > 1`` test, as in eq. 6.
@@ -81,10 +122,15 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C_L: sigmoid_offset(params.a_L, params.b_L),
         I_C1G: params.c1_gamma,
         I_C2G: params.c2_gamma,
+        I_INV_EPS: 1.0 / params.eps,
+        I_INV_R_ALPHA: 1.0 / sigma_norm_scalar(r, params.eps),
+        I_INV_1MH: 1.0 / (1.0 - params.h),
+        I_R_CUT: r * np.sqrt(_CUTOFF_SLACK),
         I_ALPHA_W: spacing if law.alpha_sigmoid == "authors" else 1.0,
         I_L_DIV: d_L if authors_leader else d_alpha_L,
         I_C2G_T: -1.0 if law.c2_gamma_tangential is None else law.c2_gamma_tangential,
         I_REP_G: spacing / np.sqrt(1.0 + params.eps * spacing * spacing) if law.alpha_unit_repulsion else -1.0,
+        I_INV_ALPHA_W: 1.0 / spacing if law.alpha_sigmoid == "authors" else 1.0,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
@@ -92,16 +138,93 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
     return out
 
 
-@njit(cache=False, nogil=True)
+@njit(**_JIT)
+def alpha_constants(c):
+    """The α law's scalars of one member as a tuple (kept in registers by the pair loops)."""
+    return (
+        c[I_EPS],
+        c[I_INV_EPS],
+        c[I_INV_R_ALPHA],
+        c[I_H],
+        c[I_INV_1MH],
+        c[I_D_ALPHA],
+        c[I_C_OFF],
+        c[I_A] + c[I_B],
+        c[I_A] - c[I_B],
+        c[I_C1A],
+        c[I_C2A],
+        c[I_INV_ALPHA_W],
+        c[I_REP_G],
+    )
+
+
+# Taylor coefficients (−1)^m / (2m + 1)! of sin, m = 0..9, for :func:`ramp_bump`.
+_S0, _S1, _S2, _S3, _S4 = 1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
+_S5, _S6, _S7, _S8, _S9 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0, -1.0 / 121645100408832000.0
+
+
+@njit(**_JIT)
+def ramp_bump(y):
+    """The ramp of ρ_h (eq. 6), ``½[1 + cos(π y)]`` for ``y = (x − h)/(1 − h)`` in [0, 1], without a libm call.
+
+    With ``θ = π (y − ½)`` in [−π/2, π/2], ``cos(π y) = −sin θ``, and ``sin θ``
+    is its Taylor polynomial to ``θ¹⁹``, evaluated in powers of ``θ²`` (two
+    independent Horner chains). The truncation error is below
+    ``(π/2)²¹ / 21! < 3e-16``; ``tests/test_cells.py`` checks the result against
+    ``numpy.cos`` to 1e-15.
+    """
+    t = math.pi * (y - 0.5)
+    u = t * t
+    u2 = u * u
+    even = _S0 + u2 * (_S2 + u2 * (_S4 + u2 * (_S6 + u2 * _S8)))
+    odd = _S1 + u2 * (_S3 + u2 * (_S5 + u2 * (_S7 + u2 * _S9)))
+    return 0.5 - 0.5 * t * (even + u * odd)
+
+
+@njit(**_JIT)
+def alpha_pair(sq, k):
+    """Coefficients ``(c_q, c_p)`` of the α law for one pair at squared distance ``sq``.
+
+    ``s = sqrt(1 + ε sq)``, ``z = (s − 1)/ε = ‖q_j − q_i‖_σ`` (eq. 5),
+    ``a_ij = ρ_h(z / r_α)`` (eqs. 5–6) and
+    ``φ((z − d_α)/w) = ½[(a+b) σ1((z − d_α)/w + c) + (a − b)]`` (eq. 5; ``w = 1``
+    as printed, ``w = d`` for the authors' ``model.alpha_sigmoid``);
+    ``c_q = c1α a_ij φ / s`` (so ``c_q (q_j − q_i) = c1α φ_α(z) n_ij``)
+    and ``c_p = c2α a_ij``. Both are 0 beyond ``z > r_α`` (eq. 6).
+    With ``t = sqrt(1 + w²)``, ``φ / s = ½ ((a+b) w + (a−b) t) / (s t)``: one division.
+    The robust law (``rep_g > 0``) replaces a repulsive ``φ / s`` by
+    ``φ · rep_g / ‖q_j − q_i‖`` (repulsion along the unit vector).
+
+    Parameters
+    ----------
+    sq : float
+    k : tuple, from :func:`alpha_constants`
+    """
+    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2, inv_w, rep_g = k
+    s = math.sqrt(1.0 + eps * sq)
+    z = (s - 1.0) * inv_eps
+    x = z * inv_r_alpha
+    if x > 1.0:
+        return 0.0, 0.0
+    if x < h:  # ρ_h, eq. 6
+        bump = 1.0
+    else:
+        bump = ramp_bump((x - h) * inv_1mh)
+    w = (z - d_alpha) * inv_w + c_off  # w = 1 as printed in eq. 5, w = d for the authors' law
+    t = math.sqrt(1.0 + w * w)
+    num = apb * w + amb * t  # 2 t φ
+    if num < 0.0 and rep_g > 0.0:  # robust law: unit-vector repulsion (control.alpha_law)
+        return (c1 * bump * 0.5) * num * rep_g / (t * math.sqrt(max(sq, 1e-300))), c2 * bump
+    return (c1 * bump * 0.5) * num / (s * t), c2 * bump
+
+
+@njit(**_JIT)
 def alpha_member(q, p, sensed, c, out):
-    """Add the α term of eq. 4 for one member to ``out``.
+    """Add the α term of eq. 4 for one member to ``out``, testing every pair.
 
     ``u_i += Σ_j c1α φ_α(z_ij) n_ij + c2α a_ij (p_j − p_i)`` over sensed pairs
-    within ``r`` (eq. 1), with ``z_ij = ‖q_j − q_i‖_σ``, ``n_ij = (q_j − q_i)/s``,
-    ``s = sqrt(1 + ε‖q_j − q_i‖²)`` (eq. 5), ``a_ij = ρ_h(z_ij / r_α)`` (eqs. 5–6)
-    and ``φ_α(z) = ρ_h(z / r_α) φ((z − d_α)/w)`` (eq. 5; ``w = 1`` as printed,
-    ``w = d`` for the authors' ``model.alpha_sigmoid``). The pair term is
-    antisymmetric, so each unordered pair is evaluated once.
+    within ``r`` (eq. 1), with the coefficients of :func:`alpha_pair`. The pair
+    term is antisymmetric, so each unordered pair is evaluated once.
 
     Parameters
     ----------
@@ -111,18 +234,8 @@ def alpha_member(q, p, sensed, c, out):
     out : ndarray, shape (N, D), updated in place
     """
     n, dim = q.shape
-    eps = c[I_EPS]
-    d_alpha = c[I_D_ALPHA]
-    r_alpha = c[I_R_ALPHA]
     r_sq = c[I_R_SQ]
-    h = c[I_H]
-    apb = c[I_A] + c[I_B]
-    amb = c[I_A] - c[I_B]
-    c1 = c[I_C1A]
-    c2 = c[I_C2A]
-    c_off = c[I_C_OFF]
-    width = c[I_ALPHA_W]
-    rep_g = c[I_REP_G]
+    k = alpha_constants(c)
     for i in range(n):
         if not sensed[i]:
             continue
@@ -130,34 +243,156 @@ def alpha_member(q, p, sensed, c, out):
             if not sensed[j]:
                 continue
             sq = 0.0
-            for k in range(dim):
-                dq = q[j, k] - q[i, k]
+            for d in range(dim):
+                dq = q[j, d] - q[i, d]
                 sq += dq * dq
             if sq >= r_sq:
                 continue
-            s = math.sqrt(1.0 + eps * sq)
-            z = (s - 1.0) / eps
-            x = z / r_alpha
-            if x > 1.0:
+            c_q, c_p = alpha_pair(sq, k)
+            for d in range(dim):
+                f = c_q * (q[j, d] - q[i, d]) + c_p * (p[j, d] - p[i, d])
+                out[i, d] += f
+                out[j, d] -= f
+
+
+@njit(**_JIT)
+def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
+    """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
+
+    Each agent sums over the agents of its own and the adjacent cells
+    (a row of three x-adjacent cells is one contiguous slice of the sorted
+    arrays), keeping those within the pre-test range ``r``.
+
+    Parameters
+    ----------
+    qs, ps : ndarray, shape (M, D)
+        Positions and velocities of the sensed agents in cell order.
+    cell_s : ndarray of int64, shape (M,)
+    starts : ndarray of int64, shape (C + 1,)
+    dims : ndarray of int64, shape (3,)
+    c : ndarray, shape (N_COEFFS,)
+    a0, a1 : int
+    out_s : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    """
+    dim = qs.shape[1]
+    r_sq = c[I_R_SQ]
+    k = alpha_constants(c)
+    zr = 1 if dim == 3 else 0
+    for a in range(a0, a1):
+        cx, cy, cz = cell_coords(cell_s[a], dims)
+        x_lo = cx - 1 if cx > 0 else cx
+        x_hi = cx + 1 if cx + 1 < dims[0] else cx
+        qa0 = qs[a, 0]
+        qa1 = qs[a, 1]
+        qa2 = qs[a, 2] if dim == 3 else 0.0
+        pa0 = ps[a, 0]
+        pa1 = ps[a, 1]
+        pa2 = ps[a, 2] if dim == 3 else 0.0
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        for oz in range(-zr, zr + 1):
+            z = cz + oz
+            if z < 0 or z >= dims[2]:
                 continue
-            if x < h:  # ρ_h, eq. 6
-                bump = 1.0
-            else:
-                bump = 0.5 * (1.0 + math.cos(math.pi * (x - h) / (1.0 - h)))
-            w = (z - d_alpha) / width + c_off  # φ, eq. 5: ½[(a+b) σ1((z − d_α)/w + c) + (a − b)]
-            phi = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-            if phi < 0.0 and rep_g > 0.0:  # robust law: unit-vector repulsion (control.alpha_law)
-                c_q = c1 * bump * phi * rep_g / math.sqrt(max(sq, 1e-300))
-            else:
-                c_q = c1 * bump * phi / s
-            c_p = c2 * bump
-            for k in range(dim):
-                f = c_q * (q[j, k] - q[i, k]) + c_p * (p[j, k] - p[i, k])
-                out[i, k] += f
-                out[j, k] -= f
+            for oy in range(-1, 2):
+                y = cy + oy
+                if y < 0 or y >= dims[1]:
+                    continue
+                row = dims[0] * (y + dims[1] * z)
+                for b in range(starts[row + x_lo], starts[row + x_hi + 1]):
+                    d0 = qs[b, 0] - qa0
+                    d1 = qs[b, 1] - qa1
+                    sq = d0 * d0 + d1 * d1
+                    d2 = 0.0
+                    if dim == 3:
+                        d2 = qs[b, 2] - qa2
+                        sq += d2 * d2
+                    if sq >= r_sq or b == a:
+                        continue
+                    c_q, c_p = alpha_pair(sq, k)
+                    acc0 += c_q * d0 + c_p * (ps[b, 0] - pa0)
+                    acc1 += c_q * d1 + c_p * (ps[b, 1] - pa1)
+                    if dim == 3:
+                        acc2 += c_q * d2 + c_p * (ps[b, 2] - pa2)
+        out_s[a, 0] = acc0
+        out_s[a, 1] = acc1
+        if dim == 3:
+            out_s[a, 2] = acc2
 
 
-@njit(cache=False, nogil=True)
+@njit(**_JIT)
+def alpha_cells(q, p, sensed, c, out, max_cells):
+    """Add the α term of eq. 4 for one member to ``out``, pairs from a cell list, one thread.
+
+    Same sums as :func:`alpha_member`; falls back to it when a position is not
+    finite (so NaN/inf propagate as in the dense reference).
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    sensed : ndarray of bool, shape (N,)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), updated in place
+    max_cells : int
+        Grid size bound of :func:`flockform.terms.cells.build_cells`.
+    """
+    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    if not ok:
+        alpha_member(q, p, sensed, c, out)
+        return
+    m = order.shape[0]
+    dim = q.shape[1]
+    qs = np.empty((m, dim))
+    ps = np.empty((m, dim))
+    for a in range(m):
+        for d in range(dim):
+            qs[a, d] = q[order[a], d]
+            ps[a, d] = p[order[a], d]
+    out_s = np.empty((m, dim))
+    _cell_rows(qs, ps, cell_s, starts, dims, c, 0, m, out_s)
+    for a in range(m):
+        for d in range(dim):
+            out[order[a], d] += out_s[a, d]
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
+    """:func:`alpha_cells` with the agents spread over numba's threads (``prange``).
+
+    Parameters
+    ----------
+    q, p, sensed, c, out, max_cells
+        As in :func:`alpha_cells`.
+    n_chunks : int
+        Number of contiguous slices of cell-sorted agents handed to the threads
+        (a few per thread balances dense and sparse regions).
+    """
+    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    if not ok:
+        alpha_member(q, p, sensed, c, out)
+        return
+    m = order.shape[0]
+    dim = q.shape[1]
+    qs = np.empty((m, dim))
+    ps = np.empty((m, dim))
+    for a in prange(m):
+        for d in range(dim):
+            qs[a, d] = q[order[a], d]
+            ps[a, d] = p[order[a], d]
+    out_s = np.empty((m, dim))
+    chunk = (m + n_chunks - 1) // n_chunks
+    for t in prange(n_chunks):
+        a0 = t * chunk
+        a1 = min(m, a0 + chunk)
+        if a0 < a1:
+            _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s)
+    for a in prange(m):
+        for d in range(dim):
+            out[order[a], d] += out_s[a, d]
+
+
+@njit(**_JIT)
 def gamma_member(q, p, q_r, p_r, c, out):
     """Add the γ term of eq. 4 for one member to ``out``.
 
@@ -174,35 +409,41 @@ def gamma_member(q, p, q_r, p_r, c, out):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), updated in place
     """
-    n, dim = q.shape
+    gamma_rows(q, p, q_r, p_r, c, out, 0, q.shape[0])
+
+
+@njit(**_JIT)
+def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
+    """:func:`gamma_member` for agents ``i0 .. i1 − 1`` only (so threads can share the agents)."""
+    for i in range(i0, i1):
+        gamma_agent(q, p, i, q_r, p_r, c, out)
+
+
+@njit(**_JIT)
+def gamma_agent(q, p, i, q_r, p_r, c, out):
+    """Add the γ term of eq. 4 of agent ``i`` to ``out[i]`` (see :func:`gamma_member`)."""
+    dim = q.shape[1]
     eps_L = c[I_EPS_L]
     d_aL = c[I_D_ALPHA_L]
-    apb = c[I_A_L] + c[I_B_L]
-    amb = c[I_A_L] - c[I_B_L]
-    slope = c[I_A_SIGMA_L]
-    c_L = c[I_C_L]
-    div = c[I_L_DIV]
-    c1 = c[I_C1G]
+    sq = 0.0
+    for k in range(dim):
+        rel = q[i, k] - q_r[k]
+        sq += rel * rel
+    s = math.sqrt(1.0 + eps_L * sq)
+    z = (s - 1.0) / eps_L
+    w = c[I_A_SIGMA_L] * (z - d_aL) / c[I_L_DIV] + c[I_C_L]  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
+    action = 0.5 * ((c[I_A_L] + c[I_B_L]) * (w / math.sqrt(1.0 + w * w)) + (c[I_A_L] - c[I_B_L]))
+    g = c[I_C1G] * action / s
     c2 = c[I_C2G]
     c_t = c[I_C2G_T]
-    for i in range(n):
-        sq = 0.0
+    if c_t < 0.0:
         for k in range(dim):
-            rel = q[i, k] - q_r[k]
-            sq += rel * rel
-        s = math.sqrt(1.0 + eps_L * sq)
-        z = (s - 1.0) / eps_L
-        w = slope * (z - d_aL) / div + c_L  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
-        action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-        g = c1 * action / s
-        if c_t < 0.0:
-            for k in range(dim):
-                out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
-        else:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
-            dot = 0.0
-            for k in range(dim):
-                dot += (q[i, k] - q_r[k]) * (p[i, k] - p_r[k])
-            w_rad = dot / (sq + _RADIAL_DELTA_SQ)
-            for k in range(dim):
-                v_rad = w_rad * (q[i, k] - q_r[k])
-                out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * v_rad - c_t * (p[i, k] - p_r[k] - v_rad)
+            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
+    else:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+        dot = 0.0
+        for k in range(dim):
+            dot += (q[i, k] - q_r[k]) * (p[i, k] - p_r[k])
+        w_rad = dot / (sq + _RADIAL_DELTA_SQ)
+        for k in range(dim):
+            v_rad = w_rad * (q[i, k] - q_r[k])
+            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * v_rad - c_t * (p[i, k] - p_r[k] - v_rad)
