@@ -258,3 +258,35 @@ def test_cell_list_kernels_follow_the_authors_law(dim):
     ref_run = simulate(state, params, Stationary(np.zeros(dim)), terms=default_terms("dense", law), **kw)
     got_run = simulate_fused(state, params, Stationary(np.zeros(dim)), pair_search="cells", law=law, **kw)
     np.testing.assert_allclose(got_run.q, ref_run.q, rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_list_kernels_follow_the_robust_law(dim):
+    """Unit-vector α repulsion, split leader damping and the leader feedforward in the cell-list paths."""
+    from flockform.law import LAWS
+    from flockform.terms.backends import default_terms
+    from flockform.terms.control import SingleCircleAction
+
+    law = LAWS["robust"]
+    rng = np.random.default_rng(40 + dim)
+    B, N = 2, 300
+    params = _varied(B)
+    formation = Formation(d_L=np.array([4.0, 6.0]), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.4]))
+    q = rng.uniform(-6.0, 6.0, (B, N, dim))
+    p = rng.normal(0.0, 1.0, (B, N, dim))
+    alive = np.ones((B, N), dtype=bool)
+    ctx = StepContext(q=q, p=p, sensed=alive, active=alive, t=0.0, q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=params, formation=formation)
+    ref = AlphaTerm(DensePairs(), sigmoid=law.alpha_sigmoid, unit_repulsion=True)(ctx)
+    assert np.abs(ref - AlphaTerm(DensePairs(), sigmoid=law.alpha_sigmoid)(ctx)).max() > 1e-3  # the repulsion differs
+    np.testing.assert_allclose(NumbaAlphaTerm(sigmoid=law.alpha_sigmoid, unit_repulsion=True)(ctx), ref, rtol=0, atol=TOL)
+    action = SingleCircleAction(sigmoid=law.leader_sigmoid)
+    gamma = GammaTerm(action=action, tangential=0.3)
+    assert np.abs(gamma(ctx) - GammaTerm(action=action)(ctx)).max() > 1e-3  # split damping differs
+    np.testing.assert_allclose(NumbaGammaTerm(action=action, tangential=0.3)(ctx), gamma(ctx), rtol=0, atol=TOL)
+    state = State(q=q, p=np.zeros_like(q), alive=alive)
+    leader = StationaryThenConstant(np.zeros(dim), np.full(dim, 0.8), t0=0.2)
+    # dense swarm: round-off grows exponentially, so compare 5 steps
+    kw = dict(t_final=0.5, integrator="semi-implicit", formation=formation, record_every=5)
+    ref_run = simulate(state, params, leader, terms=default_terms("dense", law), leader_feedforward=law.leader_feedforward, **kw)
+    got_run = simulate_fused(state, params, leader, pair_search="cells", law=law, **kw)
+    np.testing.assert_allclose(got_run.q, ref_run.q, rtol=0, atol=TOL)
