@@ -41,6 +41,20 @@ PairSearch = Literal["auto", "all", "cells"]
 PAIR_SEARCHES: tuple[str, ...] = ("auto", "all", "cells")
 
 
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def _closest_pair_sq(q, closest):
+    """``min(closest, min_{i<j} ‖q_j − q_i‖²)`` over every pair of ``q`` (shape (N, D)); O(N²)."""
+    n, dim = q.shape
+    for i in range(n):
+        for j in range(i + 1, n):
+            sq = 0.0
+            for d in range(dim):
+                sq += (q[j, d] - q[i, d]) ** 2
+            if sq < closest:
+                closest = sq
+    return closest
+
+
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
@@ -87,13 +101,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
                 rec_q[slots[k], b] = q
                 rec_p[slots[k], b] = p
             if pair_from >= 0 and k >= pair_from:
-                for i in range(n):
-                    for j in range(i + 1, n):
-                        sq = 0.0
-                        for d in range(dim):
-                            sq += (q[j, d] - q[i, d]) ** 2
-                        if sq < closest:
-                            closest = sq
+                closest = _closest_pair_sq(q, closest)
             if k == n_steps:
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
@@ -173,13 +181,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                 rec_q[slots[k], b] = q
                 rec_p[slots[k], b] = p
             if pair_from >= 0 and k >= pair_from:
-                for i in range(n):
-                    for j in range(i + 1, n):
-                        sq = 0.0
-                        for d in range(dim):
-                            sq += (q[j, d] - q[i, d]) ** 2
-                        if sq < closest:
-                            closest = sq
+                closest = _closest_pair_sq(q, closest)
             if k == n_steps:
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
