@@ -38,9 +38,10 @@ def _run(sup, q, steps, dt=0.1):
     state = State.at_rest(q[None])
     formation = Formation.uniform(1, D_L, N)
     events = []
+    memory = sup.start(state, formation)
     for k in range(steps):
         state = State(q=state.q, p=state.p, alive=state.alive, t=k * dt)
-        state, formation, ev = sup(k * dt, state, formation)
+        state, formation, ev, memory = sup.update(k * dt, state, formation, memory)
         events.extend(ev)
     return formation, events
 
@@ -117,9 +118,10 @@ def test_ramp_moves_d_L_linearly_and_restores_after_the_hold():
     near, away = _ring()[None], _ring()[None] + np.array([0.0, 100.0])  # the ring leaves the obstacle at 1.5 s
     formation = Formation.uniform(1, D_L, N)
     radii, kinds = [], []
+    memory = sup.start(State.at_rest(near), formation)
     for k in range(31):
         state = State.at_rest(near if k < 15 else away)
-        state, formation, ev = sup(k * 0.1, state, formation)
+        state, formation, ev, memory = sup.update(k * 0.1, state, formation, memory)
         radii.append(float(formation.d_L[0]))
         kinds += [(e["kind"], round(e["time_s"], 6), e["d_L"]) for e in ev]
     assert kinds == [("expand", 0.0, 10.0), ("restore", 2.0, 5.0)]

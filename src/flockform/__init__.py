@@ -8,7 +8,7 @@ approach", on top of Olfati-Saber's flocking algorithms (IEEE TAC 2006).
 from .version import __version__
 from .terms.control import AlphaTerm, GammaTerm, SingleCircleAction, StepContext
 from .terms.backends import default_terms
-from .engine.reference import simulate
+from .engine.reference import simulate, step
 from .supervisors.failures import FailureSchedule
 from .formation import Formation
 from .geometry import interaction_range, polygon_spacing
@@ -45,4 +45,5 @@ __all__ = [
     "interaction_range",
     "polygon_spacing",
     "simulate",
+    "step",
 ]

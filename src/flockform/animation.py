@@ -21,6 +21,7 @@ from .scenario.config import ScenarioConfig
 from .io.atomic import atomic_path
 from .plots.scene import Scene, draw_scene, view_limits
 from .trajectory import Trajectory
+from .errors import InputError
 
 __all__ = ["ANIMATION_FORMATS", "frame_indices", "follow_views", "render_frames", "write_animation"]
 
@@ -38,9 +39,9 @@ def frame_indices(n_recorded: int, max_frames: int) -> np.ndarray:
     ndarray of int, shape (min(n_recorded, max_frames),), strictly increasing
     """
     if n_recorded < 1:
-        raise ValueError(f"the trajectory has no frames; got n_recorded={n_recorded}")
+        raise InputError(f"the trajectory has no frames; got n_recorded={n_recorded}")
     if max_frames < 2:
-        raise ValueError(f"max_frames must be >= 2; got {max_frames}")
+        raise InputError(f"max_frames must be >= 2; got {max_frames}")
     if n_recorded <= max_frames:
         return np.arange(n_recorded)
     return np.unique(np.round(np.linspace(0, n_recorded - 1, max_frames)).astype(int))
@@ -53,7 +54,7 @@ def follow_views(scene: Scene, indices: np.ndarray, shrink: float = 0.97) -> np.
     reach, grown at once but shrunk by at most a factor ``shrink`` per frame.
     """
     if not 0 < shrink <= 1:
-        raise ValueError(f"shrink must be in (0, 1]; got {shrink}")
+        raise InputError(f"shrink must be in (0, 1]; got {shrink}")
     views = np.array([view_limits(scene, int(k)) for k in indices])
     for f in range(1, len(views)):
         views[f, 2] = max(views[f, 2], shrink * views[f - 1, 2])
@@ -66,7 +67,7 @@ def render_frames(scene: Scene, indices: np.ndarray, width_px: int = 640, progre
     ``progress(frame, n_frames)`` is called after each frame.
     """
     if width_px < 64 or width_px % 16:
-        raise ValueError(f"width_px must be a multiple of 16 and >= 64 (video codecs need it); got {width_px}")
+        raise InputError(f"width_px must be a multiple of 16 and >= 64 (video codecs need it); got {width_px}")
     dpi = 100
     fig = Figure(figsize=(width_px / dpi, width_px / dpi), dpi=dpi)
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.1, top=0.93)
@@ -148,9 +149,9 @@ def write_animation(
     path = Path(path)
     fmt = path.suffix.lower().lstrip(".")
     if fmt not in ANIMATION_FORMATS:
-        raise ValueError(f"animation file must end in one of {['.' + f for f in ANIMATION_FORMATS]}; got {path.name!r}")
+        raise InputError(f"animation file must end in one of {['.' + f for f in ANIMATION_FORMATS]}; got {path.name!r}")
     if not 1 <= fps <= 60:
-        raise ValueError(f"fps must be in [1, 60]; got {fps}")
+        raise InputError(f"fps must be in [1, 60]; got {fps}")
     width_px = width_px or (640 if fmt == "mp4" else 480)
     scene = Scene.of(traj, config, member=member)
     frames = render_frames(scene, frame_indices(len(scene.traj.t), max_frames), width_px, progress)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .geometry import polygon_spacing
+from .errors import InputError
 
 __all__ = ["Formation"]
 
@@ -35,17 +36,17 @@ class Formation:
         d_L = np.asarray(self.d_L, dtype=float)
         n = np.asarray(self.n_agents, dtype=int)
         if d_L.ndim != 1 or n.shape != d_L.shape:
-            raise ValueError(f"d_L and n_agents must both have shape (B,); got {d_L.shape}, {n.shape}")
+            raise InputError(f"d_L and n_agents must both have shape (B,); got {d_L.shape}, {n.shape}")
         if np.any(d_L <= 0):
-            raise ValueError(f"d_L must be > 0; got {d_L}")
+            raise InputError(f"d_L must be > 0; got {d_L}")
         if np.any(n < 2):
-            raise ValueError(f"n_agents must be >= 2 (eq. 8); got {n}")
+            raise InputError(f"n_agents must be >= 2 (eq. 8); got {n}")
         object.__setattr__(self, "d_L", d_L)
         object.__setattr__(self, "n_agents", n)
         if self.fixed_spacing is not None:
             fs = np.asarray(self.fixed_spacing, dtype=float)
             if fs.shape != d_L.shape or np.any(fs <= 0):
-                raise ValueError(f"fixed_spacing must have shape {d_L.shape} and be > 0; got {fs}")
+                raise InputError(f"fixed_spacing must have shape {d_L.shape} and be > 0; got {fs}")
             object.__setattr__(self, "fixed_spacing", fs)
 
     @classmethod

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from .errors import InputError
 
 __all__ = ["polygon_spacing", "interaction_range"]
 
@@ -27,10 +28,10 @@ def polygon_spacing(n_agents: ArrayLike, d_L: ArrayLike) -> NDArray[np.float64]:
     """
     n = np.asarray(n_agents)
     if np.any(n < 2):
-        raise ValueError(f"n_agents must be >= 2 for eq. 8; got {n_agents!r}")
+        raise InputError(f"n_agents must be >= 2 for eq. 8; got {n_agents!r}")
     d_L = np.asarray(d_L, dtype=float)
     if np.any(d_L <= 0):
-        raise ValueError(f"d_L must be > 0; got {d_L!r}")
+        raise InputError(f"d_L must be > 0; got {d_L!r}")
     return 2.0 * np.sin(np.pi / n.astype(float)) * d_L
 
 

@@ -9,6 +9,8 @@ is stationary until the formation has formed, then moves at constant speed
 
 from __future__ import annotations
 
+from .errors import InputError
+
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -20,11 +22,11 @@ __all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints"]
 def _vector(name: str, value, dim: int | None = None) -> np.ndarray:
     v = np.asarray(value, dtype=float)
     if v.ndim != 1 or v.shape[0] not in (2, 3):
-        raise ValueError(f"{name} must be a vector of length 2 or 3; got shape {v.shape}")
+        raise InputError(f"{name} must be a vector of length 2 or 3; got shape {v.shape}")
     if dim is not None and v.shape[0] != dim:
-        raise ValueError(f"{name} must have length {dim}; got {v.shape[0]}")
+        raise InputError(f"{name} must have length {dim}; got {v.shape[0]}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite; got {value!r}")
+        raise InputError(f"{name} must be finite; got {value!r}")
     return v
 
 
@@ -77,7 +79,7 @@ class StationaryThenConstant:
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "velocity_after", _vector("velocity_after", self.velocity_after, origin.shape[0]))
         if not np.isfinite(self.t0) or self.t0 < 0:
-            raise ValueError(f"t0 must be a finite time >= 0; got {self.t0!r}")
+            raise InputError(f"t0 must be a finite time >= 0; got {self.t0!r}")
 
     @property
     def dim(self) -> int:
@@ -107,13 +109,13 @@ class Waypoints:
         times = np.asarray(self.times, dtype=float)
         points = np.asarray(self.points, dtype=float)
         if times.ndim != 1 or times.shape[0] < 1:
-            raise ValueError(f"times must be a non-empty 1-D array; got shape {times.shape}")
+            raise InputError(f"times must be a non-empty 1-D array; got shape {times.shape}")
         if points.ndim != 2 or points.shape[0] != times.shape[0] or points.shape[1] not in (2, 3):
-            raise ValueError(f"points must have shape ({times.shape[0]}, 2 or 3); got {points.shape}")
+            raise InputError(f"points must have shape ({times.shape[0]}, 2 or 3); got {points.shape}")
         if np.any(np.diff(times) <= 0):
-            raise ValueError("times must be strictly increasing")
+            raise InputError("times must be strictly increasing")
         if not (np.all(np.isfinite(times)) and np.all(np.isfinite(points))):
-            raise ValueError("times and points must be finite")
+            raise InputError("times and points must be finite")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "points", points)
 

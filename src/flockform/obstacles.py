@@ -30,6 +30,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .leader import Reference, Stationary, Waypoints
+from .errors import InputError
+
+#: How the β term's d′ follows the spacing (``obstacles.spacing``): the one list of the choices.
+BETA_SPACINGS: tuple[str, ...] = ("current", "nominal")
+BetaSpacing = Literal[BETA_SPACINGS]
 
 __all__ = [
     "PathConfig",
@@ -59,12 +64,12 @@ class PathConfig(BaseModel):
     @model_validator(mode="after")
     def _consistent(self) -> "PathConfig":
         if len(self.times) != len(self.points):
-            raise ValueError(f"path.times and path.points must have equal length; got {len(self.times)} and {len(self.points)}")
+            raise InputError(f"path.times and path.points must have equal length; got {len(self.times)} and {len(self.points)}")
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError("path.times must be strictly increasing")
+            raise InputError("path.times must be strictly increasing")
         dims = {len(p) for p in self.points}
         if len(dims) != 1 or not dims <= {2, 3}:
-            raise ValueError(f"path.points must all have length 2 or all length 3; got lengths {sorted(dims)}")
+            raise InputError(f"path.points must all have length 2 or all length 3; got lengths {sorted(dims)}")
         return self
 
     def reference(self) -> Reference:
@@ -88,9 +93,9 @@ class _Placed(BaseModel):
     def _placed(self):
         anchor, name = self._anchor, self._anchor_name
         if (anchor is None) == (self.path is None):
-            raise ValueError(f"give exactly one of {name} (at rest) or path (moving)")
+            raise InputError(f"give exactly one of {name} (at rest) or path (moving)")
         if anchor is not None and len(anchor) not in (2, 3):
-            raise ValueError(f"{name} must have length 2 or 3; got {len(anchor)}")
+            raise InputError(f"{name} must have length 2 or 3; got {len(anchor)}")
         return self
 
     @property
@@ -121,9 +126,9 @@ class WallConfig(_Placed):
     @model_validator(mode="after")
     def _valid_normal(self) -> "WallConfig":
         if float(np.linalg.norm(self.normal)) <= 1e-12:
-            raise ValueError(f"normal must be a non-zero vector; got {self.normal}")
+            raise InputError(f"normal must be a non-zero vector; got {self.normal}")
         if len(self.normal) != self.dim:
-            raise ValueError(f"normal must have the length of the wall point ({self.dim}); got {len(self.normal)}")
+            raise InputError(f"normal must have the length of the wall point ({self.dim}); got {len(self.normal)}")
         return self
 
     @property
@@ -149,16 +154,16 @@ class ObstaclesConfig(BaseModel):
     d_prime_ratio: float = Field(0.6, gt=0, lt=2, description="d′ = d_prime_ratio · d, 0 < ratio < 2")
     r_prime_ratio: float = Field(1.2, gt=1, lt=2, description="r′ = r_prime_ratio · d′, 1 < ratio < 2")
     h_beta: float = Field(0.9, gt=0, lt=1, description="bump parameter h of the β interaction, 0 < h_beta < 1")
-    spacing: Literal["current", "nominal"] = "current"
+    spacing: BetaSpacing = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
 
     @model_validator(mode="after")
     def _valid_field(self) -> "ObstaclesConfig":
         if not self.circles and not self.walls:
-            raise ValueError("obstacles: give at least one entry in circles or walls")
+            raise InputError("obstacles: give at least one entry in circles or walls")
         dims = {o.dim for o in (*self.circles, *self.walls)}
         if len(dims) != 1:
-            raise ValueError(f"obstacles: all obstacles must have the same dimension; got {sorted(dims)}")
+            raise InputError(f"obstacles: all obstacles must have the same dimension; got {sorted(dims)}")
         if not self.allow_overlap:
             _check_no_overlap(self)
         return self
@@ -189,7 +194,7 @@ def _check_no_overlap(cfg: ObstaclesConfig) -> None:
         for (i, a), (j, b) in combinations(enumerate(cfg.circles), 2):
             gap = float(np.linalg.norm(centres[i] - centres[j])) - a.radius - b.radius
             if gap <= 0:
-                raise ValueError(
+                raise InputError(
                     f"obstacles.circles[{i}] and obstacles.circles[{j}] overlap at t={t:g} s (surface gap {gap:.4g}); "
                     "move them apart or set obstacles.allow_overlap = true"
                 )
@@ -198,7 +203,7 @@ def _check_no_overlap(cfg: ObstaclesConfig) -> None:
             for i, c in enumerate(cfg.circles):
                 gap = float((centres[i] - y) @ w.unit_normal) - c.radius
                 if gap <= 0:
-                    raise ValueError(
+                    raise InputError(
                         f"obstacles.circles[{i}] crosses obstacles.walls[{j}] at t={t:g} s (surface gap {gap:.4g}); "
                         "move it to the wall's free side or set obstacles.allow_overlap = true"
                     )

@@ -18,6 +18,7 @@ from typing import Callable, Mapping, Protocol
 
 import numpy as np
 from scipy.spatial import cKDTree
+from .errors import InputError
 
 __all__ = ["PairwiseLaw", "PairBackend", "DensePairs", "KDTreePairs", "make_backend"]
 
@@ -103,12 +104,23 @@ class KDTreePairs:
         return out
 
 
-_BACKENDS = {"dense": DensePairs, "kdtree": KDTreePairs}
+#: The pair backends, by name: the one list of them.
+PAIR_BACKENDS: dict[str, type] = {"dense": DensePairs, "kdtree": KDTreePairs}
 
 
 def make_backend(name: str) -> PairBackend:
-    """Return the pair backend called ``name`` (``"dense"`` or ``"kdtree"``)."""
+    """Return a new pair backend called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`PAIR_BACKENDS` (``"dense"`` or ``"kdtree"``).
+
+    Returns
+    -------
+    PairBackend
+    """
     try:
-        return _BACKENDS[name]()
+        return PAIR_BACKENDS[name]()
     except KeyError:
-        raise ValueError(f"pair backend must be one of {sorted(_BACKENDS)}; got {name!r}") from None
+        raise InputError(f"pair backend must be one of {sorted(PAIR_BACKENDS)}; got {name!r}") from None

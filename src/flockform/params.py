@@ -18,6 +18,7 @@ from typing import Sequence
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from .errors import InputError
 
 __all__ = ["Gains", "ShapeParams", "ControllerParams", "BatchParams", "PARAMETER_NAMES"]
 
@@ -65,9 +66,9 @@ class ShapeParams(BaseModel):
     @model_validator(mode="after")
     def _ordered(self) -> "ShapeParams":
         if self.a > self.b:
-            raise ValueError(f"a must satisfy 0 < a <= b (eq. 5); got a={self.a}, b={self.b}")
+            raise InputError(f"a must satisfy 0 < a <= b (eq. 5); got a={self.a}, b={self.b}")
         if self.a_L > self.b_L:
-            raise ValueError(f"a_L must satisfy 0 < a_L <= b_L (eq. 5); got a_L={self.a_L}, b_L={self.b_L}")
+            raise InputError(f"a_L must satisfy 0 < a_L <= b_L (eq. 5); got a_L={self.a_L}, b_L={self.b_L}")
         return self
 
 
@@ -106,7 +107,7 @@ class ControllerParams(BaseModel):
         flat = {**self.gains.model_dump(), **self.shape.model_dump()}
         unknown = [n for n in names if n not in flat]
         if unknown:
-            raise ValueError(f"unknown parameter name(s) {unknown}; allowed: {list(PARAMETER_NAMES)}")
+            raise InputError(f"unknown parameter name(s) {unknown}; allowed: {list(PARAMETER_NAMES)}")
         return np.array([flat[n] for n in names], dtype=float)
 
     def with_vector(self, vector: Sequence[float] | np.ndarray, names: Sequence[str] = PARAMETER_NAMES) -> "ControllerParams":
@@ -120,7 +121,7 @@ class ControllerParams(BaseModel):
         """
         vec = np.asarray(vector, dtype=float)
         if vec.shape != (len(names),):
-            raise ValueError(f"vector must have shape ({len(names)},) to match names; got {vec.shape}")
+            raise InputError(f"vector must have shape ({len(names)},) to match names; got {vec.shape}")
         gain_fields = set(Gains.model_fields)
         shape_fields = set(ShapeParams.model_fields)
         g = self.gains.model_dump()
@@ -131,7 +132,7 @@ class ControllerParams(BaseModel):
             elif n in shape_fields:
                 s[n] = float(v)
             else:
-                raise ValueError(f"unknown parameter name {n!r}; allowed: {list(PARAMETER_NAMES)}")
+                raise InputError(f"unknown parameter name {n!r}; allowed: {list(PARAMETER_NAMES)}")
         return ControllerParams(gains=Gains(**g), shape=ShapeParams(**s))
 
 
@@ -179,12 +180,12 @@ class BatchParams:
         if isinstance(params, ControllerParams):
             n = 1 if batch is None else int(batch)
             if n < 1:
-                raise ValueError(f"batch must be >= 1; got {batch}")
+                raise InputError(f"batch must be >= 1; got {batch}")
             params = [params] * n
         elif batch is not None and batch != len(params):
-            raise ValueError(f"batch={batch} does not match len(params)={len(params)}")
+            raise InputError(f"batch={batch} does not match len(params)={len(params)}")
         if len(params) == 0:
-            raise ValueError("params must hold at least one ControllerParams")
+            raise InputError("params must hold at least one ControllerParams")
         rows = [{**p.gains.model_dump(), **p.shape.model_dump()} for p in params]
         return cls(**{f.name: np.array([r[f.name] for r in rows], dtype=float) for f in fields(cls)})
 

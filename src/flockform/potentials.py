@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from .errors import InputError
 
 __all__ = [
     "sigma_norm",
@@ -39,19 +40,19 @@ FloatArray = NDArray[np.float64]
 def _check_open_unit(name: str, value: ArrayLike) -> None:
     v = np.asarray(value, dtype=float)
     if not np.all((v > 0.0) & (v < 1.0)):
-        raise ValueError(f"{name} must lie in the open interval (0, 1); got {value!r}")
+        raise InputError(f"{name} must lie in the open interval (0, 1); got {value!r}")
 
 
 def _check_positive(name: str, value: ArrayLike) -> None:
     v = np.asarray(value, dtype=float)
     if not np.all(v > 0.0):
-        raise ValueError(f"{name} must be > 0; got {value!r}")
+        raise InputError(f"{name} must be > 0; got {value!r}")
 
 
 def _check_ordered(lo_name: str, lo: ArrayLike, hi_name: str, hi: ArrayLike) -> None:
     _check_positive(lo_name, lo)
     if not np.all(np.asarray(lo, dtype=float) <= np.asarray(hi, dtype=float)):
-        raise ValueError(f"{lo_name} and {hi_name} must satisfy 0 < {lo_name} <= {hi_name} (eq. 5); got {lo!r}, {hi!r}")
+        raise InputError(f"{lo_name} and {hi_name} must satisfy 0 < {lo_name} <= {hi_name} (eq. 5); got {lo!r}, {hi!r}")
 
 
 def sigma_norm(z: ArrayLike, eps: ArrayLike) -> FloatArray:
@@ -72,7 +73,7 @@ def sigma_norm(z: ArrayLike, eps: ArrayLike) -> FloatArray:
     """
     z = np.asarray(z, dtype=float)
     if z.ndim == 0:
-        raise ValueError("z must have a trailing vector axis of shape (..., D)")
+        raise InputError("z must have a trailing vector axis of shape (..., D)")
     sq = np.einsum("...d,...d->...", z, z)
     return sigma_norm_scalar(np.sqrt(sq), eps)
 
@@ -118,7 +119,7 @@ def sigma_gradient(z: ArrayLike, eps: ArrayLike) -> FloatArray:
     """
     z = np.asarray(z, dtype=float)
     if z.ndim == 0:
-        raise ValueError("z must have a trailing vector axis of shape (..., D)")
+        raise InputError("z must have a trailing vector axis of shape (..., D)")
     _check_positive("eps", eps)
     eps = np.asarray(eps, dtype=float)
     sq = np.einsum("...d,...d->...", z, z)
@@ -341,7 +342,7 @@ def psi_alpha(z: ArrayLike, d_alpha: ArrayLike, r_alpha: ArrayLike, a: ArrayLike
     """
     for name, v in (("d_alpha", d_alpha), ("r_alpha", r_alpha), ("a", a), ("b", b), ("h", h)):
         if np.ndim(v) != 0:
-            raise ValueError(f"{name} must be a scalar for psi_alpha; got shape {np.shape(v)}")
+            raise InputError(f"{name} must be a scalar for psi_alpha; got shape {np.shape(v)}")
     z = np.asarray(z, dtype=float)
 
     def integrand(s: FloatArray) -> FloatArray:

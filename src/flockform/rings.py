@@ -24,15 +24,13 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import InputError, RingPlanError
+
 __all__ = ["RingPlanError", "RingPlan", "plan_rings"]
 
 #: Slack on ``π / arcsin(d / (2 d_Li))`` before rounding down, so that radii
 #: rounded to four decimals (as printed in Table 3) still give their eq. 8 count.
 _COUNT_TOL = 1e-3
-
-
-class RingPlanError(ValueError):
-    """An infeasible ring plan; the message names the rings and the numbers."""
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .seeding import child_seeds
+from .errors import InputError
 
 __all__ = ["State"]
 
@@ -38,15 +39,15 @@ class State:
         p = np.asarray(self.p, dtype=float)
         alive = np.asarray(self.alive, dtype=bool)
         if q.ndim != 3 or q.shape[2] not in (2, 3):
-            raise ValueError(f"q must have shape (B, N, D) with D in {{2, 3}}; got {q.shape}")
+            raise InputError(f"q must have shape (B, N, D) with D in {{2, 3}}; got {q.shape}")
         if p.shape != q.shape:
-            raise ValueError(f"p must have the shape of q {q.shape}; got {p.shape}")
+            raise InputError(f"p must have the shape of q {q.shape}; got {p.shape}")
         if alive.shape != q.shape[:2]:
-            raise ValueError(f"alive must have shape (B, N) = {q.shape[:2]}; got {alive.shape}")
+            raise InputError(f"alive must have shape (B, N) = {q.shape[:2]}; got {alive.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(p))):
-            raise ValueError("q and p must be finite")
+            raise InputError("q and p must be finite")
         if not np.isfinite(self.t):
-            raise ValueError(f"t must be finite; got {self.t!r}")
+            raise InputError(f"t must be finite; got {self.t!r}")
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "alive", alive)
@@ -88,10 +89,10 @@ class State:
         member ``b`` of a batch equals a single run seeded with that child.
         """
         if batch < 1 or n_agents < 1:
-            raise ValueError(f"batch and n_agents must be >= 1; got {batch}, {n_agents}")
+            raise InputError(f"batch and n_agents must be >= 1; got {batch}, {n_agents}")
         if dim not in (2, 3):
-            raise ValueError(f"dim must be 2 or 3; got {dim}")
+            raise InputError(f"dim must be 2 or 3; got {dim}")
         if not std > 0:
-            raise ValueError(f"std must be > 0; got {std}")
+            raise InputError(f"std must be > 0; got {std}")
         q = np.stack([np.random.default_rng(c).normal(0.0, std, size=(n_agents, dim)) for c in child_seeds(seed, batch)])
         return cls.at_rest(q)

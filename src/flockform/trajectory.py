@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .params import BatchParams
+from .errors import InputError
 
 __all__ = ["Trajectory", "Recorder"]
 
@@ -54,7 +55,7 @@ class Trajectory:
     def member(self, b: int) -> "Trajectory":
         """The trajectory of batch member ``b`` alone (a batch of one)."""
         if not 0 <= b < self.batch_size:
-            raise ValueError(f"b must be in [0, {self.batch_size - 1}]; got {b}")
+            raise InputError(f"b must be in [0, {self.batch_size - 1}]; got {b}")
         sl = slice(b, b + 1)
         params = BatchParams(**{k: v[sl] for k, v in vars(self.params).items()})
         return Trajectory(

@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from ..scenario.config import ConfigError
+from ..errors import ConfigError, UsageError
 
 # typer vendors click privately; its usage-error base class is reached through
 # the public ``typer.BadParameter`` instead of a private import.
@@ -25,8 +25,8 @@ app = typer.Typer(
 )
 
 
-class BadInput(Exception):
-    """Raised by commands for invalid user input; reported with exit code 2."""
+#: Raised by commands for invalid user input; reported with exit code 2.
+BadInput = UsageError
 
 
 def main(argv: list[str] | None = None) -> int:

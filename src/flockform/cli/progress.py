@@ -7,6 +7,7 @@ from types import TracebackType
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from ..errors import InputError
 
 __all__ = ["DelayedProgress"]
 
@@ -27,7 +28,7 @@ class DelayedProgress:
 
     def __init__(self, description: str, delay_s: float = 2.0, console: Console | None = None) -> None:
         if delay_s < 0:
-            raise ValueError(f"delay_s must be >= 0; got {delay_s}")
+            raise InputError(f"delay_s must be >= 0; got {delay_s}")
         self.description = description
         self.delay_s = float(delay_s)
         self.console = console or Console(stderr=True)

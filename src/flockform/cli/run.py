@@ -11,7 +11,7 @@ from typing import Any, Optional
 
 import typer
 
-from ..scenario.config import ScenarioConfig
+from ..scenario.config import ScenarioConfig, choice_fields
 from ..io.atomic import ensure_dir
 from ..io.rundir import RUN_FILES, begin_run, complete_run, config_to_toml, load_run, record_files, save_results
 from ..scenario.builtin import resolve_config, scenario_data, scenario_names
@@ -122,7 +122,12 @@ def _summary_line(m: dict) -> str:
     )
 
 
-SET_HELP = "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 --set leader.velocity=[1,0]."
+SET_HELP = (
+    "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 "
+    "--set leader.velocity=[1,0]. Keys with a fixed set of values: "
+    + "; ".join(f"{key} = {' | '.join(map(str, values))}" for key, values in choice_fields().items())
+    + "."
+)
 
 
 @app.command()

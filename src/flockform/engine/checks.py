@@ -10,36 +10,39 @@ from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
+from ..errors import InputError, InputTypeError
 
 __all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation"]
 
-Integrator = Literal["euler", "semi-implicit"]
+#: The integrators of eq. 3, by name: the one list of them (the config's
+#: ``simulation.integrator`` values and the docs derive from it).
 INTEGRATORS: tuple[str, ...] = ("euler", "semi-implicit")
+Integrator = Literal[INTEGRATORS]
 
 
 def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
     """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
     if not isinstance(initial, State):
-        raise TypeError(f"initial must be a State; got {type(initial).__name__}")
+        raise InputTypeError(f"initial must be a State; got {type(initial).__name__}")
     if initial.t != 0.0:
-        raise ValueError(f"initial.t must be 0: the run's clock, leader and failure times start at 0; got {initial.t}")
+        raise InputError(f"initial.t must be 0: the run's clock, leader and failure times start at 0; got {initial.t}")
     B, N, D = initial.q.shape
     if not isinstance(params, BatchParams):
-        raise TypeError(f"params must be a BatchParams; got {type(params).__name__}")
+        raise InputTypeError(f"params must be a BatchParams; got {type(params).__name__}")
     if params.batch_size != B:
-        raise ValueError(f"params has batch size {params.batch_size} but the state has B={B}")
+        raise InputError(f"params has batch size {params.batch_size} but the state has B={B}")
     if leader.dim != D:
-        raise ValueError(f"leader dimension {leader.dim} does not match the state's D={D}")
+        raise InputError(f"leader dimension {leader.dim} does not match the state's D={D}")
     if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0; got {dt!r}")
+        raise InputError(f"dt must be > 0; got {dt!r}")
     if not (np.isfinite(t_final) and t_final >= 0):
-        raise ValueError(f"t_final must be >= 0; got {t_final!r}")
+        raise InputError(f"t_final must be >= 0; got {t_final!r}")
     if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+        raise InputError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
     if int(record_every) != record_every or record_every < 1:
-        raise ValueError(f"record_every must be an integer >= 1; got {record_every!r}")
+        raise InputError(f"record_every must be an integer >= 1; got {record_every!r}")
     if N < 2:
-        raise ValueError(f"the state must hold at least 2 agents; got N={N}")
+        raise InputError(f"the state must hold at least 2 agents; got N={N}")
 
 
 def resolve_formation(formation: Formation | None, params: BatchParams, batch: int, n_agents: int) -> Formation:
@@ -64,5 +67,5 @@ def resolve_formation(formation: Formation | None, params: BatchParams, batch: i
     if formation is None:
         return Formation(d_L=params.d_L.copy(), n_agents=np.full(batch, n_agents))
     if formation.d_L.shape != (batch,):
-        raise ValueError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
+        raise InputError(f"formation must have batch size {batch}; got {formation.d_L.shape[0]}")
     return formation

@@ -10,6 +10,8 @@ every :class:`flockform.leader.Reference` works.
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 import numba
 import numpy as np
 from numba import njit, prange
@@ -130,7 +132,7 @@ def simulate_fused(
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
     if not np.all(initial.alive):
-        raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
+        raise InputError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = resolve_formation(formation, params, B, N)
 
     n_steps = int(round(t_final / dt))

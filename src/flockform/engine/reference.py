@@ -10,14 +10,101 @@ from ..formation import Formation
 from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
-from ..supervisors.base import Supervisor
+from ..supervisors.base import StatefulSupervisor, Supervisor, run_supervisors, start_supervisors
 from ..supervisors.failures import FailureSchedule, FailureSupervisor
 from ..terms.backends import default_terms
 from ..terms.control import ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
-from .checks import Integrator, check_run_arguments, resolve_formation
+from ..errors import InputError
+from .checks import INTEGRATORS, Integrator, check_run_arguments, resolve_formation
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "step"]
+
+
+def _advance(state: State, ctx: StepContext, terms: Sequence[ControlTerm], dt: float, integrator: str, t_next: float) -> State:
+    """Sum the terms of eq. 4 at ``ctx`` and take one step of eq. 3 to time ``t_next``."""
+    u = terms[0](ctx)
+    for term in terms[1:]:
+        u = u + term(ctx)
+    alive3 = state.alive[..., None]
+    u = np.where(alive3, u, 0.0)
+    if integrator == "euler":
+        q_new = state.q + dt * state.p
+        p_new = state.p + dt * u
+    else:
+        p_new = state.p + dt * u
+        q_new = state.q + dt * p_new
+    return State.unchecked(q_new, np.where(alive3, p_new, 0.0), ctx.active, t_next)
+
+
+def step(
+    state: State,
+    params: BatchParams,
+    leader: Reference,
+    formation: Formation,
+    *,
+    dt: float = 0.1,
+    integrator: Integrator = "euler",
+    terms: Sequence[ControlTerm] | None = None,
+    sensed: np.ndarray | None = None,
+) -> State:
+    """One step of eq. 3 with the control law of eq. 4, from ``state.t`` to ``state.t + dt``.
+
+    :func:`simulate` is this step in a loop, with the supervisors run before
+    each step; call it yourself to drive a run step by step.
+
+    Parameters
+    ----------
+    state : State
+        Positions and velocities, shape (B, N, D); failed agents are not moved.
+    params : BatchParams
+        Per-member parameters, each of shape (B,).
+    leader : Reference
+        The virtual leader, read at ``state.t``.
+    formation : Formation
+        The desired geometry, fields of shape (B,).
+    dt : float
+        Step length, s.
+    integrator : {"euler", "semi-implicit"}
+        See :func:`simulate`.
+    terms : sequence of ControlTerm, optional
+        The terms of eq. 4 to sum; by default
+        :func:`~flockform.terms.backends.default_terms`.
+    sensed : ndarray of bool, shape (B, N), optional
+        Agents the others perceive; by default the alive ones.
+
+    Returns
+    -------
+    State
+        At time ``state.t + dt``.
+
+    Examples
+    --------
+    >>> import flockform as ff
+    >>> s = ff.State.random_normal(1, 4, std=5.0, seed=0)
+    >>> bp = ff.BatchParams.from_params(ff.ControllerParams())
+    >>> s1 = ff.step(s, bp, ff.Stationary(), ff.Formation.uniform(1, 5.0, 4), dt=0.1)
+    >>> round(s1.t, 9), s1.q.shape
+    (0.1, (1, 4, 2))
+    """
+    if integrator not in INTEGRATORS:
+        raise InputError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be > 0; got {dt!r}")
+    B, _, D = state.q.shape
+    t = state.t
+    ctx = StepContext(
+        q=state.q,
+        p=state.p,
+        sensed=state.alive if sensed is None else sensed,
+        active=state.alive,
+        t=t,
+        q_r=np.broadcast_to(leader.position(t), (B, D)),
+        p_r=np.broadcast_to(leader.velocity(t), (B, D)),
+        params=params,
+        formation=formation,
+    )
+    return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt)
 
 
 def simulate(
@@ -30,7 +117,7 @@ def simulate(
     integrator: Integrator = "euler",
     formation: Formation | None = None,
     failures: FailureSchedule | None = None,
-    supervisors: Sequence[Supervisor] = (),
+    supervisors: Sequence[Supervisor | StatefulSupervisor] = (),
     terms: Sequence[ControlTerm] | None = None,
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
@@ -76,20 +163,20 @@ def simulate(
     formation = resolve_formation(formation, params, B, N)
     schedule = failures if failures is not None else FailureSchedule.none(B, N)
     if schedule.fail_time.shape != (B, N):
-        raise ValueError(f"failures.fail_time must have shape {(B, N)}; got {schedule.fail_time.shape}")
+        raise InputError(f"failures.fail_time must have shape {(B, N)}; got {schedule.fail_time.shape}")
     failure_supervisor = FailureSupervisor(schedule)
-    all_supervisors: tuple[Supervisor, ...] = (failure_supervisor, *supervisors)
+    all_supervisors = (failure_supervisor, *supervisors)
     terms = tuple(terms) if terms is not None else default_terms()
 
     n_steps = int(round(t_final / dt))
     recorder = Recorder()
     events: list[dict] = []
     state = initial
+    memories = start_supervisors(all_supervisors, state, formation)
     for k in range(n_steps + 1):
         t = k * dt
-        for sup in all_supervisors:
-            state, formation, ev = sup(t, state, formation)
-            events.extend(ev)
+        state, formation, ev, memories = run_supervisors(all_supervisors, t, state, formation, memories)
+        events.extend(ev)
         q_r = np.broadcast_to(leader.position(t), (B, D))
         p_r = np.broadcast_to(leader.velocity(t), (B, D))
         if k % record_every == 0 or k == n_steps:
@@ -107,18 +194,7 @@ def simulate(
             params=params,
             formation=formation,
         )
-        u = terms[0](ctx)
-        for term in terms[1:]:
-            u = u + term(ctx)
-        alive3 = state.alive[..., None]
-        u = np.where(alive3, u, 0.0)
-        if integrator == "euler":
-            q_new = state.q + dt * state.p
-            p_new = state.p + dt * u
-        else:
-            p_new = state.p + dt * u
-            q_new = state.q + dt * p_new
-        state = State.unchecked(q_new, np.where(alive3, p_new, 0.0), ctx.active, (k + 1) * dt)
+        state = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt)
         if progress is not None:
             progress(k + 1, n_steps)
     return recorder.build(params, dt, int(record_every), events)

@@ -12,6 +12,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+from ..errors import InputError
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "ensure_dir", "TMP_MARKER"]
 
@@ -37,13 +38,13 @@ def ensure_dir(path: str | Path, option: str = "--out") -> Path:
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise ValueError(f"{option} {path}: exists and is not a directory")
+        raise InputError(f"{option} {path}: exists and is not a directory")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise ValueError(f"{option} {path}: cannot create the directory ({err.strerror or err})") from None
+        raise InputError(f"{option} {path}: cannot create the directory ({err.strerror or err})") from None
     if not os.access(path, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {path}: the directory is not writable")
+        raise InputError(f"{option} {path}: the directory is not writable")
     return path
 
 

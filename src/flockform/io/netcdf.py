@@ -23,6 +23,8 @@ xarray with the h5netcdf engine, compressed, and atomically.
 
 from __future__ import annotations
 
+from ..errors import InputError, InputTypeError
+
 import json
 from dataclasses import fields
 from pathlib import Path
@@ -45,7 +47,7 @@ def _json_default(value: Any) -> Any:
         return value.item()
     if isinstance(value, np.ndarray):
         return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    raise InputTypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def trajectory_to_dataset(traj: Trajectory, seeds: Sequence[int] | None = None, attrs: dict[str, Any] | None = None):
@@ -69,7 +71,7 @@ def trajectory_to_dataset(traj: Trajectory, seeds: Sequence[int] | None = None, 
     T, B, N, D = traj.q.shape
     seeds = list(range(B)) if seeds is None else [int(s) for s in seeds]
     if len(seeds) != B:
-        raise ValueError(f"seeds must have one entry per member (B={B}); got {len(seeds)}")
+        raise InputError(f"seeds must have one entry per member (B={B}); got {len(seeds)}")
     tbn = ("time", "member", "agent")
     data = {
         "q": (tbn + ("space",), traj.q, {"long_name": "agent position"}),
@@ -106,7 +108,7 @@ def dataset_to_trajectory(ds) -> Trajectory:
     """Rebuild a :class:`Trajectory` from a dataset written by :func:`trajectory_to_dataset`."""
     missing = [k for k in ("q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents") if k not in ds]
     if missing:
-        raise ValueError(f"not a flockform trajectory: missing variables {missing}")
+        raise InputError(f"not a flockform trajectory: missing variables {missing}")
     params = BatchParams(**{f.name: np.asarray(ds[f"param_{f.name}"].values, dtype=float) for f in fields(BatchParams)})
     return Trajectory(
         t=np.asarray(ds["time"].values, dtype=float),
@@ -152,9 +154,9 @@ def load_trajectory(path: str | Path) -> tuple[Trajectory, list[int], dict[str, 
     try:
         ds = xr.load_dataset(path, engine=_ENGINE)
     except (OSError, ValueError) as err:
-        raise ValueError(f"{path}: not a readable NetCDF-4 file ({err})") from None
+        raise InputError(f"{path}: not a readable NetCDF-4 file ({err})") from None
     try:
         traj = dataset_to_trajectory(ds)
     except ValueError as err:
-        raise ValueError(f"{path}: {err}") from None
+        raise InputError(f"{path}: {err}") from None
     return traj, [int(s) for s in ds["seed"].values], dict(ds.attrs)

@@ -35,6 +35,7 @@ from ..trajectory import Trajectory
 from ..version import __version__
 from .atomic import atomic_write_text, ensure_dir
 from .netcdf import load_trajectory, save_trajectory
+from ..errors import InputError
 
 __all__ = [
     "Run",
@@ -183,13 +184,13 @@ def _read_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except ValueError as err:
-        raise ValueError(f"{path}: invalid JSON ({err})") from None
+        raise InputError(f"{path}: invalid JSON ({err})") from None
 
 
 def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str, Any]:
     """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several."""
     if len(metrics) != len(seeds):
-        raise ValueError(f"metrics must have one entry per seed; got {len(metrics)} for {len(seeds)} seeds")
+        raise InputError(f"metrics must have one entry per seed; got {len(metrics)} for {len(seeds)} seeds")
     if len(metrics) == 1:
         return dict(metrics[0])
     return {"seeds": [int(s) for s in seeds], "members": [dict(m) for m in metrics]}

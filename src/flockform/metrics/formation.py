@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = [
     "AdjacencyRule",
@@ -29,15 +30,16 @@ __all__ = [
     "summarize",
 ]
 
-AdjacencyRule = Literal["shortest", "angular"]
+#: The adjacency rules of :func:`adjacent_distances`: the one list of them.
 ADJACENCY_RULES: tuple[str, ...] = ("shortest", "angular")
+AdjacencyRule = Literal[ADJACENCY_RULES]
 
 
 def _check_qa(q: np.ndarray, alive: np.ndarray) -> None:
     if q.ndim < 2 or q.shape[-1] not in (2, 3):
-        raise ValueError(f"q must have shape (..., N, D) with D in {{2, 3}}; got {q.shape}")
+        raise InputError(f"q must have shape (..., N, D) with D in {{2, 3}}; got {q.shape}")
     if alive.shape != q.shape[:-1]:
-        raise ValueError(f"alive must have shape {q.shape[:-1]}; got {alive.shape}")
+        raise InputError(f"alive must have shape {q.shape[:-1]}; got {alive.shape}")
 
 
 def leader_distances(q: np.ndarray, q_r: np.ndarray, alive: np.ndarray | None = None) -> np.ndarray:
@@ -142,9 +144,9 @@ def adjacent_distances(q: np.ndarray, alive: np.ndarray | None = None, rule: Adj
         return _shortest(q, alive)
     if rule == "angular":
         if q_r is None:
-            raise ValueError("the angular adjacency rule needs the leader position q_r")
+            raise InputError("the angular adjacency rule needs the leader position q_r")
         return _angular(q, q_r, alive)
-    raise ValueError(f"rule must be one of {ADJACENCY_RULES}; got {rule!r}")
+    raise InputError(f"rule must be one of {ADJACENCY_RULES}; got {rule!r}")
 
 
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None) -> np.ndarray:
@@ -154,10 +156,10 @@ def _window_mask(t: np.ndarray, window: tuple[float, float] | None) -> np.ndarra
         return mask
     lo, hi = window
     if not lo <= hi:
-        raise ValueError(f"time window must satisfy start <= end; got {window!r}")
+        raise InputError(f"time window must satisfy start <= end; got {window!r}")
     mask = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if not mask.any():
-        raise ValueError(f"time window {window!r} contains no recorded frame (t in [{t[0]}, {t[-1]}])")
+        raise InputError(f"time window {window!r} contains no recorded frame (t in [{t[0]}, {t[-1]}])")
     return mask
 
 
@@ -219,7 +221,7 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
     and every angular gap is within ``spacing_tol`` (relative) of d(t).
     """
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
-        raise ValueError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
+        raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
     dl = leader_distances(traj.q, q_r, traj.alive)
     adj = adjacent_distances(traj.q, traj.alive, "angular", q_r)

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..rings import RingPlan
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = ["assign_rings", "ring_counts", "ring_adjacent_distances", "RingFrames", "ring_frames", "ring_metrics"]
 
@@ -105,7 +106,7 @@ class RingFrames:
 
     def __init__(self, traj: Trajectory, plan: RingPlan) -> None:
         if traj.q.shape[-1] != 2:
-            raise ValueError(f"ring metrics need planar trajectories (D = 2); got D = {traj.q.shape[-1]}")
+            raise InputError(f"ring metrics need planar trajectories (D = 2); got D = {traj.q.shape[-1]}")
         q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (2,))
         rel = traj.q - q_r[..., None, :]
         self.dist = np.where(traj.alive, np.linalg.norm(rel, axis=-1), np.nan)

@@ -19,6 +19,7 @@ from pymoo.algorithms.soo.nonconvex.pso import PSO
 from pymoo.core.algorithm import Algorithm
 
 from .gwo import GWO
+from ..errors import InputError
 
 __all__ = ["ALGORITHMS", "make_algorithm", "PSO_INERTIA", "PSO_ACCELERATION"]
 
@@ -41,9 +42,9 @@ def make_algorithm(name: str, pop_size: int, n_max_gen: int) -> Algorithm:
         Planned number of generations (GWO's a-schedule).
     """
     if name not in ALGORITHMS:
-        raise ValueError(f"algorithm must be one of {ALGORITHMS}; got {name!r}")
+        raise InputError(f"algorithm must be one of {ALGORITHMS}; got {name!r}")
     if pop_size < 4:
-        raise ValueError(f"population must be >= 4; got {pop_size}")
+        raise InputError(f"population must be >= 4; got {pop_size}")
     if name == "ga":
         return GA(pop_size=pop_size, eliminate_duplicates=True)
     if name == "pso":

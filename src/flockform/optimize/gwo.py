@@ -21,6 +21,7 @@ from pymoo.core.population import Population
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from pymoo.util.display.single import SingleObjectiveOutput
+from ..errors import InputError
 
 __all__ = ["GWO", "gwo_step"]
 
@@ -69,7 +70,7 @@ class GWO(Algorithm):
     def __init__(self, pop_size: int = 30, n_max_gen: int | None = None, sampling=FloatRandomSampling(), output=SingleObjectiveOutput(), **kwargs):
         super().__init__(output=output, **kwargs)
         if pop_size < 3:
-            raise ValueError(f"GWO needs pop_size >= 3 (α, β and δ); got {pop_size}")
+            raise InputError(f"GWO needs pop_size >= 3 (α, β and δ); got {pop_size}")
         self.pop_size = int(pop_size)
         self.n_max_gen = n_max_gen
         self.initialization = Initialization(sampling)
@@ -78,7 +79,7 @@ class GWO(Algorithm):
     def _setup(self, problem, **kwargs):
         if self.n_max_gen is None:
             if not isinstance(self.termination, MaximumGenerationTermination):
-                raise ValueError("GWO needs n_max_gen or a termination ('n_gen', G) for its a-schedule")
+                raise InputError("GWO needs n_max_gen or a termination ('n_gen', G) for its a-schedule")
             self.n_max_gen = int(self.termination.n_max_gen)
 
     def _initialize_infill(self):

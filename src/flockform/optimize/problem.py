@@ -21,6 +21,7 @@ from ..state import State
 from ..terms.backends import default_terms
 from ..trajectory import Trajectory
 from .settings import OptimizeConfig
+from ..errors import InputError
 
 __all__ = ["Kernel", "KERNELS", "FormationProblem", "decode", "resolve_kernel", "simulate_batch"]
 
@@ -31,7 +32,7 @@ KERNELS: tuple[str, ...] = ("auto", "numpy", "fused")
 def resolve_kernel(kernel: str) -> str:
     """``"numpy"`` or ``"fused"``: ``"auto"`` picks the compiled kernel when it is installed."""
     if kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {KERNELS}; got {kernel!r}")
+        raise InputError(f"kernel must be one of {KERNELS}; got {kernel!r}")
     if kernel != "auto":
         return kernel
     try:
@@ -108,20 +109,20 @@ class FormationProblem(Problem):
 
     def __init__(self, cfg: ScenarioConfig, kernel: Kernel = "auto") -> None:
         if cfg.optimize is None:
-            raise ValueError(f"scenario {cfg.name!r} has no [optimize] table")
+            raise InputError(f"scenario {cfg.name!r} has no [optimize] table")
         opt: OptimizeConfig = cfg.optimize
         if cfg.failures.count or cfg.failures.events:
-            raise ValueError("optimisation scenarios must not have failures (Sec. II-F: single circle, all agents)")
+            raise InputError("optimisation scenarios must not have failures (Sec. II-F: single circle, all agents)")
         extra = [name for name in ("obstacles", "scaling", "rings") if getattr(cfg, name, None) is not None]
         if extra:
-            raise ValueError(f"optimisation covers the single-circle α + γ law only (Sec. II-F); remove the table(s) {extra}")
+            raise InputError(f"optimisation covers the single-circle α + γ law only (Sec. II-F); remove the table(s) {extra}")
         self.cfg = cfg
         self.names = list(opt.free)
         self.kernel = resolve_kernel(kernel)
         self.tuning_seeds = [cfg.seed + k for k in range(opt.starts)]
         heldout = [opt.heldout_seed + k for k in range(opt.heldout)]
         if set(heldout) & set(self.tuning_seeds):
-            raise ValueError(f"optimize.heldout_seed={opt.heldout_seed} overlaps the tuning seeds {self.tuning_seeds}")
+            raise InputError(f"optimize.heldout_seed={opt.heldout_seed} overlaps the tuning seeds {self.tuning_seeds}")
         self.heldout_seeds = heldout
         self._starts = initial_state(cfg, self.tuning_seeds)
         lo = np.array([opt.bounds[n][0] for n in self.names])

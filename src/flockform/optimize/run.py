@@ -42,6 +42,7 @@ from ..io.atomic import atomic_write_bytes
 from ..scenario.builtin import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
+from ..errors import InputError
 
 __all__ = ["RunSpec", "make_spec", "run_optimization", "load_checkpoint", "atomic_write", "atomic_write_csv", "CHECKPOINT", "RESULT"]
 
@@ -78,13 +79,13 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}; got {self.algorithm!r}")
+            raise InputError(f"algorithm must be one of {ALGORITHMS}; got {self.algorithm!r}")
         if self.kernel not in KERNELS:
-            raise ValueError(f"kernel must be one of {KERNELS}; got {self.kernel!r}")
+            raise InputError(f"kernel must be one of {KERNELS}; got {self.kernel!r}")
         if int(self.seed) != self.seed or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+            raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
         if parse_config(self.config).optimize is None:
-            raise ValueError("the scenario has no [optimize] table")
+            raise InputError("the scenario has no [optimize] table")
 
     @property
     def scenario(self):
@@ -115,7 +116,7 @@ def make_spec(
         extra["optimize.iterations"] = int(iterations)
     cfg = resolve_config(scenario, extra)
     if cfg.optimize is None:
-        raise ValueError(f"scenario {cfg.name!r} has no [optimize] table; built-in ones are optimize-1 … optimize-4")
+        raise InputError(f"scenario {cfg.name!r} has no [optimize] table; built-in ones are optimize-1 … optimize-4")
     return RunSpec(algorithm, cfg.model_dump(mode="json"), int(seed), kernel, label or f"{algorithm}-{cfg.name}-seed{seed}")
 
 
@@ -171,14 +172,14 @@ def load_checkpoint(run_dir: str | Path) -> dict:
     """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``."""
     path = Path(run_dir) / CHECKPOINT
     if not path.is_file():
-        raise ValueError(f"--resume: no checkpoint {path}")
+        raise InputError(f"--resume: no checkpoint {path}")
     try:
         with open(path, "rb") as fh:
             state = pickle.load(fh)
     except Exception as err:  # noqa: BLE001 - unpickling a damaged file can raise almost any exception
-        raise ValueError(f"--resume: {path} is not a readable checkpoint ({type(err).__name__}: {err})") from None
+        raise InputError(f"--resume: {path} is not a readable checkpoint ({type(err).__name__}: {err})") from None
     if not isinstance(state, dict) or "spec" not in state:
-        raise ValueError(f"--resume: {path} is not a flockform optimisation checkpoint")
+        raise InputError(f"--resume: {path} is not a flockform optimisation checkpoint")
     return state
 
 
@@ -214,13 +215,13 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
     if resume:
         state = load_checkpoint(out)
         if spec is not None and asdict(spec) != state["spec"]:
-            raise ValueError(f"--resume: {out} holds a different run ({state['spec']['label']})")
+            raise InputError(f"--resume: {out} holds a different run ({state['spec']['label']})")
         spec = RunSpec(**state["spec"])
     else:
         if spec is None:
-            raise ValueError("a RunSpec is needed unless resuming")
+            raise InputError("a RunSpec is needed unless resuming")
         if (out / CHECKPOINT).exists():
-            raise ValueError(f"{out} already holds a run; pass --resume {out} to continue it or choose another --out")
+            raise InputError(f"{out} already holds a run; pass --resume {out} to continue it or choose another --out")
         out.mkdir(parents=True, exist_ok=True)
         state = _fresh(spec)
     algorithm, history = state["algorithm"], state["history"]

@@ -12,7 +12,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..metrics.formation import AdjacencyRule
 from ..params import PARAMETER_NAMES
+from ..errors import InputError
 
 __all__ = ["OptimizeConfig", "OPEN_UNIT_PARAMETERS"]
 
@@ -60,7 +62,7 @@ class OptimizeConfig(BaseModel):
     population: int = Field(30, ge=4, le=10_000, description="population size, 4 <= population <= 10000")
     iterations: int = Field(500, ge=1, le=1_000_000, description="number of generations, >= 1")
     fitness_window: tuple[float, float] | None = None
-    adjacency: Literal["shortest", "angular"] = "shortest"
+    adjacency: AdjacencyRule = "shortest"
     starts: int = Field(1, ge=1, le=1000, description="starts averaged per candidate, 1 <= starts <= 1000")
     heldout: int = Field(20, ge=0, le=10_000, description="held-out starts for the success rate, >= 0")
     heldout_seed: int = Field(1_000_000, ge=0, description="first held-out seed, >= 0")
@@ -70,25 +72,25 @@ class OptimizeConfig(BaseModel):
     def _consistent(self) -> "OptimizeConfig":
         unknown = [n for n in self.free if n not in PARAMETER_NAMES]
         if unknown:
-            raise ValueError(f"optimize.free: unknown parameter(s) {unknown}; allowed: {list(PARAMETER_NAMES)}")
+            raise InputError(f"optimize.free: unknown parameter(s) {unknown}; allowed: {list(PARAMETER_NAMES)}")
         if len(set(self.free)) != len(self.free):
-            raise ValueError(f"optimize.free: names must be unique; got {self.free}")
+            raise InputError(f"optimize.free: names must be unique; got {self.free}")
         missing = [n for n in self.free if n not in self.bounds]
         extra = [n for n in self.bounds if n not in self.free]
         if missing or extra:
-            raise ValueError(f"optimize.bounds must have exactly the free parameters; missing {missing}, not free {extra}")
+            raise InputError(f"optimize.bounds must have exactly the free parameters; missing {missing}, not free {extra}")
         for name, (lo, hi) in self.bounds.items():
             if not 0 < lo < hi:
-                raise ValueError(f"optimize.bounds.{name} must satisfy 0 < low < high; got [{lo}, {hi}]")
+                raise InputError(f"optimize.bounds.{name} must satisfy 0 < low < high; got [{lo}, {hi}]")
             if name in OPEN_UNIT_PARAMETERS and hi >= 1:
-                raise ValueError(f"optimize.bounds.{name} must satisfy high < 1 ({name} is in (0, 1)); got [{lo}, {hi}]")
+                raise InputError(f"optimize.bounds.{name} must satisfy high < 1 ({name} is in (0, 1)); got [{lo}, {hi}]")
             if name == "kappa" and not (1 < lo and hi < 2):
-                raise ValueError(f"optimize.bounds.kappa must lie in (1, 2); got [{lo}, {hi}]")
+                raise InputError(f"optimize.bounds.kappa must lie in (1, 2); got [{lo}, {hi}]")
         for first, second in (("a", "b"), ("a_L", "b_L")):
             if (first in self.free) != (second in self.free):
-                raise ValueError(f"optimize.free: {first} and {second} are decoded as an ordered pair (eq. 5) and must be free together")
+                raise InputError(f"optimize.free: {first} and {second} are decoded as an ordered pair (eq. 5) and must be free together")
         if self.fitness_window is not None and not 0 <= self.fitness_window[0] <= self.fitness_window[1]:
-            raise ValueError(f"optimize.fitness_window must satisfy 0 <= start <= end; got {self.fitness_window}")
+            raise InputError(f"optimize.fitness_window must satisfy 0 <= start <= end; got {self.fitness_window}")
         return self
 
     @property

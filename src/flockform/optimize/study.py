@@ -10,6 +10,7 @@ import numpy as np
 from ..version import __version__
 from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 from .table1 import plot_convergence
+from ..errors import InputError
 
 __all__ = ["seed_specs", "write_seed_study"]
 
@@ -17,7 +18,7 @@ __all__ = ["seed_specs", "write_seed_study"]
 def seed_specs(algorithm: str, scenario: str | Path, *, seed: int = 0, n_seeds: int = 2, population: int | None = None, iterations: int | None = None, overrides: dict[str, Any] | None = None, kernel: str = "auto") -> list[RunSpec]:
     """Specifications for optimiser seeds ``seed, seed + 1, …, seed + n_seeds − 1``."""
     if n_seeds < 1:
-        raise ValueError(f"--seeds must be >= 1; got {n_seeds}")
+        raise InputError(f"--seeds must be >= 1; got {n_seeds}")
     specs = []
     for s in range(seed, seed + n_seeds):
         spec = make_spec(algorithm, scenario, seed=s, population=population, iterations=iterations, overrides=overrides, kernel=kernel)

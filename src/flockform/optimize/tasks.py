@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .run import CHECKPOINT, Progress, RunSpec, run_optimization
+from ..errors import InputError
 
 __all__ = ["check_distribution", "run_task", "run_tasks"]
 
@@ -39,11 +40,11 @@ def _threads_per_task(n_tasks_at_once: int) -> int:
 def check_distribution(jobs: int = 1, workers: int | None = None, scheduler: str | None = None) -> None:
     """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid."""
     if workers is not None and scheduler is not None:
-        raise ValueError("give --workers or --scheduler, not both")
+        raise InputError("give --workers or --scheduler, not both")
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1; got {workers}")
+        raise InputError(f"--workers must be >= 1; got {workers}")
     if jobs == 0 or jobs < -1:
-        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
+        raise InputError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
 
 
 def run_tasks(
@@ -99,7 +100,7 @@ def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+        raise InputError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
     cluster, threads = None, None
     if scheduler is not None:
         client = Client(scheduler)

@@ -28,6 +28,7 @@ from .formation import plot_final_formation, plot_trajectories
 from .functions import write_function_figures
 from .registry import FIGURES, FigureSpec, register_figure
 from .scene import SCENE_LAYERS, Layer, Scene, draw_scene, register_layer
+from ..errors import InputError
 
 __all__ = [
     "FigureSpec",
@@ -69,11 +70,11 @@ def write_figures(
     """
     seeds = list(range(traj.batch_size)) if seeds is None else list(seeds)
     if len(seeds) != traj.batch_size:
-        raise ValueError(f"seeds must have one entry per member (B={traj.batch_size}); got {len(seeds)}")
+        raise InputError(f"seeds must have one entry per member (B={traj.batch_size}); got {len(seeds)}")
     chosen = list(FIGURES) if names is None else list(names)
     unknown = [n for n in chosen if n not in FIGURES]
     if unknown:
-        raise ValueError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
+        raise InputError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
     chosen = [n for n in chosen if FIGURES[n].applies is None or FIGURES[n].applies(config)]
     out = Path(out)
     paths: list[Path] = []

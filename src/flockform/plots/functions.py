@@ -19,6 +19,7 @@ from ..geometry import interaction_range
 from ..params import ShapeParams
 from ..potentials import phi, phi_alpha, phi_alpha_L, psi_alpha_L, sigma_norm_scalar
 from .base import DESIRED_STYLE, save_figure
+from ..errors import InputError
 
 __all__ = ["plot_alpha_action", "plot_leader_action", "plot_leader_potential", "write_function_figures"]
 
@@ -79,7 +80,7 @@ def write_function_figures(out: str | Path, shape: ShapeParams | None = None, d:
     """Write ``fig1_action`` (φ_α with/without cut-off) and ``fig2_leader`` (φ_αL, ψ_αL) into ``out``."""
     shape = shape or ShapeParams()
     if not (d > 0 and d_L > 0):
-        raise ValueError(f"d and d_L must be > 0; got d={d}, d_L={d_L}")
+        raise InputError(f"d and d_L must be > 0; got d={d}, d_L={d_L}")
     out = Path(out)
     paths = []
     fig1 = Figure(figsize=(10, 4), dpi=150, layout="constrained")

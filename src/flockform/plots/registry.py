@@ -10,6 +10,7 @@ from matplotlib.axes import Axes
 from .distances import plot_leader_distances, plot_rmse, plot_spacing
 from .formation import plot_final_formation, plot_trajectories
 from .scene import Scene
+from ..errors import InputError
 
 if TYPE_CHECKING:
     from ..scenario.config import ScenarioConfig
@@ -48,5 +49,5 @@ def register_figure(
 ) -> None:
     """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`)."""
     if not name or "/" in name:
-        raise ValueError(f"figure name must be a non-empty file stem; got {name!r}")
+        raise InputError(f"figure name must be a non-empty file stem; got {name!r}")
     FIGURES[name] = FigureSpec(draw, size, applies)

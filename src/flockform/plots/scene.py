@@ -33,6 +33,7 @@ from ..geometry import interaction_range
 from ..metrics.formation import pairwise_distances
 from ..trajectory import Trajectory
 from .base import DESIRED_STYLE, FAILED_STYLE, LEADER_STYLE, agent_colors
+from ..errors import InputError
 
 __all__ = ["Scene", "Layer", "SCENE_LAYERS", "register_layer", "draw_scene", "alpha_edges", "view_limits"]
 
@@ -146,7 +147,7 @@ def register_layer(layer: Layer, before: str | None = None) -> None:
         SCENE_LAYERS.append(layer)
         return
     if before not in names:
-        raise ValueError(f"before must name a registered layer {names}; got {before!r}")
+        raise InputError(f"before must name a registered layer {names}; got {before!r}")
     SCENE_LAYERS.insert(names.index(before), layer)
 
 

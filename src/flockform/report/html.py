@@ -15,6 +15,7 @@ from typing import Any, Sequence
 from ..io.rundir import dumps_finite
 from .model import Claim, Experiment, ExperimentResult, Table
 from .viewer import report_stylesheet, viewer_script
+from ..errors import InputError
 
 __all__ = ["ExperimentOutcome", "render_report"]
 
@@ -43,7 +44,7 @@ class ExperimentOutcome:
 
     def __post_init__(self) -> None:
         if self.status not in ("ok", "unavailable", "error"):
-            raise ValueError(f"status must be 'ok', 'unavailable' or 'error'; got {self.status!r}")
+            raise InputError(f"status must be 'ok', 'unavailable' or 'error'; got {self.status!r}")
 
 
 def _table(table: Table) -> str:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any, Callable
+from ..errors import InputError
 
 __all__ = ["Budget", "Claim", "Table", "Figure", "Reading", "Viewer", "ExperimentResult", "Experiment"]
 
@@ -44,15 +45,15 @@ class Budget:
 
     def __post_init__(self) -> None:
         if self.jobs < 1:
-            raise ValueError(f"jobs must be >= 1; got {self.jobs}")
+            raise InputError(f"jobs must be >= 1; got {self.jobs}")
         if self.optimiser_population is not None and self.optimiser_population < 2:
-            raise ValueError(f"optimiser_population must be >= 2; got {self.optimiser_population}")
+            raise InputError(f"optimiser_population must be >= 2; got {self.optimiser_population}")
         if not 0.0 < self.time_scale <= 1.0:
-            raise ValueError(f"time_scale must be in (0, 1]; got {self.time_scale}")
+            raise InputError(f"time_scale must be in (0, 1]; got {self.time_scale}")
         if self.optimiser_iterations < 1:
-            raise ValueError(f"optimiser_iterations must be >= 1; got {self.optimiser_iterations}")
+            raise InputError(f"optimiser_iterations must be >= 1; got {self.optimiser_iterations}")
         if self.seeds is not None and (not self.seeds or any(s < 0 for s in self.seeds)):
-            raise ValueError(f"seeds must be a non-empty tuple of integers >= 0; got {self.seeds}")
+            raise InputError(f"seeds must be a non-empty tuple of integers >= 0; got {self.seeds}")
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class Table:
     def __post_init__(self) -> None:
         for row in self.rows:
             if len(row) != len(self.columns):
-                raise ValueError(f"table {self.title!r}: row {row!r} has {len(row)} cells, expected {len(self.columns)}")
+                raise InputError(f"table {self.title!r}: row {row!r} has {len(row)} cells, expected {len(self.columns)}")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from ..plots.distances import plot_leader_distances, plot_spacing
 from ..plots.scene import SCENE_LAYERS, Scene, draw_scene
 from ..trajectory import Trajectory
 from .model import Figure
+from ..errors import InputError
 
 __all__ = [
     "new_figure", "render", "formation_snapshot", "adjacent_distance_panel", "leader_distance_panel",
@@ -122,7 +123,7 @@ def paper_layout(
     """
     n_snap = len(snapshot_times)
     if not 4 <= n_snap <= 5 or not wide:
-        raise ValueError(f"paper_layout needs 4 or 5 snapshots and at least one wide panel; got {n_snap} and {len(wide)}")
+        raise InputError(f"paper_layout needs 4 or 5 snapshots and at least one wide panel; got {n_snap} and {len(wide)}")
     fig = new_figure(12.0, 6.0)
     top, bottom = fig.subfigures(2, 1)
     letters = iter("abcdefghij")

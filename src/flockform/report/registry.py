@@ -19,6 +19,7 @@ from typing import Callable
 
 from ..scenario.builtin import scenario_names
 from .model import Budget, Experiment, ExperimentResult
+from ..errors import InputError
 
 __all__ = ["EXPERIMENTS", "experiment", "get_experiment", "experiment_names"]
 
@@ -58,9 +59,9 @@ def experiment(
         Position in the report (the paper's figure number fits); ties keep registration order.
     """
     if not _NAME.match(name):
-        raise ValueError(f"experiment name must match [a-z0-9-]+; got {name!r}")
+        raise InputError(f"experiment name must match [a-z0-9-]+; got {name!r}")
     if any(e.name == name for e in EXPERIMENTS):
-        raise ValueError(f"experiment {name!r} is already registered")
+        raise InputError(f"experiment {name!r} is already registered")
 
     def unavailable() -> str | None:
         have = set(scenario_names())
@@ -86,4 +87,4 @@ def get_experiment(name: str) -> Experiment:
     for e in EXPERIMENTS:
         if e.name == name:
             return e
-    raise ValueError(f"unknown experiment {name!r}; choose from: {', '.join(experiment_names())}")
+    raise InputError(f"unknown experiment {name!r}; choose from: {', '.join(experiment_names())}")

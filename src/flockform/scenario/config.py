@@ -29,28 +29,30 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
-from ..errors import ConfigError
-from ..obstacles import ObstaclesConfig
-from ..optimize.settings import OptimizeConfig
+from ..engine.checks import INTEGRATORS
+from ..errors import ConfigError, InputError
 from ..params import ControllerParams, Gains, ShapeParams
-from ..supervisors.scaling import ScalingConfig
-from .features.rings_config import RingsConfig
+from ..supervisors.failures import FailureMode
+from ..terms.backends import BACKENDS
+from .features import EXTENSIONS
 
 __all__ = [
     "SimulationConfig",
     "AgentsConfig",
     "LeaderConfig",
     "FailuresConfig",
+    "CoreConfig",
     "ScenarioConfig",
     "ConfigError",
     "load_config",
     "read_toml",
     "parse_config",
     "format_validation_error",
+    "choice_fields",
     "apply_overrides",
 ]
 
@@ -64,9 +66,9 @@ class SimulationConfig(BaseModel):
 
     t_final: float = Field(120.0, gt=0, le=1e5, description="simulated time in s, 0 < t_final <= 1e5")
     dt: float = Field(0.1, gt=0, le=1.0, description="sampling time in s, 0 < dt <= 1")
-    integrator: Literal["euler", "semi-implicit"] = "euler"
+    integrator: Literal[INTEGRATORS] = Field("euler", description=f"time integration of eq. 3: {' | '.join(INTEGRATORS)}")
     record_every: int = Field(1, ge=1, description="keep every k-th step, k >= 1")
-    backend: Literal["dense", "kdtree", "numba"] = "dense"
+    backend: Literal[BACKENDS] = Field("dense", description=f"how the α term is evaluated: {' | '.join(BACKENDS)}")
 
 
 class AgentsConfig(BaseModel):
@@ -97,14 +99,14 @@ class LeaderConfig(BaseModel):
         values = {"origin": self.origin, "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
         for name, vals in values.items():
             if not all(math.isfinite(v) for v in vals):
-                raise ValueError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
+                raise InputError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
         if self.kind == "stationary-then-constant" and len(self.velocity) != len(self.origin):
-            raise ValueError("leader.velocity must have the length of leader.origin")
+            raise InputError("leader.velocity must have the length of leader.origin")
         if self.kind == "waypoints":
             if len(self.times) < 1 or len(self.times) != len(self.points):
-                raise ValueError("leader.times and leader.points must be non-empty and of equal length for kind='waypoints'")
+                raise InputError("leader.times and leader.points must be non-empty and of equal length for kind='waypoints'")
             if any(b <= a for a, b in zip(self.times, self.times[1:])):
-                raise ValueError("leader.times must be strictly increasing")
+                raise InputError("leader.times must be strictly increasing")
         return self
 
 
@@ -117,24 +119,24 @@ class FailuresConfig(BaseModel):
     window: tuple[float, float] = (0.0, 100.0)
     min_separation: float = Field(0.0, ge=0, description="minimum time between random failures in s, >= 0")
     detection_delay: float = Field(0.0, ge=0, description="seconds from failure to detection, >= 0")
-    mode: Literal["removed", "frozen"] = "removed"
+    mode: FailureMode = "removed"
     events: list[tuple[float, int]] = Field(default_factory=list, description="explicit (time_s, agent) failures")
 
     @model_validator(mode="after")
     def _one_kind(self) -> "FailuresConfig":
         if self.count and self.events:
-            raise ValueError("failures: give either count (random) or events (listed), not both")
+            raise InputError("failures: give either count (random) or events (listed), not both")
         lo, hi = self.window
         if not (0 <= lo < hi and math.isfinite(hi)):
-            raise ValueError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
+            raise InputError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
         for time, _ in self.events:
             if not (math.isfinite(time) and time >= 0):
-                raise ValueError(f"failures.events times must be finite and >= 0; got {time}")
+                raise InputError(f"failures.events times must be finite and >= 0; got {time}")
         return self
 
 
-class ScenarioConfig(BaseModel):
-    """A whole scenario, fully resolved (every default filled in)."""
+class CoreConfig(BaseModel):
+    """The tables every scenario has; :class:`ScenarioConfig` adds the features' optional tables."""
 
     model_config = _STRICT
 
@@ -147,38 +149,79 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
-    obstacles: ObstaclesConfig | None = None
-    scaling: ScalingConfig | None = None
-    rings: RingsConfig | None = None
-    optimize: OptimizeConfig | None = None
 
     @model_validator(mode="after")
-    def _cross_checks(self) -> "ScenarioConfig":
+    def _cross_checks(self) -> "CoreConfig":
         dim = self.agents.dim
         if len(self.leader.origin) != dim:
-            raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
+            raise InputError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
         if self.leader.kind == "waypoints":
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
-                    raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
+                    raise InputError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
         if self.failures.count > self.agents.n - 3:
-            raise ValueError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
+            raise InputError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
-                raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
-        if self.rings is not None:
-            self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
-            if self.obstacles is not None or self.scaling is not None:
-                raise ValueError(
-                    "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
-                    "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
-                )
+                raise InputError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
+        for table, ext in EXTENSIONS.items():
+            if getattr(self, table, None) is not None:
+                ext.check(self)
         return self
 
     @property
     def controller_params(self) -> ControllerParams:
         """The gains and shape parameters as one :class:`ControllerParams`."""
         return ControllerParams(gains=self.gains, shape=self.shape)
+
+
+#: A whole scenario, fully resolved (every default filled in): the core tables
+#: of :class:`CoreConfig` and one optional table per feature of
+#: :data:`flockform.scenario.features.EXTENSIONS`, named by its ``table`` and
+#: validated by its ``model``.
+ScenarioConfig = create_model(
+    "ScenarioConfig",
+    __base__=CoreConfig,
+    __module__=__name__,
+    **{table: (ext.model | None, None) for table, ext in EXTENSIONS.items()},
+)
+ScenarioConfig.__doc__ = "A whole scenario, fully resolved: the core tables and each feature's optional table (None when absent)."
+
+
+def choice_fields(model: type[BaseModel] | None = None, prefix: str = "") -> dict[str, tuple]:
+    """Every config key whose value is one of a fixed list, with that list.
+
+    The lists come from the models' ``Literal`` annotations, which in turn
+    come from the one definition of each list (e.g.
+    :data:`flockform.terms.backends.BACKENDS`); the CLI help and
+    docs/cli.md are derived from this.
+
+    Parameters
+    ----------
+    model : pydantic model class, optional
+        Default: :class:`ScenarioConfig`.
+    prefix : str
+        Dotted prefix of the keys (used by the recursion).
+
+    Returns
+    -------
+    dict
+        Dotted key -> tuple of allowed values, in field order.
+
+    Examples
+    --------
+    >>> choice_fields()["simulation.integrator"]
+    ('euler', 'semi-implicit')
+    """
+    out: dict[str, tuple] = {}
+    for name, info in (model or ScenarioConfig).model_fields.items():
+        key = f"{prefix}{name}"
+        for ann in (info.annotation, *get_args(info.annotation)):
+            if get_origin(ann) is Literal:
+                out[key] = get_args(ann)
+            elif isinstance(ann, type) and issubclass(ann, BaseModel):
+                out |= choice_fields(ann, f"{key}.")
+    return out
 
 
 def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:

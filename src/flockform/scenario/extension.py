@@ -1,21 +1,30 @@
 """The base class of a scenario feature, and the parts it may change.
 
-A feature (obstacles, rings, …) plugs into
-:func:`flockform.scenario.runner.run_scenario` through an :class:`Extension`
-registered by name in :data:`flockform.scenario.features.EXTENSIONS`. For a
-config that uses the feature, the runner calls, in registry order,
+A feature (obstacles, scaling, rings, …) is one module of
+:mod:`flockform.scenario.features` that defines an :class:`Extension`
+subclass and an instance of it named ``EXTENSION``; its name in
+:data:`flockform.scenario.features.FEATURES` registers it. The extension
+names its optional config table (:attr:`Extension.table`) and the pydantic
+model of that table (:attr:`Extension.model`): the scenario config gets the
+table from there. For a config that holds the table,
 
-1. :meth:`Extension.contribute` before the run, to add or replace terms of
-   eq. 4, add supervisors, change the formation or the initial state in
+1. :meth:`Extension.check` runs when the config is validated (cross-table
+   rules);
+2. :meth:`Extension.contribute` runs before the run, to add or replace terms
+   of eq. 4, add supervisors, change the formation or the initial state in
    :class:`SimulationParts`;
-2. :meth:`Extension.metrics` after the run, to add keys to each member's
-   ``metrics.json``.
+3. :meth:`Extension.metrics` runs after the run, to add keys to each
+   member's ``metrics.json``.
+
+Hooks run in registry order; the defaults do nothing.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, ClassVar, Sequence
+
+from pydantic import BaseModel
 
 from ..formation import Formation
 from ..state import State
@@ -52,11 +61,23 @@ class SimulationParts:
 class Extension:
     """A feature that plugs into :func:`~flockform.scenario.runner.run_scenario`.
 
-    Subclasses override the hooks they need; the defaults do nothing.
+    Subclasses set :attr:`table` and :attr:`model` and override the hooks
+    they need; the defaults do nothing.
+
+    Attributes
+    ----------
+    table : str
+        The optional config table that switches the feature on (``[table]``),
+        and the name of the feature's module.
+    model : type of pydantic BaseModel
+        The model of that table (frozen, ``extra="forbid"``).
     """
 
+    table: ClassVar[str] = ""
+    model: ClassVar[type[BaseModel]] = BaseModel
+
     def applies(self, cfg: ScenarioConfig) -> bool:
-        """Whether a run with config ``cfg`` uses the feature (default: never).
+        """Whether a run with config ``cfg`` uses the feature (default: it has the table).
 
         Parameters
         ----------
@@ -66,7 +87,18 @@ class Extension:
         -------
         bool
         """
-        return False
+        return getattr(cfg, self.table, None) is not None
+
+    def check(self, cfg: ScenarioConfig) -> None:
+        """Cross-table rules, run when a config with the table is validated (default: none).
+
+        Raise :class:`~flockform.errors.InputError` (or
+        :class:`~flockform.errors.ConfigError`) naming the keys.
+
+        Parameters
+        ----------
+        cfg : ScenarioConfig
+        """
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         """Adjust ``parts`` in place before the run (default: no change).

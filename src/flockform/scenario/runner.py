@@ -21,6 +21,7 @@ from .features import EXTENSIONS
 from ..state import State
 from ..terms.backends import default_terms
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = ["ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
 
@@ -150,7 +151,7 @@ def run_scenario(
     cfg = resolve_config(scenario, overrides)
     seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
     if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+        raise InputError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
     B = len(seeds)
     params = BatchParams.from_params(cfg.controller_params, batch=B)
     sim = cfg.simulation

@@ -18,7 +18,9 @@ Two modes say what the others perceive of a failed agent (DESIGN §6):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from ..errors import InputError
+
+from dataclasses import dataclass
 from typing import Literal, Sequence
 
 import numpy as np
@@ -27,10 +29,11 @@ from ..formation import Formation
 from ..seeding import child_seeds
 from ..state import State
 
-__all__ = ["FailureMode", "FailureSchedule", "FailureSupervisor", "random_failure_times"]
+__all__ = ["FAILURE_MODES", "FailureMode", "FailureSchedule", "FailureSupervisor", "random_failure_times"]
 
-FailureMode = Literal["removed", "frozen"]
-_MODES = ("removed", "frozen")
+#: The failure modes of Assumption 3: the one list of them.
+FAILURE_MODES: tuple[str, ...] = ("removed", "frozen")
+FailureMode = Literal[FAILURE_MODES]
 
 
 def random_failure_times(
@@ -66,18 +69,18 @@ def random_failure_times(
     """
     start, end = (float(window[0]), float(window[1]))
     if not (0.0 <= start < end and np.isfinite(end)):
-        raise ValueError(f"window must satisfy 0 <= start < end < inf; got {window!r}")
+        raise InputError(f"window must satisfy 0 <= start < end < inf; got {window!r}")
     if min_alive < 2:
-        raise ValueError(f"min_alive must be >= 2 (eq. 8 needs N >= 2); got {min_alive}")
+        raise InputError(f"min_alive must be >= 2 (eq. 8 needs N >= 2); got {min_alive}")
     if n_failures < 0 or n_agents - n_failures < min_alive:
-        raise ValueError(
+        raise InputError(
             f"n_failures must be in [0, {n_agents - min_alive}] to leave at least {min_alive} of {n_agents} agents; got {n_failures}"
         )
     if min_separation < 0:
-        raise ValueError(f"min_separation must be >= 0; got {min_separation}")
+        raise InputError(f"min_separation must be >= 0; got {min_separation}")
     slack = (end - start) - max(n_failures - 1, 0) * min_separation
     if slack < 0:
-        raise ValueError(
+        raise InputError(
             f"min_separation={min_separation} s is too large for {n_failures} failures in a {end - start} s window"
         )
     times = np.full(n_agents, np.inf)
@@ -109,16 +112,16 @@ class FailureSchedule:
     def __post_init__(self) -> None:
         ft = np.asarray(self.fail_time, dtype=float)
         if ft.ndim != 2:
-            raise ValueError(f"fail_time must have shape (B, N); got {ft.shape}")
+            raise InputError(f"fail_time must have shape (B, N); got {ft.shape}")
         if np.any(np.isnan(ft)) or np.any(ft < 0):
-            raise ValueError("fail_time must be >= 0 (inf for never)")
+            raise InputError("fail_time must be >= 0 (inf for never)")
         remaining = np.sum(~np.isfinite(ft), axis=1)
         if np.any(remaining < 2):
-            raise ValueError(f"every batch member must keep at least 2 agents (eq. 8); remaining: {remaining.tolist()}")
+            raise InputError(f"every batch member must keep at least 2 agents (eq. 8); remaining: {remaining.tolist()}")
         if not (np.isfinite(self.detection_delay) and self.detection_delay >= 0):
-            raise ValueError(f"detection_delay must be a finite number >= 0; got {self.detection_delay!r}")
-        if self.mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}; got {self.mode!r}")
+            raise InputError(f"detection_delay must be a finite number >= 0; got {self.detection_delay!r}")
+        if self.mode not in FAILURE_MODES:
+            raise InputError(f"mode must be one of {FAILURE_MODES}; got {self.mode!r}")
         object.__setattr__(self, "fail_time", ft)
         object.__setattr__(self, "detection_delay", float(self.detection_delay))
 
@@ -140,9 +143,9 @@ class FailureSchedule:
         ft = np.full((batch, n_agents), np.inf)
         for time, agent in events:
             if not 0 <= int(agent) < n_agents:
-                raise ValueError(f"failure agent index must be in [0, {n_agents - 1}]; got {agent}")
+                raise InputError(f"failure agent index must be in [0, {n_agents - 1}]; got {agent}")
             if np.isfinite(ft[0, int(agent)]):
-                raise ValueError(f"agent {agent} is listed to fail twice")
+                raise InputError(f"agent {agent} is listed to fail twice")
             ft[:, int(agent)] = float(time)
         return cls(ft, detection_delay, mode)
 
@@ -179,35 +182,57 @@ class FailureSupervisor:
 
     At each step it marks agents with ``fail_time <= t`` as failed (their
     velocity is zeroed) and lowers N of eq. 8 by the number of failures
-    detected since its previous call. It changes N only by that difference,
-    so a change of N made by another supervisor is kept. One instance serves
-    one run (the engine makes a new one per call).
+    detected since its previous step. It changes N only by that difference,
+    so a change of N made by another supervisor is kept. Its memory is the
+    number of detections applied per member, carried by the engine
+    (:class:`~flockform.supervisors.base.StatefulSupervisor`).
     """
 
     schedule: FailureSchedule
-    _applied: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_applied", np.zeros(self.schedule.fail_time.shape[0], dtype=int))
 
     def sensed(self, alive: np.ndarray) -> np.ndarray:
         """Agents others perceive, shape (B, N): alive ones, or all in ``frozen`` mode."""
         return np.ones_like(alive) if self.schedule.mode == "frozen" else alive
 
-    def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
+    def start(self, state: State, formation: Formation) -> np.ndarray:
+        """The memory before the first step: no detection applied.
+
+        Parameters
+        ----------
+        state : State
+            Shape (B, N, D).
+        formation : Formation
+            Fields of shape (B,).
+
+        Returns
+        -------
+        ndarray of int, shape (B,)
+        """
+        return np.zeros(self.schedule.fail_time.shape[0], dtype=int)
+
+    def update(self, t: float, state: State, formation: Formation, applied: np.ndarray) -> tuple[State, Formation, list[dict], np.ndarray]:
         """Apply the failures and detections due at time ``t``.
 
         Parameters
         ----------
         t : float
-        state : State, arrays of shape (B, N, D) and (B, N)
-        formation : Formation, arrays of shape (B,)
+            Time of the step, s.
+        state : State
+            Arrays of shape (B, N, D) and (B, N).
+        formation : Formation
+            Arrays of shape (B,).
+        applied : ndarray of int, shape (B,)
+            Detections applied so far per member (the memory).
 
         Returns
         -------
-        state, formation, events
-            ``events`` holds one ``fail`` dict per newly failed agent and one
-            ``detect`` dict (with the new ``n_agents``) per member whose N changed.
+        state : State
+        formation : Formation
+        events : list of dict
+            One ``fail`` dict per newly failed agent and one ``detect`` dict
+            (with the new ``n_agents``) per member whose N changed.
+        applied : ndarray of int, shape (B,)
+            The memory for the next step.
         """
         failed_now = self.schedule.fail_time <= t
         newly = failed_now & state.alive
@@ -219,11 +244,11 @@ class FailureSupervisor:
             p = np.where(alive[..., None], state.p, 0.0)
             state = State(q=state.q, p=p, alive=alive, t=state.t)
         n_detected = np.sum(self.schedule.detect_time <= t, axis=1)
-        delta = n_detected - self._applied
+        delta = n_detected - applied
         if np.any(delta):
             n_now = formation.n_agents - delta
             for b in np.flatnonzero(delta):
                 events.append({"time_s": t, "batch": int(b), "kind": "detect", "n_agents": int(n_now[b])})
             formation = formation.with_changes(n_agents=n_now)
-            self._applied[:] = n_detected
-        return state, formation, events
+            applied = n_detected
+        return state, formation, events, applied

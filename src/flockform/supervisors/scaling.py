@@ -44,23 +44,26 @@ with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..terms.beta import BetaSettings, beta_interaction
-from ..terms.control import StepContext
+from ..errors import InputError
 from ..formation import Formation
 from ..geometry import interaction_range
 from ..obstacles import ObstacleField
 from ..params import BatchParams
 from ..state import State
+from ..terms.beta import BetaSettings, beta_interaction
+from ..terms.control import StepContext
 
-__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "neighbour_clusters", "scaling_choice", "single_obstacle"]
+__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "ScalingMemory", "neighbour_clusters", "scaling_choice", "single_obstacle"]
 
-ScalingRule = Literal["connected", "paired", "obstacle"]
+#: The scaling choice rules: the one list of them.
 SCALING_RULES: tuple[str, ...] = ("connected", "paired", "obstacle")
+ScalingRule = Literal[SCALING_RULES]
 
 _NOMINAL, _EXPANDED, _SHRUNK = 0, 1, 2
 
@@ -83,7 +86,7 @@ class ScalingConfig(BaseModel):
     @model_validator(mode="after")
     def _ramp_within_hold(self) -> "ScalingConfig":
         if self.ramp_s > self.hold_s:
-            raise ValueError(f"scaling.ramp_s must be <= scaling.hold_s = {self.hold_s}; got {self.ramp_s}")
+            raise InputError(f"scaling.ramp_s must be <= scaling.hold_s = {self.hold_s}; got {self.ramp_s}")
         return self
 
 
@@ -140,7 +143,7 @@ def scaling_choice(adjacent: np.ndarray, members: np.ndarray, rule: ScalingRule 
     if rule == "paired":
         has_partner = np.any(adjacent & members[:, None, :], axis=2)
         return np.all(~members | has_partner, axis=1)
-    raise ValueError(f"rule must be one of ('connected', 'paired'); got {rule!r}")
+    raise InputError(f"rule must be one of ('connected', 'paired'); got {rule!r}")
 
 
 def single_obstacle(in_range: np.ndarray, members: np.ndarray) -> np.ndarray:
@@ -160,14 +163,59 @@ def single_obstacle(in_range: np.ndarray, members: np.ndarray) -> np.ndarray:
     return np.any(common, axis=1)
 
 
+@dataclass(frozen=True)
+class ScalingMemory:
+    """What :class:`ScalingSupervisor` remembers between steps, per member, each of shape (B,).
+
+    Attributes
+    ----------
+    mode : ndarray of int
+        Nominal, expanded or shrunk.
+    since : ndarray of float
+        Time of the last change of d_L, s.
+    count : ndarray of int
+        Consecutive steps the trigger has held (the confirmation count).
+    nominal : ndarray of float
+        d_L at the first step.
+    start : ndarray of float
+        d_L at the start of the current ramp.
+    target : ndarray of float
+        d_L at the end of the current ramp.
+    """
+
+    mode: np.ndarray
+    since: np.ndarray
+    count: np.ndarray
+    nominal: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+
+    @classmethod
+    def fresh(cls, nominal: np.ndarray) -> "ScalingMemory":
+        """The memory of a run whose nominal d_L is ``nominal``, shape (B,).
+
+        Parameters
+        ----------
+        nominal : ndarray, shape (B,)
+
+        Returns
+        -------
+        ScalingMemory
+        """
+        batch = nominal.shape[0]
+        return cls(np.full(batch, _NOMINAL), np.zeros(batch), np.zeros(batch, dtype=int), nominal.copy(), nominal.copy(), nominal.copy())
+
+
+@dataclass(frozen=True)
 class ScalingSupervisor:
     """The Sec. II-D size-scaling rule as an engine supervisor (module docstring).
 
-    It keeps per-member state between calls (mode, time of the last change,
-    confirmation count); the state is reset whenever it is called at
-    ``t = 0``, so one instance can serve several runs.
+    Its memory (:class:`ScalingMemory`: mode, time of the last change,
+    confirmation count, ramp ends) is carried by the engine
+    (:class:`~flockform.supervisors.base.StatefulSupervisor`); the
+    supervisor itself never changes, so one instance serves any number of runs.
 
-    Parameters
+    Attributes
     ----------
     field : ObstacleField
     beta : BetaSettings
@@ -177,36 +225,46 @@ class ScalingSupervisor:
     config : ScalingConfig
     """
 
-    def __init__(self, field: ObstacleField, beta: BetaSettings, params: BatchParams, config: ScalingConfig) -> None:
-        self.field = field
-        self.beta = beta
-        self.params = params
-        self.config = config
-        self._reset(params.batch_size)
+    field: ObstacleField
+    beta: BetaSettings
+    params: BatchParams
+    config: ScalingConfig
 
-    def _reset(self, batch: int, nominal: np.ndarray | None = None) -> None:
-        self._mode = np.full(batch, _NOMINAL)
-        self._since = np.zeros(batch)
-        self._count = np.zeros(batch, dtype=int)
-        self._nominal = None if nominal is None else nominal.copy()
-        self._from = None if nominal is None else nominal.copy()
-        self._to = None if nominal is None else nominal.copy()
+    def start(self, state: State, formation: Formation) -> ScalingMemory | None:
+        """The memory before the first step: none yet (the first step records the nominal d_L).
 
-    def _begin(self, b: int, t: float, current: float, target: float) -> None:
-        """Start moving member b's d_L from ``current`` to ``target`` at time t."""
-        self._from[b] = current
-        self._to[b] = target
-        self._since[b] = t
+        Parameters
+        ----------
+        state : State
+        formation : Formation
 
-    def _ramped(self, t: float) -> np.ndarray:
+        Returns
+        -------
+        None
+        """
+        return None
+
+    def _ramped(self, t: float, since: np.ndarray, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """d_L of every member at time t, shape (B,)."""
         if self.config.ramp_s == 0.0:
-            return self._to.copy()
-        frac = np.clip((t - self._since) / self.config.ramp_s, 0.0, 1.0)
-        return self._from + (self._to - self._from) * frac
+            return target.copy()
+        frac = np.clip((t - since) / self.config.ramp_s, 0.0, 1.0)
+        return start + (target - start) * frac
 
     def in_range(self, state: State, formation: Formation) -> np.ndarray:
-        """Agents within the trigger range of each obstacle k, shape (B, N, K)."""
+        """Agents within the trigger range of each obstacle k.
+
+        Parameters
+        ----------
+        state : State
+            Shape (B, N, D).
+        formation : Formation
+            Fields of shape (B,).
+
+        Returns
+        -------
+        ndarray of bool, shape (B, N, K)
+        """
         B, _, D = state.q.shape
         ctx = StepContext(
             q=state.q,
@@ -234,41 +292,73 @@ class ScalingSupervisor:
         adjacent = (dist < r[:, None, None]) & ~np.eye(state.n_agents, dtype=bool)[None]
         return scaling_choice(adjacent, members, self.config.rule)
 
-    def __call__(self, t: float, state: State, formation: Formation) -> tuple[State, Formation, list[dict]]:
+    def update(self, t: float, state: State, formation: Formation, memory: ScalingMemory | None) -> tuple[State, Formation, list[dict], ScalingMemory]:
+        """Apply the scaling rule at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time of the step, s.
+        state : State
+            Shape (B, N, D).
+        formation : Formation
+            Fields of shape (B,).
+        memory : ScalingMemory or None
+            The previous step's memory; None (or ``t = 0``) starts afresh with
+            the current d_L as the nominal one.
+
+        Returns
+        -------
+        state : State
+            Unchanged.
+        formation : Formation
+            With the ramped d_L.
+        events : list of dict
+            ``expand``, ``shrink`` and ``restore`` events, by member.
+        memory : ScalingMemory
+            The memory for the next step.
+        """
         cfg = self.config
-        if t == 0.0 or self._nominal is None:
-            self._reset(state.batch_size, formation.d_L)
+        if t == 0.0 or memory is None:
+            memory = ScalingMemory.fresh(formation.d_L)
+        mode, since, count = memory.mode.copy(), memory.since.copy(), memory.count.copy()
+        start, target, nominal_d = memory.start.copy(), memory.target.copy(), memory.nominal
         current = formation.d_L
         events: list[dict] = []
 
-        held = (self._mode != _NOMINAL) & (t - self._since >= cfg.hold_s - 1e-9)
-        for b in np.flatnonzero(held):
-            self._begin(b, t, current[b], self._nominal[b])
-            events.append({"time_s": float(t), "batch": int(b), "kind": "restore", "d_L": float(self._nominal[b])})
-        self._mode[held] = _NOMINAL
-        self._count[held] = 0
+        def begin(b: int, value: float) -> None:
+            start[b] = current[b]
+            target[b] = value
+            since[b] = t
 
-        nominal = self._mode == _NOMINAL
+        held = (mode != _NOMINAL) & (t - since >= cfg.hold_s - 1e-9)
+        for b in np.flatnonzero(held):
+            begin(b, nominal_d[b])
+            events.append({"time_s": float(t), "batch": int(b), "kind": "restore", "d_L": float(nominal_d[b])})
+        mode[held] = _NOMINAL
+        count[held] = 0
+
+        nominal = mode == _NOMINAL
         if nominal.any():
             near = self.in_range(state, formation)
             members = np.any(near, axis=2) & state.alive & nominal[:, None]
             n_in = members.sum(axis=1)
             triggered = nominal & (n_in >= cfg.trigger_fraction * formation.n_agents)
-            self._count = np.where(triggered, self._count + 1, 0)
-            fire = self._count >= cfg.confirm_steps
+            count = np.where(triggered, count + 1, 0)
+            fire = count >= cfg.confirm_steps
             if fire.any():
                 expand = self._choose(state, formation, near, members)
                 for b in np.flatnonzero(fire):
                     grow = bool(expand[b])
-                    target = self._nominal[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
-                    self._begin(b, t, current[b], target)
-                    self._mode[b] = _EXPANDED if grow else _SHRUNK
-                    self._count[b] = 0
+                    value = nominal_d[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
+                    begin(b, value)
+                    mode[b] = _EXPANDED if grow else _SHRUNK
+                    count[b] = 0
                     events.append(
-                        {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(target), "n_in_range": int(n_in[b])}
+                        {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(value), "n_in_range": int(n_in[b])}
                     )
-        d_L = self._ramped(t)
+        d_L = self._ramped(t, since, start, target)
         if not np.array_equal(d_L, current):
             formation = formation.with_changes(d_L=d_L)
         events.sort(key=lambda e: e["batch"])
-        return state, formation, events
+        return state, formation, events, ScalingMemory(mode, since, count, nominal_d, start, target)

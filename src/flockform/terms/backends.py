@@ -1,15 +1,44 @@
-"""The backend table of eq. 4's α term: how it is evaluated, by name."""
+"""The backend table of eq. 4's α term: how it is evaluated, by name.
+
+:data:`ALPHA_BACKENDS` is the one list of backends: the config's
+``simulation.backend`` values, the CLI help and the docs are derived from it.
+A new backend is one entry here (a factory of the α term).
+
+>>> from flockform.terms.backends import BACKENDS
+>>> BACKENDS
+('dense', 'kdtree', 'numba')
+"""
 
 from __future__ import annotations
 
-from ..pairs import make_backend
+from functools import partial
+from typing import Callable
+
+from ..errors import InputError
+from ..pairs import PAIR_BACKENDS, make_backend
 from .control import AlphaTerm, ControlTerm, GammaTerm
 
-__all__ = ["BACKENDS", "default_terms"]
+__all__ = ["ALPHA_BACKENDS", "BACKENDS", "default_terms"]
 
-#: Backends of the α term: the pair backends of :mod:`flockform.pairs` and the
-#: compiled term of :mod:`flockform.terms.alpha_numba`.
-BACKENDS: tuple[str, ...] = ("dense", "kdtree", "numba")
+
+def _pair_alpha(name: str) -> ControlTerm:
+    """The NumPy α term over pair backend ``name`` of :mod:`flockform.pairs`."""
+    return AlphaTerm(make_backend(name))
+
+
+def _numba_alpha() -> ControlTerm:
+    """The compiled α term (imported on demand: numba's import is slow)."""
+    from .alpha_numba import NumbaAlphaTerm
+
+    return NumbaAlphaTerm()
+
+
+#: Factories of the α term, by backend name: the pair backends of
+#: :mod:`flockform.pairs` and the compiled term of :mod:`flockform.terms.alpha_numba`.
+ALPHA_BACKENDS: dict[str, Callable[[], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
+
+#: The backend names, in table order.
+BACKENDS: tuple[str, ...] = tuple(ALPHA_BACKENDS)
 
 
 def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
@@ -17,14 +46,16 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
 
     Parameters
     ----------
-    backend : {"dense", "kdtree", "numba"}
-        How the α term is evaluated: a pair backend of :mod:`flockform.pairs`,
-        or ``"numba"`` for the compiled :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
-    """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    if backend == "numba":
-        from .alpha_numba import NumbaAlphaTerm  # imported on demand: numba's import is slow
+    backend : str
+        How the α term is evaluated, a name of :data:`BACKENDS`: a pair
+        backend of :mod:`flockform.pairs`, or ``"numba"`` for the compiled
+        :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
 
-        return (NumbaAlphaTerm(), GammaTerm())
-    return (AlphaTerm(make_backend(backend)), GammaTerm())
+    Returns
+    -------
+    tuple of ControlTerm
+        The α term, then the γ term.
+    """
+    if backend not in ALPHA_BACKENDS:
+        raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    return (ALPHA_BACKENDS[backend](), GammaTerm())

@@ -19,8 +19,9 @@ from typing import Literal
 import numpy as np
 
 from .control import StepContext
-from ..obstacles import ObstacleField, ObstaclesConfig
+from ..obstacles import BETA_SPACINGS, BetaSpacing, ObstacleField, ObstaclesConfig
 from ..potentials import rho_h, sigma1, sigma_norm_scalar
+from ..errors import InputError
 
 __all__ = ["BetaSettings", "BetaInteraction", "beta_interaction", "BetaTerm"]
 
@@ -47,20 +48,20 @@ class BetaSettings:
     d_prime_ratio: float = 0.6
     r_prime_ratio: float = 1.2
     h_beta: float = 0.9
-    spacing: Literal["current", "nominal"] = "current"
+    spacing: BetaSpacing = "current"
     nominal_spacing: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.d_prime_ratio < 2:
-            raise ValueError(f"d_prime_ratio must be in (0, 2); got {self.d_prime_ratio}")
+            raise InputError(f"d_prime_ratio must be in (0, 2); got {self.d_prime_ratio}")
         if not 1 < self.r_prime_ratio < 2:
-            raise ValueError(f"r_prime_ratio must be in (1, 2); got {self.r_prime_ratio}")
+            raise InputError(f"r_prime_ratio must be in (1, 2); got {self.r_prime_ratio}")
         if not 0 < self.h_beta < 1:
-            raise ValueError(f"h_beta must be in (0, 1); got {self.h_beta}")
-        if self.spacing not in ("current", "nominal"):
-            raise ValueError(f"spacing must be 'current' or 'nominal'; got {self.spacing!r}")
+            raise InputError(f"h_beta must be in (0, 1); got {self.h_beta}")
+        if self.spacing not in BETA_SPACINGS:
+            raise InputError(f"spacing must be one of {BETA_SPACINGS}; got {self.spacing!r}")
         if self.spacing == "nominal" and self.nominal_spacing is None:
-            raise ValueError("nominal_spacing is required when spacing == 'nominal'")
+            raise InputError("nominal_spacing is required when spacing == 'nominal'")
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, nominal_spacing: np.ndarray) -> "BetaSettings":

@@ -24,16 +24,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Literal, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import InputError
 from .control import StepContext
 from ..potentials import _integrate_pieces, phi, phi_L, rho_h, sigma_norm_scalar
 
 __all__ = [
     "SIGMOIDS",
+    "Sigmoid",
     "phi_alpha_L_piecewise",
     "psi_alpha_L_piecewise",
     "active_ring_count",
@@ -47,6 +49,7 @@ FloatArray = NDArray[np.float64]
 #: Readings of the "φ" in eqs. 9–10: the leader sigmoid φ_L with Assumption 2's
 #: slope ``a_σL / d_αLi`` (default), or the unit-slope φ of eq. 5.
 SIGMOIDS: tuple[str, ...] = ("phi_L", "phi")
+Sigmoid = Literal[SIGMOIDS]
 
 
 def _ring_terms(z, d_alpha_L, r_alpha_L, amplitudes, a_L, b_L, a_sigma_L, h_L, sigmoid):
@@ -58,13 +61,13 @@ def _ring_terms(z, d_alpha_L, r_alpha_L, amplitudes, a_L, b_L, a_sigma_L, h_L, s
     amp = np.asarray(amplitudes, dtype=float)
     n = d_alpha_L.shape[-1]
     if r_alpha_L.shape[-1] != n - 1 or amp.shape[-1] != n - 1:
-        raise ValueError(f"need n − 1 = {n - 1} cut-offs and amplitudes for {n} rings; got {r_alpha_L.shape[-1]} and {amp.shape[-1]}")
+        raise InputError(f"need n − 1 = {n - 1} cut-offs and amplitudes for {n} rings; got {r_alpha_L.shape[-1]} and {amp.shape[-1]}")
     if sigmoid == "phi_L":
         sig = phi_L(zk - d_alpha_L, a_L, b_L, d_alpha_L, a_sigma_L)  # φ_L(z − d_αLi), Assumption 2 per ring
     elif sigmoid == "phi":
         sig = phi(zk - d_alpha_L, a_L, b_L)  # φ(z − d_αLi) of eq. 5, unit slope
     else:
-        raise ValueError(f"sigmoid must be one of {SIGMOIDS}; got {sigmoid!r}")
+        raise InputError(f"sigmoid must be one of {SIGMOIDS}; got {sigmoid!r}")
     bump = rho_h(zk / r_alpha_L, h_L)
     inner = amp * bump * sig[..., : n - 1]
     values = np.concatenate([inner, sig[..., n - 1 :]], axis=-1)
@@ -156,7 +159,7 @@ def psi_alpha_L_piecewise(
     d_alpha_L = np.asarray(d_alpha_L, dtype=float)
     r_alpha_L = np.asarray(r_alpha_L, dtype=float)
     if d_alpha_L.ndim != 1 or r_alpha_L.ndim != 1:
-        raise ValueError("psi_alpha_L_piecewise takes one ring set: d_alpha_L of shape (n,), r_alpha_L of shape (n − 1,)")
+        raise InputError("psi_alpha_L_piecewise takes one ring set: d_alpha_L of shape (n,), r_alpha_L of shape (n − 1,)")
     z = np.asarray(z, dtype=float)
 
     def integrand(s: FloatArray) -> FloatArray:
@@ -174,7 +177,7 @@ def active_ring_count(t: float, n_rings: int, switch_time: float) -> int:
     boundaries on the step grid ``t = k dt`` exact.
     """
     if switch_time <= 0:
-        raise ValueError(f"switch_time must be > 0; got {switch_time!r}")
+        raise InputError(f"switch_time must be > 0; got {switch_time!r}")
     k = math.ceil(t / switch_time - 1e-9)
     return int(min(n_rings, max(1, k)))
 
@@ -232,9 +235,9 @@ def _ring_vector(name: str, values: Sequence[float], length: int | None = None) 
     v = np.asarray(values, dtype=float)
     if v.ndim != 1 or (length is not None and v.shape[0] != length):
         want = f"shape ({length},)" if length is not None else "a 1-D sequence"
-        raise ValueError(f"{name} must be {want}; got shape {v.shape}")
+        raise InputError(f"{name} must be {want}; got shape {v.shape}")
     if not np.all(np.isfinite(v) & (v > 0)):
-        raise ValueError(f"{name} must be finite and > 0; got {values!r}")
+        raise InputError(f"{name} must be finite and > 0; got {values!r}")
     return v
 
 
@@ -272,17 +275,17 @@ class PiecewiseAction:
         radii = _ring_vector("radii", self.radii)
         n = radii.shape[0]
         if n < 2:
-            raise ValueError(f"a multi-circle action needs at least 2 rings; got {n}")
+            raise InputError(f"a multi-circle action needs at least 2 rings; got {n}")
         cutoffs = _ring_vector("cutoffs", self.cutoffs, n - 1)
         amplitudes = _ring_vector("amplitudes", self.amplitudes, n - 1)
         if np.any(np.diff(radii) <= 0):
-            raise ValueError(f"radii must increase; got {radii}")
+            raise InputError(f"radii must increase; got {radii}")
         if np.any(cutoffs <= radii[:-1]) or np.any(cutoffs >= radii[1:]):
-            raise ValueError(f"each cut-off r_Li must satisfy d_Li < r_Li < d_L(i+1); got radii {radii}, cut-offs {cutoffs}")
+            raise InputError(f"each cut-off r_Li must satisfy d_Li < r_Li < d_L(i+1); got radii {radii}, cut-offs {cutoffs}")
         if not 0.0 < float(self.h_L) < 1.0:
-            raise ValueError(f"h_L must lie in (0, 1); got {self.h_L!r}")
+            raise InputError(f"h_L must lie in (0, 1); got {self.h_L!r}")
         if self.sigmoid not in SIGMOIDS:
-            raise ValueError(f"sigmoid must be one of {SIGMOIDS}; got {self.sigmoid!r}")
+            raise InputError(f"sigmoid must be one of {SIGMOIDS}; got {self.sigmoid!r}")
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "cutoffs", cutoffs)
         object.__setattr__(self, "amplitudes", amplitudes)
@@ -321,7 +324,7 @@ class SwitchingAction(PiecewiseAction):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not (np.isfinite(self.switch_time) and self.switch_time > 0):
-            raise ValueError(f"switch_time must be > 0; got {self.switch_time!r}")
+            raise InputError(f"switch_time must be > 0; got {self.switch_time!r}")
 
     def active_rings(self, t: float) -> int:
         """Rings switched on at time ``t`` (:func:`active_ring_count`)."""

@@ -1,20 +1,26 @@
 """Scenario features, each an :class:`~flockform.scenario.extension.Extension`.
 
-:data:`EXTENSIONS` is the one registry: :func:`~flockform.scenario.runner.run_scenario`
-consults its entries in this order. A new feature is one module in this
-package plus one line here.
+:data:`FEATURES` is the one registry: each name is a module of this package
+that defines ``EXTENSION``, the table it adds to the scenario config is
+``EXTENSION.table``, and :func:`~flockform.scenario.runner.run_scenario`
+consults the extensions in this order. A new feature is one module here plus
+its name in :data:`FEATURES` (docs/extending.md).
+
+>>> from flockform.scenario.features import EXTENSIONS
+>>> list(EXTENSIONS)
+['obstacles', 'scaling', 'rings', 'optimize']
 """
 
 from __future__ import annotations
 
+from importlib import import_module
+
 from ..extension import Extension
-from .obstacles import ObstacleExtension
-from .rings import RingsExtension
 
-__all__ = ["EXTENSIONS"]
+__all__ = ["FEATURES", "EXTENSIONS"]
 
-#: Every scenario feature, by the config table that switches it on.
-EXTENSIONS: dict[str, Extension] = {
-    "obstacles": ObstacleExtension(),
-    "rings": RingsExtension(),
-}
+#: The feature modules of this package, in the order their hooks run.
+FEATURES: tuple[str, ...] = ("obstacles", "scaling", "rings", "optimize")
+
+#: Every feature's extension, by the config table that switches it on.
+EXTENSIONS: dict[str, Extension] = {ext.table: ext for ext in (import_module(f"{__name__}.{name}").EXTENSION for name in FEATURES)}

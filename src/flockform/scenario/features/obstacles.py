@@ -1,8 +1,8 @@
-"""Plugs obstacles (β term) and size scaling into :func:`flockform.scenario.runner.run_scenario`.
+"""The ``[obstacles]`` feature: the β term of eq. 4 and the obstacle metrics.
 
-A scenario with an ``[obstacles]`` table gets the β term of eq. 4; with a
-``[scaling]`` table (``enabled = true``) also the Sec. II-D supervisor. Its
-metrics (per batch member, merged into ``metrics.json``):
+A scenario with an ``[obstacles]`` table gets the β term of eq. 4 (the
+``[scaling]`` table, :mod:`~flockform.scenario.features.scaling`, builds on
+it). Its metrics (per batch member, merged into ``metrics.json``):
 
 * ``min_obstacle_clearance``: smallest signed distance of any alive agent to any
   obstacle surface over the recorded frames (negative means a collision);
@@ -26,10 +26,8 @@ import numpy as np
 from ...errors import ConfigError
 from ...metrics.formation import min_inter_agent_distance
 from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
-from ...obstacles import ObstacleField
-from ...params import BatchParams
+from ...obstacles import ObstacleField, ObstaclesConfig
 from ...state import State
-from ...supervisors.scaling import ScalingSupervisor
 from ...terms.beta import BetaSettings, BetaTerm
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
@@ -37,7 +35,7 @@ from ..extension import Extension, SimulationParts
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["ObstacleExtension", "check_initial_clearance"]
+__all__ = ["EXTENSION", "ObstacleExtension", "check_initial_clearance"]
 
 
 def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
@@ -61,25 +59,22 @@ def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence
 
 
 class ObstacleExtension(Extension):
-    """The :class:`~flockform.scenario.extension.Extension` for ``[obstacles]`` and ``[scaling]``."""
+    """The ``[obstacles]`` table: the β term of eq. 4 and the obstacle metrics (module docstring)."""
 
-    def applies(self, cfg: ScenarioConfig) -> bool:
-        return cfg.obstacles is not None or cfg.scaling is not None
+    table = "obstacles"
+    model = ObstaclesConfig
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
-        if cfg.obstacles is None:
-            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
+        """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
         if cfg.obstacles.dim != cfg.agents.dim:
             raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         parts.terms.append(BetaTerm(field, settings))
-        if cfg.scaling is not None and cfg.scaling.enabled:
-            params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        """Clearance, inter-agent distance, scaling events and radius per member (module docstring)."""
         clear = obstacle_clearance(cfg, traj)
         names = ObstacleField.from_config(cfg.obstacles).names
         per_obstacle = np.nanmin(clear, axis=(0, 2))
@@ -104,3 +99,6 @@ class ObstacleExtension(Extension):
             for b in range(traj.batch_size)
         ]
 
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = ObstacleExtension()

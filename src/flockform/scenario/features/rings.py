@@ -30,17 +30,19 @@ from ...terms.control import GammaTerm
 from ...terms.rings import PiecewiseAction, SwitchingAction
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
+from .rings_config import RingsConfig
+from ...errors import InputError
 
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
+__all__ = ["EXTENSION", "ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
 
 
 def ring_plan(cfg: ScenarioConfig) -> RingPlan:
     """The ring plan of a scenario with a ``[rings]`` table."""
     if cfg.rings is None:
-        raise ValueError("the scenario has no [rings] table")
+        raise InputError("the scenario has no [rings] table")
     return cfg.rings.plan(cfg.shape.d_L, cfg.shape.kappa)
 
 
@@ -89,7 +91,7 @@ def annulus_positions(plan: RingPlan, half_width: float | None, origin: np.ndarr
         ring_radius = np.repeat(plan.radii, plan.counts)
         lo, hi = np.maximum(ring_radius - half_width, 0.0), ring_radius + half_width
     else:
-        raise ValueError(f"half_width must be > 0; got {half_width!r}")
+        raise InputError(f"half_width must be > 0; got {half_width!r}")
     rad = np.sqrt(rng.uniform(lo**2, hi**2))
     ang = rng.uniform(0.0, 2.0 * np.pi, size=rad.shape)
     return np.asarray(origin, dtype=float) + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
@@ -98,14 +100,24 @@ def annulus_positions(plan: RingPlan, half_width: float | None, origin: np.ndarr
 class RingsExtension(Extension):
     """Plugs the ``[rings]`` table into :func:`flockform.scenario.runner.run_scenario`."""
 
-    def applies(self, cfg: ScenarioConfig) -> bool:
-        return cfg.rings is not None
+    table = "rings"
+    model = RingsConfig
+
+    def check(self, cfg: ScenarioConfig) -> None:
+        """Plan the rings against ``[agents]`` and ``[shape]``; refuse obstacles and scaling (see :meth:`Extension.check`)."""
+        cfg.rings.check(cfg.agents.n, cfg.agents.dim, cfg.shape.d_L, cfg.shape.kappa)
+        if cfg.obstacles is not None or cfg.scaling is not None:
+            raise InputError(
+                "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
+                "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
+            )
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        """Install the ring action, fix d, add the switch supervisor and the annulus start (module docstring)."""
         plan = ring_plan(cfg)
         action = ring_action(cfg, plan)
         if not any(isinstance(term, GammaTerm) for term in parts.terms):
-            raise ValueError("the rings extension needs a γ term to replace; none found")
+            raise InputError("the rings extension needs a γ term to replace; none found")
         parts.terms = [GammaTerm(action=action) if isinstance(term, GammaTerm) else term for term in parts.terms]
         B = len(seeds)
         parts.formation = Formation(d_L=np.full(B, plan.radii[0]), n_agents=np.full(B, plan.total), fixed_spacing=np.full(B, plan.spacing))
@@ -119,6 +131,10 @@ class RingsExtension(Extension):
             parts.initial = State.at_rest(np.stack([annulus_positions(plan, width, origin, r) for r in rngs]))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        """The ring metrics of :func:`flockform.metrics.rings.ring_metrics` per member."""
         r = cfg.rings
         return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s)
 
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = RingsExtension()

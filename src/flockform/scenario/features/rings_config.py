@@ -27,6 +27,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ...rings import RingPlan, plan_rings
+from ...terms.rings import Sigmoid
+from ...errors import InputError
 
 __all__ = ["RingsConfig"]
 
@@ -44,7 +46,7 @@ class RingsConfig(BaseModel):
     action: Literal["switching", "piecewise"] = "switching"
     switch_steps: int = Field(110, ge=1, description="switching period ts in steps of simulation.dt, >= 1")
     h_L: float = Field(0.2, gt=0, lt=1, description="bump parameter of the ring cut-offs, 0 < h_L < 1")
-    sigmoid: Literal["phi_L", "phi"] = "phi_L"
+    sigmoid: Sigmoid = "phi_L"
     init: Literal["normal", "annulus"] = "normal"
     annulus_half_width: float | None = Field(None, gt=0, description="half width of each ring's start annulus, > 0 (default: the ring's basin between cut-offs)")
     radius_tol: float = Field(0.1, gt=0, lt=1, description="on-ring tolerance relative to d, 0 < radius_tol < 1")
@@ -54,16 +56,16 @@ class RingsConfig(BaseModel):
     @model_validator(mode="after")
     def _one_of(self) -> "RingsConfig":
         if (self.counts is None) == (self.radii is None):
-            raise ValueError("rings: give exactly one of rings.counts or rings.radii")
+            raise InputError("rings: give exactly one of rings.counts or rings.radii")
         others = self.counts if self.counts is not None else self.radii
         if len(others) < 1:
-            raise ValueError("rings.counts / rings.radii must list at least one ring beyond the first")
+            raise InputError("rings.counts / rings.radii must list at least one ring beyond the first")
         if self.counts is not None and any(c < 2 for c in self.counts):
-            raise ValueError(f"rings.counts must all be >= 2; got {self.counts}")
+            raise InputError(f"rings.counts must all be >= 2; got {self.counts}")
         if len(self.amplitudes) != len(others):
-            raise ValueError(f"rings.amplitudes must hold n − 1 = {len(others)} values a_1 … a_(n−1); got {len(self.amplitudes)}")
+            raise InputError(f"rings.amplitudes must hold n − 1 = {len(others)} values a_1 … a_(n−1); got {len(self.amplitudes)}")
         if any(a <= 0 for a in self.amplitudes):
-            raise ValueError(f"rings.amplitudes must all be > 0; got {self.amplitudes}")
+            raise InputError(f"rings.amplitudes must all be > 0; got {self.amplitudes}")
         return self
 
     @property
@@ -84,9 +86,9 @@ class RingsConfig(BaseModel):
             :class:`~flockform.rings.RingPlanError` for an infeasible plan).
         """
         if dim != 2:
-            raise ValueError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
+            raise InputError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
         plan = self.plan(first_radius, kappa)
         if plan.total != n_agents:
             counts = " + ".join(str(c) for c in plan.counts)
-            raise ValueError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")
+            raise InputError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")
         return plan

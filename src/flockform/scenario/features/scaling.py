@@ -1,0 +1,46 @@
+"""The ``[scaling]`` feature: the Sec. II-D size-scaling supervisor.
+
+A scenario with a ``[scaling]`` table (``enabled = true``) and an
+``[obstacles]`` table gets :class:`~flockform.supervisors.scaling.ScalingSupervisor`,
+which reads the same β interaction as the obstacle feature's β term. Its
+events and the formation radius are in the obstacle feature's metrics.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+from ...errors import ConfigError
+from ...obstacles import ObstacleField
+from ...params import BatchParams
+from ...state import State
+from ...supervisors.scaling import ScalingConfig, ScalingSupervisor
+from ...terms.beta import BetaSettings
+from ..extension import Extension, SimulationParts
+
+if TYPE_CHECKING:
+    from ..config import ScenarioConfig
+
+__all__ = ["EXTENSION", "ScalingExtension"]
+
+
+class ScalingExtension(Extension):
+    """The ``[scaling]`` table: adds the size-scaling supervisor (module docstring)."""
+
+    table = "scaling"
+    model = ScalingConfig
+
+    def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        """Add the supervisor when ``scaling.enabled`` (see :meth:`Extension.contribute`)."""
+        if cfg.obstacles is None:
+            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
+        if not cfg.scaling.enabled:
+            return
+        field = ObstacleField.from_config(cfg.obstacles)
+        settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
+        params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
+        parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
+
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = ScalingExtension()
