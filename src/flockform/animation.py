@@ -34,6 +34,11 @@ def frame_indices(n_recorded: int, max_frames: int) -> np.ndarray:
 
     Used by the animation and by the report's viewer.
 
+    Parameters
+    ----------
+    n_recorded : int
+    max_frames : int
+
     Returns
     -------
     ndarray of int, shape (min(n_recorded, max_frames),), strictly increasing
@@ -52,6 +57,12 @@ def follow_views(scene: Scene, indices: np.ndarray, shrink: float = 0.97) -> np.
 
     Centred on the leader; the half width is the :func:`~flockform.plots.scene.view_limits`
     reach, grown at once but shrunk by at most a factor ``shrink`` per frame.
+
+    Parameters
+    ----------
+    scene : Scene
+    indices : np.ndarray
+    shrink : float, optional
     """
     if not 0 < shrink <= 1:
         raise InputError(f"shrink must be in (0, 1]; got {shrink}")
@@ -65,6 +76,13 @@ def render_frames(scene: Scene, indices: np.ndarray, width_px: int = 640, progre
     """Yield RGB frames of shape (width_px, width_px, 3), dtype uint8, one per index.
 
     ``progress(frame, n_frames)`` is called after each frame.
+
+    Parameters
+    ----------
+    scene : Scene
+    indices : np.ndarray
+    width_px : int, optional
+    progress : Callable[[int, int], None], optional
     """
     if width_px < 64 or width_px % 16:
         raise InputError(f"width_px must be a multiple of 16 and >= 64 (video codecs need it); got {width_px}")

@@ -23,7 +23,12 @@ def _numbers(text: str, name: str, kind: type) -> list:
 
 
 def format_plan(plan: RingPlan) -> str:
-    """The plan as a plain-text table, one ring per line, and a summary line."""
+    """The plan as a plain-text table, one ring per line, and a summary line.
+
+    Parameters
+    ----------
+    plan : RingPlan
+    """
     head = f"{'ring':>4} {'N_i':>4} {'d_Li':>9} {'spacing':>8} {'d_Le_i':>9} {'r_Li':>9} {'gap':>8}"
     fmt = lambda v: "-" if v is None else f"{v:.4f}"  # noqa: E731
     lines = [head]

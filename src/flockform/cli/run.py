@@ -36,7 +36,12 @@ def _toml_value(text: str) -> Any:
 
 
 def parse_set(items: list[str] | None) -> dict[str, Any]:
-    """Parse ``--set key=value`` items into dotted-key overrides; values are TOML literals."""
+    """Parse ``--set key=value`` items into dotted-key overrides; values are TOML literals.
+
+    Parameters
+    ----------
+    items : list[str]
+    """
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -49,7 +54,13 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
 
 
 def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
-    """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded)."""
+    """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded).
+
+    Parameters
+    ----------
+    seed : list[int]
+    seeds : str
+    """
     out = [int(s) for s in seed or []]
     if seeds is not None:
         lo, sep, hi = seeds.partition(":")
@@ -68,7 +79,15 @@ def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
 
 
 def resolve_run(scenario: str, sets: list[str] | None, seed: list[int] | None = None, seeds: str | None = None) -> tuple[ScenarioConfig, list[int]]:
-    """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed."""
+    """The resolved configuration and seed list of a command line; ``seed`` in the config is the first seed.
+
+    Parameters
+    ----------
+    scenario : str
+    sets : list[str]
+    seed : list[int], optional
+    seeds : str, optional
+    """
     overrides = parse_set(sets)
     chosen = parse_seeds(seed, seeds)
     if chosen:

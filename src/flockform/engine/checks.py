@@ -21,7 +21,18 @@ Integrator = Literal[INTEGRATORS]
 
 
 def check_run_arguments(initial: State, params: BatchParams, leader: Reference, t_final: float, dt: float, integrator: str, record_every: int) -> None:
-    """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one."""
+    """Validate the arguments shared by every integrator of eq. 3; raise naming the bad one.
+
+    Parameters
+    ----------
+    initial : State
+    params : BatchParams
+    leader : Reference
+    t_final : float
+    dt : float
+    integrator : str
+    record_every : int
+    """
     if not isinstance(initial, State):
         raise InputTypeError(f"initial must be a State; got {type(initial).__name__}")
     if initial.t != 0.0:

@@ -75,6 +75,11 @@ def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
 
     Every ``record_every``-th step and the last are kept, as in :func:`flockform.engine.simulate`.
+
+    Parameters
+    ----------
+    n_steps : int
+    record_every : int
     """
     keep = (np.arange(n_steps + 1) % record_every == 0)
     keep[-1] = True
@@ -98,7 +103,7 @@ def simulate_fused(
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
     Equal, to round-off, to ``flockform.engine.simulate`` with the default
-    terms, no failures and no supervisors (``tests/test_fast.py``).
+    terms, no failures and no supervisors (``tests/engine/test_fused.py``).
 
     Parameters
     ----------

@@ -62,6 +62,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     from the file name (matplotlib, ffmpeg) still work. On any exception the
     temporary file is deleted and ``path`` is left untouched.
 
+    Parameters
+    ----------
+    path : str | Path
+
     Examples
     --------
     >>> with atomic_path(out / "figure.png") as tmp:  # doctest: +SKIP
@@ -84,12 +88,24 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically; return ``path``."""
+    """Write ``data`` to ``path`` atomically; return ``path``.
+
+    Parameters
+    ----------
+    path : str | Path
+    data : bytes
+    """
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return Path(path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically; return ``path``."""
+    """Write UTF-8 ``text`` to ``path`` atomically; return ``path``.
+
+    Parameters
+    ----------
+    path : str | Path
+    text : str
+    """
     return atomic_write_bytes(path, text.encode("utf-8"))

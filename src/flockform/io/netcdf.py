@@ -105,7 +105,12 @@ def trajectory_to_dataset(traj: Trajectory, seeds: Sequence[int] | None = None, 
 
 
 def dataset_to_trajectory(ds) -> Trajectory:
-    """Rebuild a :class:`Trajectory` from a dataset written by :func:`trajectory_to_dataset`."""
+    """Rebuild a :class:`Trajectory` from a dataset written by :func:`trajectory_to_dataset`.
+
+    Parameters
+    ----------
+    ds
+    """
     missing = [k for k in ("q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents") if k not in ds]
     if missing:
         raise InputError(f"not a flockform trajectory: missing variables {missing}")
@@ -128,7 +133,15 @@ def dataset_to_trajectory(ds) -> Trajectory:
 
 
 def save_trajectory(path: str | Path, traj: Trajectory, seeds: Sequence[int] | None = None, attrs: dict[str, Any] | None = None) -> Path:
-    """Write ``traj`` to a NetCDF-4 file at ``path`` atomically; return ``path``."""
+    """Write ``traj`` to a NetCDF-4 file at ``path`` atomically; return ``path``.
+
+    Parameters
+    ----------
+    path : str | Path
+    traj : Trajectory
+    seeds : Sequence[int], optional
+    attrs : dict[str, Any], optional
+    """
     ds = trajectory_to_dataset(traj, seeds, attrs)
     encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars if ds[name].ndim >= 2}
     with atomic_path(path) as tmp:
@@ -138,6 +151,10 @@ def save_trajectory(path: str | Path, traj: Trajectory, seeds: Sequence[int] | N
 
 def load_trajectory(path: str | Path) -> tuple[Trajectory, list[int], dict[str, Any]]:
     """Read a trajectory file; return ``(trajectory, seeds, attributes)``.
+
+    Parameters
+    ----------
+    path : str | Path
 
     Raises
     ------

@@ -105,7 +105,12 @@ def _drop_none(value: Any) -> Any:
 
 
 def config_to_toml(cfg: ScenarioConfig) -> str:
-    """The configuration as TOML text (``None`` values, which TOML lacks, are left out)."""
+    """The configuration as TOML text (``None`` values, which TOML lacks, are left out).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    """
     return tomli_w.dumps(_drop_none(cfg.model_dump(mode="json")))
 
 
@@ -133,7 +138,14 @@ def git_provenance() -> dict[str, Any] | None:
 
 
 def run_metadata(seeds: Sequence[int], argv: Sequence[str] | None = None, start: str | None = None) -> dict[str, Any]:
-    """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit."""
+    """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit.
+
+    Parameters
+    ----------
+    seeds : Sequence[int]
+    argv : Sequence[str], optional
+    start : str, optional
+    """
     import numpy as np
 
     git = git_provenance()
@@ -188,7 +200,13 @@ def _read_json(path: Path) -> Any:
 
 
 def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str, Any]:
-    """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several."""
+    """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several.
+
+    Parameters
+    ----------
+    metrics : Sequence[dict]
+    seeds : Sequence[int]
+    """
     if len(metrics) != len(seeds):
         raise InputError(f"metrics must have one entry per seed; got {len(metrics)} for {len(seeds)} seeds")
     if len(metrics) == 1:
@@ -197,7 +215,15 @@ def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str,
 
 
 def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: Sequence[str] | None = None) -> dict[str, Any]:
-    """Create ``out`` and write ``config.toml`` and a ``running`` ``meta.json``; return the metadata."""
+    """Create ``out`` and write ``config.toml`` and a ``running`` ``meta.json``; return the metadata.
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    seeds : Sequence[int]
+    argv : Sequence[str], optional
+    """
     out = ensure_dir(out, "--out")
     meta = run_metadata(seeds, argv)
     atomic_write_text(out / RUN_FILES["config"], config_to_toml(cfg))
@@ -206,7 +232,16 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
 
 
 def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict]) -> None:
-    """Write ``trajectory.nc`` and ``metrics.json`` into ``out``."""
+    """Write ``trajectory.nc`` and ``metrics.json`` into ``out``.
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    traj : Trajectory
+    seeds : Sequence[int]
+    metrics : Sequence[dict]
+    """
     out = Path(out)
     attrs = {"flockform_version": __version__, "scenario": cfg.name, "config_toml": config_to_toml(cfg)}
     save_trajectory(out / RUN_FILES["trajectory"], traj, seeds, attrs)
@@ -214,14 +249,31 @@ def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: 
 
 
 def complete_run(out: str | Path, meta: dict[str, Any], files: Sequence[str | Path] = ()) -> dict[str, Any]:
-    """Rewrite ``meta.json`` with the end time, ``"status": "complete"`` and the files written (paths under ``out``)."""
+    """Rewrite ``meta.json`` with the end time, ``"status": "complete"`` and the files written (paths under ``out``).
+
+    Parameters
+    ----------
+    out : str | Path
+    meta : dict[str, Any]
+    files : Sequence[str | Path], optional
+    """
     meta = {**meta, "end_utc": _utc_now(), "status": "complete", "files": _relative(out, files)}
     _write_json(Path(out) / RUN_FILES["meta"], meta)
     return meta
 
 
 def write_run(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict], argv: Sequence[str] | None = None) -> Path:
-    """Write a complete run directory without figures (the library form of ``flockform run --no-figures``)."""
+    """Write a complete run directory without figures (the library form of ``flockform run --no-figures``).
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    traj : Trajectory
+    seeds : Sequence[int]
+    metrics : Sequence[dict]
+    argv : Sequence[str], optional
+    """
     meta = begin_run(out, cfg, seeds, argv)
     save_results(out, cfg, traj, seeds, metrics)
     complete_run(out, meta, [Path(out) / RUN_FILES[k] for k in ("config", "trajectory", "metrics")])
@@ -265,7 +317,14 @@ def load_run(path: str | Path) -> Run:
 
 
 def record_files(out: str | Path, meta: dict[str, Any], files: Sequence[str | Path]) -> dict[str, Any]:
-    """Add ``files`` (paths under ``out``) to the ``files`` list of ``meta.json``, keeping the rest."""
+    """Add ``files`` (paths under ``out``) to the ``files`` list of ``meta.json``, keeping the rest.
+
+    Parameters
+    ----------
+    out : str | Path
+    meta : dict[str, Any]
+    files : Sequence[str | Path]
+    """
     meta = {**meta, "files": sorted(set(meta.get("files", [])) | set(_relative(out, files)))}
     _write_json(Path(out) / RUN_FILES["meta"], meta)
     return meta

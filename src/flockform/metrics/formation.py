@@ -194,6 +194,11 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
 def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np.ndarray, np.ndarray]:
     """RMSE over the alive agents of both distance errors, per frame.
 
+    Parameters
+    ----------
+    traj : Trajectory
+    rule : AdjacencyRule, optional
+
     Returns
     -------
     leader_rmse, spacing_rmse : ndarray, shape (T, B)
@@ -209,7 +214,12 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
 
 
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
-    """Smallest distance between two alive agents over all frames, shape (B,)."""
+    """Smallest distance between two alive agents over all frames, shape (B,).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    """
     dist = pairwise_distances(traj.q, traj.alive)
     return dist.min(axis=(0, 2, 3))
 
@@ -219,6 +229,12 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
 
     Formed means every alive agent is within ``radius_tol`` (relative) of d_L
     and every angular gap is within ``spacing_tol`` (relative) of d(t).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    radius_tol : float, optional
+    spacing_tol : float, optional
     """
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
         raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
@@ -232,7 +248,14 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
 
 
 def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarray:
-    """First frame time ``>= after`` at which the formation is formed; NaN if never. Shape (B,)."""
+    """First frame time ``>= after`` at which the formation is formed; NaN if never. Shape (B,).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    after : float, optional
+    **tolerances
+    """
     formed = formed_mask(traj, **tolerances) & (traj.t >= after - 1e-9)[:, None]
     first = np.argmax(formed, axis=0)
     return np.where(formed.any(axis=0), traj.t[first], np.nan)
@@ -261,6 +284,11 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[Format
     ``formed`` is the :func:`formed_mask` at the final frame; the relative
     maximum errors are ``max_i |‖q_i − q_r‖ − d_L| / d_L`` and
     ``max_i |d_i − d| / d`` (angular adjacency) at the final frame.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    rule : AdjacencyRule, optional
 
     Returns
     -------

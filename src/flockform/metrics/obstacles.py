@@ -26,6 +26,11 @@ SCALING_KINDS: tuple[str, ...] = ("expand", "shrink", "restore")
 def obstacle_clearance(cfg: ScenarioConfig, traj: Trajectory) -> np.ndarray:
     """Signed clearance of every agent to every obstacle per frame, NaN for failed agents.
 
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    traj : Trajectory
+
     Returns
     -------
     ndarray, shape (T, B, N, K)
@@ -36,20 +41,36 @@ def obstacle_clearance(cfg: ScenarioConfig, traj: Trajectory) -> np.ndarray:
 
 
 def formation_radius(traj: Trajectory) -> np.ndarray:
-    """Measured formation radius: mean distance of the alive agents to the leader, shape (T, B)."""
+    """Measured formation radius: mean distance of the alive agents to the leader, shape (T, B).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    """
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
     return np.nanmean(leader_distances(traj.q, q_r, traj.alive), axis=-1)
 
 
 def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
-    """Smallest inter-agent distance from the first formed frame on, per member (None if never formed)."""
+    """Smallest inter-agent distance from the first formed frame on, per member (None if never formed).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    """
     formed_at = time_to_form(traj)
     dist = pairwise_distances(traj.q, traj.alive).min(axis=(2, 3))  # (T, B)
     return [None if np.isnan(t0) else float(dist[traj.t >= t0 - 1e-9, b].min()) for b, t0 in enumerate(formed_at)]
 
 
 def scaling_events(traj: Trajectory, b: int) -> list[dict]:
-    """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order."""
+    """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    b : int
+    """
     return [
         {"time_s": float(e["time_s"]), "kind": e["kind"], "d_L": float(e["d_L"])}
         for e in traj.events

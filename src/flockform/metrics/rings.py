@@ -46,7 +46,13 @@ def assign_rings(dist: np.ndarray, alive: np.ndarray, radii: np.ndarray) -> np.n
 
 
 def ring_counts(ring: np.ndarray, n_rings: int) -> np.ndarray:
-    """Agents on each ring, shape ``ring.shape[:-1] + (n_rings,)``."""
+    """Agents on each ring, shape ``ring.shape[:-1] + (n_rings,)``.
+
+    Parameters
+    ----------
+    ring : np.ndarray
+    n_rings : int
+    """
     return np.stack([(ring == i).sum(axis=-1) for i in range(n_rings)], axis=-1)
 
 
@@ -132,7 +138,13 @@ class RingFrames:
 
 
 def ring_frames(traj: Trajectory, plan: RingPlan) -> RingFrames:
-    """:class:`RingFrames` of ``traj`` against ``plan``."""
+    """:class:`RingFrames` of ``traj`` against ``plan``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    plan : RingPlan
+    """
     return RingFrames(traj, plan)
 
 
@@ -187,6 +199,14 @@ def ring_metrics(traj: Trajectory, plan: RingPlan, radius_tol: float = 0.1, spac
     ring_spacing_d : float
         The common spacing d (divide ``min_inter_agent_distance`` by it for
         the collision margin relative to d).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    plan : RingPlan
+    radius_tol : float, optional
+    spacing_tol : float, optional
+    settled_after_s : float, optional
     """
     fr = ring_frames(traj, plan)
     d = plan.spacing

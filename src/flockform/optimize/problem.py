@@ -30,7 +30,12 @@ KERNELS: tuple[str, ...] = ("auto", "numpy", "fused")
 
 
 def resolve_kernel(kernel: str) -> str:
-    """``"numpy"`` or ``"fused"``: ``"auto"`` picks the compiled kernel when it is installed."""
+    """``"numpy"`` or ``"fused"``: ``"auto"`` picks the compiled kernel when it is installed.
+
+    Parameters
+    ----------
+    kernel : str
+    """
     if kernel not in KERNELS:
         raise InputError(f"kernel must be one of {KERNELS}; got {kernel!r}")
     if kernel != "auto":
@@ -75,6 +80,14 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
     ``kernel="numpy"`` is the engine :func:`flockform.engine.simulate` with the
     scenario's ``simulation.backend``; ``"fused"`` the compiled whole-run
     kernel, equal to the reference to round-off.
+
+    Parameters
+    ----------
+    state : State
+    params : BatchParams
+    cfg : ScenarioConfig
+    record_every : int
+    kernel : str
     """
     sim = cfg.simulation
     leader = build_leader(cfg.leader)

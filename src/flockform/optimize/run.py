@@ -8,7 +8,7 @@ A run directory holds:
     generation and written atomically (temp file in the same folder,
     ``fsync``, ``os.replace``). Resuming restores the generator state with the
     rest, so the resumed run draws the same numbers as an uninterrupted one
-    and ends with the same result (``tests/test_optimize_run.py``).
+    and ends with the same result (``tests/optimize/test_run.py``).
 ``result.json``
     ``best_fitness``, ``best_params`` (name → value), ``algorithm``,
     ``scenario``, ``seed``, ``iterations_done``, the fitness rule, the kernel,
@@ -108,6 +108,17 @@ def make_spec(
 
     ``population`` and ``iterations`` override the scenario's ``[optimize]``
     values; ``overrides`` are further dotted keys (``"agents.n": 8``).
+
+    Parameters
+    ----------
+    algorithm : str
+    scenario : str | Path
+    seed : int, optional
+    population : int, optional
+    iterations : int, optional
+    overrides : dict[str, Any], optional
+    kernel : str, optional
+    label : str, optional
     """
     extra = dict(overrides or {})
     if population is not None:
@@ -125,12 +136,23 @@ def atomic_write(path: Path, data: bytes) -> None:
 
     Temp file in the same folder, fsync, ``os.replace``; the temp file is removed
     if the write fails.
+
+    Parameters
+    ----------
+    path : Path
+    data : bytes
     """
     atomic_write_bytes(path, data)
 
 
 def atomic_write_csv(path: Path, rows: list[dict]) -> None:
-    """Write dict rows (keys of the first row as the header) as CSV, atomically."""
+    """Write dict rows (keys of the first row as the header) as CSV, atomically.
+
+    Parameters
+    ----------
+    path : Path
+    rows : list[dict]
+    """
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
     writer.writeheader()
@@ -169,7 +191,12 @@ def _dumps(obj: Any) -> bytes:
 
 
 def load_checkpoint(run_dir: str | Path) -> dict:
-    """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``."""
+    """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``.
+
+    Parameters
+    ----------
+    run_dir : str | Path
+    """
     path = Path(run_dir) / CHECKPOINT
     if not path.is_file():
         raise InputError(f"--resume: no checkpoint {path}")

@@ -16,7 +16,19 @@ __all__ = ["seed_specs", "write_seed_study"]
 
 
 def seed_specs(algorithm: str, scenario: str | Path, *, seed: int = 0, n_seeds: int = 2, population: int | None = None, iterations: int | None = None, overrides: dict[str, Any] | None = None, kernel: str = "auto") -> list[RunSpec]:
-    """Specifications for optimiser seeds ``seed, seed + 1, …, seed + n_seeds − 1``."""
+    """Specifications for optimiser seeds ``seed, seed + 1, …, seed + n_seeds − 1``.
+
+    Parameters
+    ----------
+    algorithm : str
+    scenario : str | Path
+    seed : int, optional
+    n_seeds : int, optional
+    population : int, optional
+    iterations : int, optional
+    overrides : dict[str, Any], optional
+    kernel : str, optional
+    """
     if n_seeds < 1:
         raise InputError(f"--seeds must be >= 1; got {n_seeds}")
     specs = []
@@ -27,7 +39,14 @@ def seed_specs(algorithm: str, scenario: str | Path, *, seed: int = 0, n_seeds: 
 
 
 def write_seed_study(results: Sequence[dict], out_root: str | Path, command: str = "") -> dict[str, Path]:
-    """Write ``seeds.md``, ``seeds.csv`` (one row per seed, then the median) and ``convergence.png``."""
+    """Write ``seeds.md``, ``seeds.csv`` (one row per seed, then the median) and ``convergence.png``.
+
+    Parameters
+    ----------
+    results : Sequence[dict]
+    out_root : str | Path
+    command : str, optional
+    """
     root = Path(out_root)
     keys = ("seed", "best_fitness", "iterations_done", "elapsed_s")
     rows = [{k: r[k] for k in keys} | {"heldout_success_rate": r["heldout"]["success_rate"]} for r in results]

@@ -39,7 +39,16 @@ _ORDER = ("gwo", "pso", "ga")  # the paper's row order
 
 
 def table1_specs(*, seed: int = 0, population: int | None = None, iterations: int | None = None, overrides: dict[str, Any] | None = None, kernel: str = "auto") -> list[RunSpec]:
-    """The twelve run specifications, in the paper's row order (GWO, PSO, GA × scenarios 1–4)."""
+    """The twelve run specifications, in the paper's row order (GWO, PSO, GA × scenarios 1–4).
+
+    Parameters
+    ----------
+    seed : int, optional
+    population : int, optional
+    iterations : int, optional
+    overrides : dict[str, Any], optional
+    kernel : str, optional
+    """
     return [
         make_spec(alg, SCENARIOS[sc], seed=seed, population=population, iterations=iterations, overrides=overrides, kernel=kernel, label=f"{alg}-s{sc}")
         for alg in _ORDER
@@ -83,6 +92,12 @@ def _fmt(v: Any) -> str:
 def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "") -> dict[str, Path]:
     """Write ``table1.md``, ``table1.csv`` and ``convergence.png`` beside the paper's Table 1.
 
+    Parameters
+    ----------
+    results : Sequence[dict]
+    out_root : str | Path
+    command : str, optional
+
     Returns
     -------
     dict of str to Path
@@ -116,7 +131,14 @@ def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "
 
 
 def plot_convergence(results: Sequence[dict], path: Path, label: Callable[[dict], str] = lambda r: r["algorithm"].upper()) -> None:
-    """Best cost per iteration of every result, one panel per scenario, one line per ``label(result)``."""
+    """Best cost per iteration of every result, one panel per scenario, one line per ``label(result)``.
+
+    Parameters
+    ----------
+    results : Sequence[dict]
+    path : Path
+    label : Callable[[dict], str], optional
+    """
     from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     scenarios = sorted({r["scenario"] for r in results})

@@ -24,6 +24,14 @@ def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progre
 
     ``kernel_threads`` caps the threads of the compiled kernel in this
     process, so that several tasks sharing a machine do not oversubscribe it.
+
+    Parameters
+    ----------
+    spec : RunSpec
+    run_dir : str
+    resume : bool, optional
+    progress : Progress, optional
+    kernel_threads : int, optional
     """
     if kernel_threads is not None:
         import numba
@@ -38,7 +46,14 @@ def _threads_per_task(n_tasks_at_once: int) -> int:
 
 
 def check_distribution(jobs: int = 1, workers: int | None = None, scheduler: str | None = None) -> None:
-    """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid."""
+    """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid.
+
+    Parameters
+    ----------
+    jobs : int, optional
+    workers : int, optional
+    scheduler : str, optional
+    """
     if workers is not None and scheduler is not None:
         raise InputError("give --workers or --scheduler, not both")
     if workers is not None and workers < 1:
@@ -61,6 +76,12 @@ def run_tasks(
 
     Parameters
     ----------
+    specs : sequence of RunSpec
+        The runs to do.
+    out_root : str or Path
+        Each run writes its folder under it.
+    resume : bool, optional
+        Continue runs from their checkpoints.
     jobs : int
         Local processes through joblib; 1 (default) runs in this process.
     workers : int, optional

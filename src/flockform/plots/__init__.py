@@ -63,6 +63,15 @@ def write_figures(
     ``out/<name>_seed<seed>.<fmt>``. Figures whose ``applies(config)`` is
     false are skipped.
 
+    Parameters
+    ----------
+    out : str | Path
+    traj : Trajectory
+    config : ScenarioConfig, optional
+    seeds : Sequence[int], optional
+    formats : Sequence[str], optional
+    names : Sequence[str], optional
+
     Returns
     -------
     list of Path

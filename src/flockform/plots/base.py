@@ -28,13 +28,26 @@ DESIRED_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.4}
 
 
 def new_figure(size: tuple[float, float] = (6.4, 4.8), dpi: int = 150) -> tuple[Figure, Axes]:
-    """A new figure with one axes, on the Agg canvas (no pyplot)."""
+    """A new figure with one axes, on the Agg canvas (no pyplot).
+
+    Parameters
+    ----------
+    size : tuple[float, float], optional
+    dpi : int, optional
+    """
     fig = Figure(figsize=size, dpi=dpi, layout="constrained")
     return fig, fig.add_subplot()
 
 
 def save_figure(fig: Figure, stem: str | Path, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
-    """Save ``fig`` as ``stem.<fmt>`` for each format, atomically; return the paths."""
+    """Save ``fig`` as ``stem.<fmt>`` for each format, atomically; return the paths.
+
+    Parameters
+    ----------
+    fig : Figure
+    stem : str | Path
+    formats : Sequence[str], optional
+    """
     out = []
     for fmt in formats:
         path = Path(f"{stem}.{fmt}")
@@ -45,7 +58,12 @@ def save_figure(fig: Figure, stem: str | Path, formats: Sequence[str] = ("png", 
 
 
 def agent_colors(n_agents: int) -> np.ndarray:
-    """One RGBA colour per agent, shape (N, 4), from the ``tab10``/``tab20`` cycles."""
+    """One RGBA colour per agent, shape (N, 4), from the ``tab10``/``tab20`` cycles.
+
+    Parameters
+    ----------
+    n_agents : int
+    """
     from matplotlib import colormaps
 
     cmap = colormaps["tab10" if n_agents <= 10 else "tab20"]
@@ -53,11 +71,24 @@ def agent_colors(n_agents: int) -> np.ndarray:
 
 
 def failure_times(traj: Trajectory, member: int = 0) -> list[tuple[float, int]]:
-    """``(time_s, agent)`` of every failure of batch member ``member``, in time order."""
+    """``(time_s, agent)`` of every failure of batch member ``member``, in time order.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    member : int, optional
+    """
     return sorted((float(e["time_s"]), int(e["agent"])) for e in traj.events if e.get("kind") == "fail" and e.get("batch") == member)
 
 
 def mark_failures(ax: Axes, traj: Trajectory, member: int = 0) -> None:
-    """Dotted vertical lines at the failure times on a time-axis plot."""
+    """Dotted vertical lines at the failure times on a time-axis plot.
+
+    Parameters
+    ----------
+    ax : Axes
+    traj : Trajectory
+    member : int, optional
+    """
     for i, (t, _) in enumerate(failure_times(traj, member)):
         ax.axvline(t, color="0.5", linestyle=":", linewidth=1.0, label="agent failure" if i == 0 else None)

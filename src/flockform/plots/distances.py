@@ -17,7 +17,13 @@ __all__ = ["plot_leader_distances", "plot_spacing", "plot_rmse"]
 
 
 def plot_leader_distances(ax: Axes, scene: Scene) -> None:
-    """‖q_i − q_r‖ of every alive agent over time, and the desired d_L(t)."""
+    """‖q_i − q_r‖ of every alive agent over time, and the desired d_L(t).
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj = scene.traj
     dist = leader_distances(traj.q[:, 0], traj.leader_q, traj.alive[:, 0])
     colors = agent_colors(dist.shape[1])
@@ -32,7 +38,13 @@ def plot_leader_distances(ax: Axes, scene: Scene) -> None:
 
 
 def plot_spacing(ax: Axes, scene: Scene) -> None:
-    """The N shortest inter-agent distances (N = agents alive) against the desired d(t) of eq. 8."""
+    """The N shortest inter-agent distances (N = agents alive) against the desired d(t) of eq. 8.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj = scene.traj
     adj = adjacent_distances(traj.q[:, 0], traj.alive[:, 0], "shortest")
     ax.plot(traj.t, adj, color="tab:blue", linewidth=0.9, alpha=0.7)
@@ -49,7 +61,13 @@ def plot_spacing(ax: Axes, scene: Scene) -> None:
 
 
 def plot_rmse(ax: Axes, scene: Scene) -> None:
-    """RMSE over alive agents of ‖q_i − q_r‖ − d_L and of the adjacent distance − d (angular rule)."""
+    """RMSE over alive agents of ‖q_i − q_r‖ − d_L and of the adjacent distance − d (angular rule).
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj = scene.traj
     lead, spac = distance_rmse(traj, rule="angular")
     floor = 1e-12

@@ -37,6 +37,11 @@ def plot_trajectories(ax: Axes, scene: Scene) -> None:
 
     The scene layers with ``on_paths`` (circle, agents, failed agents, leader
     and any registered feature layers) are drawn at the final frame.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
     """
     traj = scene.traj
     q = traj.q[:, 0, :, :2]
@@ -59,6 +64,12 @@ def plot_final_formation(ax: Axes, scene: Scene, k: int = -1) -> None:
     """The formation at frame ``k`` (default: the last) with its α-edges, in a square view around the leader.
 
     Failed agents left behind outside that view are not shown.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    k : int, optional
     """
     k = k % len(scene.traj.t)
     draw_scene(ax, scene, k)

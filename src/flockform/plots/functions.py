@@ -29,7 +29,15 @@ def _grid(upper: float, n: int = 800) -> np.ndarray:
 
 
 def plot_alpha_action(ax: Axes, shape: ShapeParams, d: float = 5.0, cutoff: bool = True) -> None:
-    """φ_α (eq. 5) of the σ-norm of a distance s in [0, 1.6 d]; ``cutoff=False`` drops ρ_h."""
+    """φ_α (eq. 5) of the σ-norm of a distance s in [0, 1.6 d]; ``cutoff=False`` drops ρ_h.
+
+    Parameters
+    ----------
+    ax : Axes
+    shape : ShapeParams
+    d : float, optional
+    cutoff : bool, optional
+    """
     s = _grid(1.6 * d)
     r = float(interaction_range(d, shape.kappa))
     z = sigma_norm_scalar(s, shape.eps)
@@ -54,7 +62,14 @@ def _leader_setup(shape: ShapeParams, d_L: float) -> tuple[np.ndarray, np.ndarra
 
 
 def plot_leader_action(ax: Axes, shape: ShapeParams, d_L: float = 5.0) -> None:
-    """φ_αL without cut-off (eq. 5, Assumptions 1–2) of the σ-norm (ε_L) of a leader distance."""
+    """φ_αL without cut-off (eq. 5, Assumptions 1–2) of the σ-norm (ε_L) of a leader distance.
+
+    Parameters
+    ----------
+    ax : Axes
+    shape : ShapeParams
+    d_L : float, optional
+    """
     s, z, d_alpha_L = _leader_setup(shape, d_L)
     ax.plot(s, phi_alpha_L(z, d_alpha_L, shape.a_L, shape.b_L, shape.a_sigma_L), color="tab:blue", label="$\\phi_{\\alpha L}$")
     ax.axvline(d_L, label=f"$d_L$ = {d_L:g}", **DESIRED_STYLE)
@@ -66,7 +81,14 @@ def plot_leader_action(ax: Axes, shape: ShapeParams, d_L: float = 5.0) -> None:
 
 
 def plot_leader_potential(ax: Axes, shape: ShapeParams, d_L: float = 5.0) -> None:
-    """ψ_αL (eq. 7 applied to φ_αL): minimum 0 on the circle of radius d_L."""
+    """ψ_αL (eq. 7 applied to φ_αL): minimum 0 on the circle of radius d_L.
+
+    Parameters
+    ----------
+    ax : Axes
+    shape : ShapeParams
+    d_L : float, optional
+    """
     s, z, d_alpha_L = _leader_setup(shape, d_L)
     ax.plot(s, psi_alpha_L(z, d_alpha_L, shape.a_L, shape.b_L, shape.a_sigma_L), color="tab:purple", label="$\\psi_{\\alpha L}$")
     ax.axvline(d_L, label=f"$d_L$ = {d_L:g}", **DESIRED_STYLE)
@@ -77,7 +99,16 @@ def plot_leader_potential(ax: Axes, shape: ShapeParams, d_L: float = 5.0) -> Non
 
 
 def write_function_figures(out: str | Path, shape: ShapeParams | None = None, d: float = 5.0, d_L: float = 5.0, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
-    """Write ``fig1_action`` (φ_α with/without cut-off) and ``fig2_leader`` (φ_αL, ψ_αL) into ``out``."""
+    """Write ``fig1_action`` (φ_α with/without cut-off) and ``fig2_leader`` (φ_αL, ψ_αL) into ``out``.
+
+    Parameters
+    ----------
+    out : str | Path
+    shape : ShapeParams, optional
+    d : float, optional
+    d_L : float, optional
+    formats : Sequence[str], optional
+    """
     shape = shape or ShapeParams()
     if not (d > 0 and d_L > 0):
         raise InputError(f"d and d_L must be > 0; got d={d}, d_L={d_L}")

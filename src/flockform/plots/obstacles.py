@@ -53,13 +53,26 @@ def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None =
 
 
 def draw_obstacles(ax: Axes, scene: Scene, k: int) -> None:
-    """Scene layer: the obstacles at frame ``k`` (nothing for runs without obstacles)."""
+    """Scene layer: the obstacles at frame ``k`` (nothing for runs without obstacles).
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    k : int
+    """
     if _has_obstacles(scene.config):
         _draw_field(ax, scene.config, float(scene.traj.t[k]))
 
 
 def plot_clearance(ax: Axes, scene: Scene) -> None:
-    """Smallest clearance of an alive agent to each obstacle surface over time; below 0 is a collision."""
+    """Smallest clearance of an alive agent to each obstacle surface over time; below 0 is a collision.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj, cfg = scene.traj, scene.config
     clear = obstacle_clearance(cfg, traj)[:, 0]
     for k, name in enumerate(ObstacleField.from_config(cfg.obstacles).names):
@@ -78,7 +91,13 @@ def plot_clearance(ax: Axes, scene: Scene) -> None:
 
 
 def plot_radius_events(ax: Axes, scene: Scene) -> None:
-    """Desired d_L(t), the measured mean agent–leader distance, and the size-scaling events."""
+    """Desired d_L(t), the measured mean agent–leader distance, and the size-scaling events.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj = scene.traj
     ax.plot(traj.t, formation_radius(traj)[:, 0], color="tab:blue", linewidth=1.0, label="mean ‖q_i − q_r‖")
     ax.step(traj.t, traj.d_L[:, 0], where="post", label="desired $d_L$", **DESIRED_STYLE)
@@ -95,7 +114,14 @@ def plot_radius_events(ax: Axes, scene: Scene) -> None:
 
 
 def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
-    """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread."""
+    """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread.
+
+    Parameters
+    ----------
+    ax : Axes
+    cfg : ScenarioConfig
+    rings : int, optional
+    """
     from ..scenario.runner import build_leader
 
     d_prime = cfg.obstacles.d_prime_ratio * float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))

@@ -47,7 +47,15 @@ def register_figure(
     size: tuple[float, float] = (6.4, 4.8),
     applies: Callable[[ScenarioConfig | None], bool] | None = None,
 ) -> None:
-    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`)."""
+    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`).
+
+    Parameters
+    ----------
+    name : str
+    draw : Callable[[Axes, Scene], None]
+    size : tuple[float, float], optional
+    applies : Callable[[ScenarioConfig], bool], optional
+    """
     if not name or "/" in name:
         raise InputError(f"figure name must be a non-empty file stem; got {name!r}")
     FIGURES[name] = FigureSpec(draw, size, applies)

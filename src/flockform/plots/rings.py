@@ -30,7 +30,12 @@ __all__ = ["has_rings", "write_ring_function_figure"]
 
 
 def has_rings(cfg: ScenarioConfig | None) -> bool:
-    """Whether a run's config describes a multi-circle formation."""
+    """Whether a run's config describes a multi-circle formation.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    """
     return cfg is not None and cfg.rings is not None
 
 
@@ -43,7 +48,16 @@ def _ring_circles(ax: Axes, scene: Scene, k: int) -> None:
 
 
 def write_ring_function_figure(out: str | Path, shape: ShapeParams | None = None, radii: Sequence[float] = FIG4_RADII, kappa: float = 1.2, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
-    """Write ``fig4_multicircle`` (eq. 9 action and potential, Fig. 4) into ``out``."""
+    """Write ``fig4_multicircle`` (eq. 9 action and potential, Fig. 4) into ``out``.
+
+    Parameters
+    ----------
+    out : str | Path
+    shape : ShapeParams, optional
+    radii : Sequence[float], optional
+    kappa : float, optional
+    formats : Sequence[str], optional
+    """
     fig = Figure(figsize=(10, 4), dpi=150, layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     plot_action_functions(ax1, ax2, radii=radii, kappa=kappa, shape=shape)

@@ -105,6 +105,13 @@ def _member_rings(traj: Trajectory, cfg: ScenarioConfig, member: int):
 def plot_ring_formation(traj: Trajectory, cfg: ScenarioConfig, ax, member: int = 0):
     """Fig. 11a–c: final positions coloured by ring, the planned circles and the leader's path.
 
+    Parameters
+    ----------
+    traj : Trajectory
+    cfg : ScenarioConfig
+    ax
+    member : int, optional
+
     Returns
     -------
     matplotlib Axes
@@ -128,6 +135,13 @@ def plot_ring_formation(traj: Trajectory, cfg: ScenarioConfig, ax, member: int =
 def plot_ring_leader_distances(traj: Trajectory, cfg: ScenarioConfig, ax, member: int = 0):
     """Fig. 11d–f: every agent's distance to the leader over time, with the planned radii.
 
+    Parameters
+    ----------
+    traj : Trajectory
+    cfg : ScenarioConfig
+    ax
+    member : int, optional
+
     Returns
     -------
     matplotlib Axes
@@ -146,6 +160,13 @@ def plot_ring_leader_distances(traj: Trajectory, cfg: ScenarioConfig, ax, member
 
 def plot_ring_adjacent_distances(traj: Trajectory, cfg: ScenarioConfig, ax, member: int = 0):
     """Fig. 11g–i: per-ring angular adjacent distances over time, with d and 0.7 d.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    cfg : ScenarioConfig
+    ax
+    member : int, optional
 
     Returns
     -------

@@ -4,15 +4,24 @@ A *layer* draws one kind of object at frame ``k`` of a one-member
 :class:`Scene`: the desired circle, α-edges, agents, failed agents, the
 leader. The snapshot figure, the trajectories figure and every frame of the
 animation draw the same layers, so a feature adds itself everywhere with one
-call, for example an obstacle layer::
+call, for example a layer that marks the leader's start (a copy of the list
+is passed here, so the package's own :data:`SCENE_LAYERS` stays as it is):
 
-    from flockform.plots.scene import Layer, register_layer
+>>> import flockform as ff
+>>> from matplotlib.figure import Figure
+>>> from matplotlib.patches import Circle
+>>> from flockform.plots.scene import SCENE_LAYERS, Layer, Scene, draw_scene
+>>> def draw_start(ax, scene, k):
+...     ax.add_patch(Circle(tuple(scene.traj.leader_q[0, :2]), 0.5, color="0.6"))
+>>> res = ff.run_scenario("polygon-failures", overrides={"simulation.t_final": 1.0})
+>>> ax = Figure().subplots()
+>>> draw_scene(ax, Scene.of(res.trajectory, res.config), k=-1, layers=[Layer("start", draw_start), *SCENE_LAYERS])
+>>> len(ax.patches) >= 1
+True
 
-    def draw_obstacles(ax, scene, k):
-        for centre, radius in scene.config.obstacles.circles:   # the feature's own config
-            ax.add_patch(Circle(centre, radius, color="0.6"))
-
-    register_layer(Layer("obstacles", draw_obstacles), before="alpha-edges")
+A feature registers its layer once, in its own plotting module, with
+``register_layer(Layer(name, draw), before="desired-circle")`` (see
+:mod:`flockform.plots.obstacles`).
 
 Layers only read the trajectory and the config; they never run the model.
 Positions in 3-D are drawn as their x–y projection.
@@ -84,6 +93,11 @@ class Layer:
 def alpha_edges(scene: Scene, k: int) -> np.ndarray:
     """α-edges at frame ``k``: pairs of sensed agents closer than r = κ d(t) (eq. 1).
 
+    Parameters
+    ----------
+    scene : Scene
+    k : int
+
     Returns
     -------
     ndarray of int, shape (E, 2)
@@ -138,7 +152,13 @@ SCENE_LAYERS: list[Layer] = [
 
 
 def register_layer(layer: Layer, before: str | None = None) -> None:
-    """Add ``layer`` to :data:`SCENE_LAYERS` (replacing one of the same name), before ``before`` or on top."""
+    """Add ``layer`` to :data:`SCENE_LAYERS` (replacing one of the same name), before ``before`` or on top.
+
+    Parameters
+    ----------
+    layer : Layer
+    before : str, optional
+    """
     names = [lay.name for lay in SCENE_LAYERS]
     if layer.name in names:
         SCENE_LAYERS[names.index(layer.name)] = layer
@@ -152,7 +172,15 @@ def register_layer(layer: Layer, before: str | None = None) -> None:
 
 
 def draw_scene(ax: Axes, scene: Scene, k: int, layers: list[Layer] | None = None) -> None:
-    """Draw ``layers`` (default: all of :data:`SCENE_LAYERS`) of frame ``k`` on ``ax``."""
+    """Draw ``layers`` (default: all of :data:`SCENE_LAYERS`) of frame ``k`` on ``ax``.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    k : int
+    layers : list[Layer], optional
+    """
     for layer in SCENE_LAYERS if layers is None else layers:
         layer.draw(ax, scene, k)
     ax.set_aspect("equal")
@@ -164,6 +192,12 @@ def view_limits(scene: Scene, k: int, margin: float = 1.35) -> tuple[float, floa
     """A square view around the leader at frame ``k``: ``(centre_x, centre_y, half_width)``.
 
     The half width covers the desired circle and every alive agent, times ``margin``.
+
+    Parameters
+    ----------
+    scene : Scene
+    k : int
+    margin : float, optional
     """
     traj = scene.traj
     centre = traj.leader_q[k, :2]

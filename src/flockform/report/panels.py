@@ -30,12 +30,26 @@ __all__ = [
 
 
 def new_figure(width: float, height: float) -> MplFigure:
-    """A figure of ``width`` × ``height`` inches, not registered with pyplot's state."""
+    """A figure of ``width`` × ``height`` inches, not registered with pyplot's state.
+
+    Parameters
+    ----------
+    width : float
+    height : float
+    """
     return MplFigure(figsize=(width, height), layout="constrained")
 
 
 def render(fig: MplFigure, name: str, caption: str, dpi: int = 110) -> Figure:
-    """PNG and PDF bytes of ``fig`` as a report :class:`~flockform.report.model.Figure`."""
+    """PNG and PDF bytes of ``fig`` as a report :class:`~flockform.report.model.Figure`.
+
+    Parameters
+    ----------
+    fig : MplFigure
+    name : str
+    caption : str
+    dpi : int, optional
+    """
     png, pdf = io.BytesIO(), io.BytesIO()
     fig.savefig(png, format="png", dpi=dpi)
     fig.savefig(pdf, format="pdf")
@@ -43,7 +57,13 @@ def render(fig: MplFigure, name: str, caption: str, dpi: int = 110) -> Figure:
 
 
 def frame_at(traj: Trajectory, time_s: float) -> int:
-    """Index of the last recorded frame at or before ``time_s`` (0 if none)."""
+    """Index of the last recorded frame at or before ``time_s`` (0 if none).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    time_s : float
+    """
     return int(max(np.searchsorted(traj.t, time_s + 1e-9, side="right") - 1, 0))
 
 
@@ -53,6 +73,15 @@ def formation_snapshot(ax: Axes, traj: Trajectory, frame: int, config=None, trai
 
     ``obstacles`` are static circles ``{"x", "y", "R", "range"}`` (filled, with the interaction range
     dotted), drawn unless a feature registered its own ``obstacles`` scene layer.
+
+    Parameters
+    ----------
+    ax : Axes
+    traj : Trajectory
+    frame : int
+    config : , optional
+    trail : int, optional
+    obstacles : Sequence[dict], optional
     """
     if not any(layer.name == "obstacles" for layer in SCENE_LAYERS):
         for o in obstacles:
@@ -80,19 +109,40 @@ def _compact(ax: Axes) -> None:
 
 
 def adjacent_distance_panel(ax: Axes, traj: Trajectory, config=None) -> None:
-    """The N shortest inter-agent distances of member 0 against the desired d(t) (:func:`flockform.plots.distances.plot_spacing`)."""
+    """The N shortest inter-agent distances of member 0 against the desired d(t) (:func:`flockform.plots.distances.plot_spacing`).
+
+    Parameters
+    ----------
+    ax : Axes
+    traj : Trajectory
+    config : , optional
+    """
     plot_spacing(ax, Scene(traj, config))
     ax.legend(fontsize=7, loc="upper right")
 
 
 def leader_distance_panel(ax: Axes, traj: Trajectory, config=None) -> None:
-    """Agent–leader distances of member 0 against d_L(t) (:func:`flockform.plots.distances.plot_leader_distances`)."""
+    """Agent–leader distances of member 0 against d_L(t) (:func:`flockform.plots.distances.plot_leader_distances`).
+
+    Parameters
+    ----------
+    ax : Axes
+    traj : Trajectory
+    config : , optional
+    """
     plot_leader_distances(ax, Scene(traj, config))
     _compact(ax)
 
 
 def min_distance_panel(ax: Axes, traj: Trajectory, reference: float | None = None) -> None:
-    """Smallest distance between two alive agents of member 0 at each frame (optionally a reference line)."""
+    """Smallest distance between two alive agents of member 0 at each frame (optionally a reference line).
+
+    Parameters
+    ----------
+    ax : Axes
+    traj : Trajectory
+    reference : float, optional
+    """
     dmin = pairwise_distances(traj.q[:, 0], traj.alive[:, 0]).min(axis=(-2, -1))
     ax.plot(traj.t, dmin, lw=1.0)
     if reference is not None:
@@ -120,6 +170,15 @@ def paper_layout(
         A batch of one (``traj.member(b)``).
     snapshot_times : sequence of float
         4 or 5 times [s]; each shows the last frame at or before it.
+    wide : sequence of (str, callable)
+        The bottom-row panels, ``(title, draw(ax))``; at least one.
+    name : str
+        The figure's name in the report.
+    caption : str
+    obstacles : sequence of dict, optional
+        Obstacles drawn in every snapshot.
+    config : ScenarioConfig, optional
+        The run's config, for the plan-view layers that read it.
     """
     n_snap = len(snapshot_times)
     if not 4 <= n_snap <= 5 or not wide:

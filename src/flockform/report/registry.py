@@ -83,7 +83,12 @@ def experiment_names() -> list[str]:
 
 
 def get_experiment(name: str) -> Experiment:
-    """The registered experiment ``name``; ``ValueError`` naming the choices otherwise."""
+    """The registered experiment ``name``; ``ValueError`` naming the choices otherwise.
+
+    Parameters
+    ----------
+    name : str
+    """
     for e in EXPERIMENTS:
         if e.name == name:
             return e

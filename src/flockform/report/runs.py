@@ -33,5 +33,10 @@ def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None =
 
 
 def run_record(result: ScenarioResult) -> dict[str, Any]:
-    """Provenance of a scenario run for ``results.json``: config, seeds and metrics."""
+    """Provenance of a scenario run for ``results.json``: config, seeds and metrics.
+
+    Parameters
+    ----------
+    result : ScenarioResult
+    """
     return {"config": result.config.model_dump(mode="json"), "seeds": result.seeds, "metrics": result.metrics}

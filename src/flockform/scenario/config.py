@@ -240,6 +240,11 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
 
     An unknown key lists the keys allowed in its table; a bad value repeats
     the value given and the field's description (which states its range).
+
+    Parameters
+    ----------
+    err : ValidationError
+    source : str, optional
     """
     lines = []
     for e in err.errors():
@@ -255,7 +260,13 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
 
 
 def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig:
-    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`."""
+    """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`.
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+    source : str, optional
+    """
     try:
         return ScenarioConfig.model_validate(data)
     except ValidationError as err:
@@ -263,7 +274,12 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """The raw table of a TOML file, raising :class:`ConfigError` naming the file."""
+    """The raw table of a TOML file, raising :class:`ConfigError` naming the file.
+
+    Parameters
+    ----------
+    path : str | Path
+    """
     path = Path(path)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
@@ -278,12 +294,23 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_config(path: str | Path) -> ScenarioConfig:
-    """Read and validate a scenario TOML file."""
+    """Read and validate a scenario TOML file.
+
+    Parameters
+    ----------
+    path : str | Path
+    """
     return parse_config(read_toml(path), source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """Return a copy of ``data`` with dotted keys (``"gains.c1_alpha"``) set to values."""
+    """Return a copy of ``data`` with dotted keys (``"gains.c1_alpha"``) set to values.
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+    overrides : dict[str, Any]
+    """
     out = _deepcopy(data)
     for key, value in overrides.items():
         parts = key.split(".")

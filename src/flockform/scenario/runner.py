@@ -27,7 +27,12 @@ __all__ = ["ScenarioResult", "build_leader", "initial_state", "failure_schedule"
 
 
 def build_leader(cfg: LeaderConfig) -> Reference:
-    """The :class:`~flockform.leader.Reference` described by a leader table."""
+    """The :class:`~flockform.leader.Reference` described by a leader table.
+
+    Parameters
+    ----------
+    cfg : LeaderConfig
+    """
     if cfg.kind == "stationary":
         return Stationary(np.array(cfg.origin))
     if cfg.kind == "stationary-then-constant":
@@ -51,6 +56,11 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
     and a failure stream; so a scenario's seed maps to a start differently
     from :meth:`flockform.State.random_normal` (which spawns one child per
     batch member from a single seed).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    seeds : Sequence[int]
     """
     rngs = _member_rngs(seeds)
     q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
@@ -58,7 +68,13 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
 
 
 def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
-    """The failure schedule of every seed (random draws or the listed events)."""
+    """The failure schedule of every seed (random draws or the listed events).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    seeds : Sequence[int]
+    """
     f = cfg.failures
     n = cfg.agents.n
     if f.events:
@@ -95,6 +111,11 @@ def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
     For the initial formation and after each failure detection, reports the
     N in force, the eq. 8 spacing, and the first time the formation is formed
     (:func:`~flockform.metrics.formation.formed_mask`) before N changes again.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    b : int, optional
 
     Returns
     -------

@@ -175,6 +175,12 @@ def active_ring_count(t: float, n_rings: int, switch_time: float) -> int:
     ``k`` for ``(k−1) ts < t ≤ k ts`` (k = 1 … n−1, the first interval closed
     at 0) and ``n`` for ``t > (n−1) ts``. A slack of 1e-9 ts keeps the
     boundaries on the step grid ``t = k dt`` exact.
+
+    Parameters
+    ----------
+    t : float
+    n_rings : int
+    switch_time : float
     """
     if switch_time <= 0:
         raise InputError(f"switch_time must be > 0; got {switch_time!r}")

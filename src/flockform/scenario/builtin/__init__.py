@@ -23,7 +23,12 @@ def scenario_names() -> list[str]:
 
 
 def scenario_data(name: str) -> dict[str, Any]:
-    """The raw TOML table of built-in scenario ``name``."""
+    """The raw TOML table of built-in scenario ``name``.
+
+    Parameters
+    ----------
+    name : str
+    """
     files = _files()
     if name not in files:
         raise ConfigError(f"unknown scenario {name!r}; built-in scenarios: {', '.join(sorted(files))}")
@@ -31,13 +36,25 @@ def scenario_data(name: str) -> dict[str, Any]:
 
 
 def get_config(name: str, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
-    """Validated configuration of built-in scenario ``name``, with optional dotted overrides."""
+    """Validated configuration of built-in scenario ``name``, with optional dotted overrides.
+
+    Parameters
+    ----------
+    name : str
+    overrides : dict[str, Any], optional
+    """
     data = scenario_data(name)
     return parse_config(apply_overrides(data, overrides or {}), source=f"scenario {name}")
 
 
 def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
-    """A config from a built-in name, a TOML path or a config object, with overrides."""
+    """A config from a built-in name, a TOML path or a config object, with overrides.
+
+    Parameters
+    ----------
+    scenario : str | Path | ScenarioConfig
+    overrides : dict[str, Any], optional
+    """
     if isinstance(scenario, ScenarioConfig):
         if not overrides:
             return scenario

@@ -40,14 +40,25 @@ __all__ = ["EXTENSION", "ring_plan", "ring_action", "ring_basins", "annulus_posi
 
 
 def ring_plan(cfg: ScenarioConfig) -> RingPlan:
-    """The ring plan of a scenario with a ``[rings]`` table."""
+    """The ring plan of a scenario with a ``[rings]`` table.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    """
     if cfg.rings is None:
         raise InputError("the scenario has no [rings] table")
     return cfg.rings.plan(cfg.shape.d_L, cfg.shape.kappa)
 
 
 def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None) -> PiecewiseAction:
-    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (DESIGN §8)."""
+    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (DESIGN §8).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    plan : RingPlan, optional
+    """
     plan = ring_plan(cfg) if plan is None else plan
     r = cfg.rings
     common = dict(radii=plan.radii, cutoffs=plan.cutoffs, amplitudes=np.array(r.amplitudes), h_L=r.h_L, sigmoid=r.sigmoid)
@@ -62,6 +73,10 @@ def ring_basins(plan: RingPlan) -> tuple[np.ndarray, np.ndarray]:
     Ring i's basin runs from the previous cut-off r_L(i−1) (0 for ring 1) to
     its own cut-off r_Li; the last ring, which has no cut-off, gets the
     mirror image ``d_Ln ± (d_Ln − r_L(n−1))``.
+
+    Parameters
+    ----------
+    plan : RingPlan
     """
     lo = np.concatenate([[0.0], plan.cutoffs])
     hi = np.concatenate([plan.cutoffs, [2.0 * plan.radii[-1] - plan.cutoffs[-1]]])

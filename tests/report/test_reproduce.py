@@ -214,7 +214,7 @@ def test_every_reading_links_to_an_anchor_of_the_docs():
 
     import flockform.report.experiments as pkg
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     sources = "".join(p.read_text(encoding="utf-8") for p in Path(pkg.__file__).parent.glob("*.py"))
     links = set(re.findall(r'"(docs/[a-z0-9_.-]+\.md)#([a-z0-9-]+)"', sources))
     assert len(links) >= 10

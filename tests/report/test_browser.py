@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from cdp_client import Browser, find_chromium
+from .cdp_client import Browser, find_chromium
 from flockform.report import Budget, experiment_names, reproduce
 
 CHROMIUM = find_chromium()
