@@ -47,6 +47,14 @@ def test_feature_registry_equals_the_feature_modules_on_disk():
     assert all(ext.table == name for name, ext in zip(FEATURES, EXTENSIONS.values()))
 
 
+def test_shape_registry_equals_the_shape_modules_on_disk():
+    from flockform.shapes import SHAPE_MODELS, SHAPES
+
+    on_disk = {p.stem for p in (SRC / "shapes").glob("*.py") if p.stem != "__init__" and "SHAPE =" in p.read_text(encoding="utf-8")}
+    assert set(SHAPES) == on_disk
+    assert len({m.table for m in SHAPE_MODELS}) == len(SHAPES)
+
+
 def test_every_optional_config_table_has_an_extension():
     optional = [name for name in ScenarioConfig.model_fields if name not in CoreConfig.model_fields]
     assert optional == list(EXTENSIONS)
@@ -100,8 +108,12 @@ def _imports(module: str) -> set[str]:
             out |= set(subs)
             if len(subs) < len(node.names):
                 out.add(target)
-    if module == "flockform.scenario.features":  # the registry imports its modules by name
+    if module == "flockform.scenario.features":  # the registries import their modules by name
         out |= {f"{module}.{name}" for name in FEATURES}
+    if module == "flockform.shapes":
+        from flockform.shapes import SHAPES
+
+        out |= {f"{module}.{name}" for name in SHAPES}
     return {m for m in out if m in MODULES and m != module}
 
 

@@ -37,6 +37,7 @@ BETA_SPACINGS: tuple[str, ...] = ("current", "nominal")
 BetaSpacing = Literal[BETA_SPACINGS]
 
 __all__ = [
+    "PlacedConfig",
     "PathConfig",
     "CircleConfig",
     "WallConfig",
@@ -78,7 +79,15 @@ class PathConfig(BaseModel):
 
 
 class _Placed(BaseModel):
-    """An obstacle anchored at a fixed point or moving along ``path``; subclasses name the anchor field."""
+    """An obstacle anchored at a fixed point or moving along ``path``; subclasses name the anchor field.
+
+    A new shape (:mod:`flockform.shapes`) subclasses it as :class:`PlacedConfig`
+    and adds the class attribute ``table`` (its key in ``[obstacles]``), the
+    classmethods ``project(q, p, items, t)`` and ``clearance(q, items, t)``
+    (the β-agents and signed distances of a list of such obstacles, with the
+    shapes of :meth:`ObstacleField.project` and :meth:`ObstacleField.clearance`)
+    and the method ``draw(ax, t)``.
+    """
 
     model_config = _STRICT
 
@@ -106,6 +115,10 @@ class _Placed(BaseModel):
     def reference(self) -> Reference:
         """The anchor's trajectory: at rest or along the path."""
         return Stationary(np.array(self._anchor)) if self._anchor is not None else self.path.reference()
+
+
+#: The public name of the base class of an obstacle's config (see :mod:`flockform.shapes`).
+PlacedConfig = _Placed
 
 
 class CircleConfig(_Placed):
@@ -157,11 +170,36 @@ class ObstaclesConfig(BaseModel):
     spacing: BetaSpacing = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
 
+    def placed(self) -> list[_Placed]:
+        """Every obstacle of the table: circles, walls, then each added shape's list, in field order.
+
+        Returns
+        -------
+        list of PlacedConfig
+        """
+        return [o for name in type(self).model_fields if isinstance(getattr(self, name), list) for o in getattr(self, name) if isinstance(o, _Placed)]
+
+    def extra_shapes(self) -> list[tuple[type[_Placed], tuple[_Placed, ...]]]:
+        """The non-empty lists of added shapes (:mod:`flockform.shapes`) as ``(model, items)``, in field order.
+
+        Returns
+        -------
+        list of (type, tuple)
+        """
+        out = []
+        for name in type(self).model_fields:
+            if name in ("circles", "walls"):
+                continue
+            items = getattr(self, name)
+            if isinstance(items, list) and items and isinstance(items[0], _Placed):
+                out.append((type(items[0]), tuple(items)))
+        return out
+
     @model_validator(mode="after")
     def _valid_field(self) -> "ObstaclesConfig":
-        if not self.circles and not self.walls:
+        if not self.placed():
             raise InputError("obstacles: give at least one entry in circles or walls")
-        dims = {o.dim for o in (*self.circles, *self.walls)}
+        dims = {o.dim for o in self.placed()}
         if len(dims) != 1:
             raise InputError(f"obstacles: all obstacles must have the same dimension; got {sorted(dims)}")
         if not self.allow_overlap:
@@ -170,13 +208,14 @@ class ObstaclesConfig(BaseModel):
 
     @property
     def dim(self) -> int:
-        return (self.circles or self.walls)[0].dim
+        """Space dimension D of the obstacles (2 or 3)."""
+        return self.placed()[0].dim
 
 
 def _check_times(cfg: ObstaclesConfig) -> list[float]:
     """Instants at which overlap is checked: t = 0 and every waypoint time."""
     times = {0.0}
-    for o in (*cfg.circles, *cfg.walls):
+    for o in cfg.placed():
         if o.path is not None:
             times.update(o.path.times)
     return sorted(times)
@@ -276,12 +315,17 @@ class ObstacleField:
         Path of a point of each wall.
     normals : ndarray, shape (Kw, D)
         Unit normals of the walls, pointing to the free side.
+    extra : tuple of (type, tuple)
+        Obstacles of added shapes (:mod:`flockform.shapes`), after the walls
+        on the K axis: ``(model, items)`` per shape, as
+        :meth:`ObstaclesConfig.extra_shapes` gives them.
     """
 
     circle_paths: tuple[Reference, ...]
     radii: np.ndarray
     wall_paths: tuple[Reference, ...]
     normals: np.ndarray
+    extra: tuple = ()
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig) -> "ObstacleField":
@@ -292,17 +336,19 @@ class ObstacleField:
             radii=np.array([c.radius for c in cfg.circles], dtype=float),
             wall_paths=tuple(w.reference() for w in cfg.walls),
             normals=np.array([w.unit_normal for w in cfg.walls], dtype=float).reshape(-1, dim),
+            extra=tuple(cfg.extra_shapes()),
         )
 
     @property
     def n_obstacles(self) -> int:
         """K, the number of obstacles."""
-        return len(self.circle_paths) + len(self.wall_paths)
+        return len(self.circle_paths) + len(self.wall_paths) + sum(len(items) for _, items in self.extra)
 
     @property
     def names(self) -> list[str]:
         """Config names of the obstacles in K order, e.g. ``"circles[0]"``."""
-        return [f"circles[{k}]" for k in range(len(self.circle_paths))] + [f"walls[{k}]" for k in range(len(self.wall_paths))]
+        extra = [f"{model.table}[{k}]" for model, items in self.extra for k in range(len(items))]
+        return [f"circles[{k}]" for k in range(len(self.circle_paths))] + [f"walls[{k}]" for k in range(len(self.wall_paths))] + extra
 
     @property
     def dim(self) -> int:
@@ -324,6 +370,7 @@ class ObstacleField:
         if self.wall_paths:
             vel = np.array([w.velocity(t) for w in self.wall_paths])
             parts.append(project_walls(q, p, self._wall_points(t), vel, self.normals))
+        parts += [model.project(q, p, items, t) for model, items in self.extra]
         if len(parts) == 1:
             return parts[0]
         return np.concatenate([x[0] for x in parts], axis=2), np.concatenate([x[1] for x in parts], axis=2)
@@ -348,6 +395,7 @@ class ObstacleField:
         if self.wall_paths:
             pts = self._wall_points(t)
             parts.append(np.einsum("...d,wd->...w", q, self.normals) - np.einsum("wd,wd->w", pts, self.normals))
+        parts += [model.clearance(q, items, t) for model, items in self.extra]
         return np.concatenate(parts, axis=-1)
 
     def clearance_history(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:

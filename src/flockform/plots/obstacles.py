@@ -45,6 +45,9 @@ def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None =
         ax.add_patch(Circle(tuple(c[:2]), float(r), label="obstacles" if k == 0 else None, **_OBSTACLE_STYLE))
         if d_prime is not None:
             ax.add_patch(Circle(tuple(c[:2]), float(r + d_prime), fill=False, linestyle=":", color="0.35", label="β range d′" if k == 0 else None))
+    for _, items in field.extra:
+        for item in items:
+            item.draw(ax, t)
     for w in cfg.obstacles.walls:
         y = w.reference().position(t)[:2]
         n = w.unit_normal[:2]

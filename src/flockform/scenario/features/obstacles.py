@@ -22,11 +22,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+from pydantic import Field, create_model
 
 from ...errors import ConfigError
 from ...metrics.formation import min_inter_agent_distance
 from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
 from ...obstacles import ObstacleField, ObstaclesConfig
+from ...shapes import SHAPE_MODELS
 from ...state import State
 from ...terms.beta import BetaSettings, BetaTerm
 from ...trajectory import Trajectory
@@ -35,7 +37,7 @@ from ..extension import Extension, SimulationParts
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["EXTENSION", "ObstacleExtension", "check_initial_clearance"]
+__all__ = ["EXTENSION", "ObstacleExtension", "check_initial_clearance", "obstacles_model"]
 
 
 def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
@@ -58,11 +60,26 @@ def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence
     )
 
 
+def obstacles_model() -> type[ObstaclesConfig]:
+    """The model of the ``[obstacles]`` table: circles, walls and one list per shape of :mod:`flockform.shapes`.
+
+    Returns
+    -------
+    type
+        :class:`~flockform.obstacles.ObstaclesConfig` itself when no shape is
+        added, else a subclass of it with the added lists.
+    """
+    if not SHAPE_MODELS:
+        return ObstaclesConfig
+    fields = {shape.table: (list[shape], Field(default_factory=list)) for shape in SHAPE_MODELS}
+    return create_model("ObstaclesConfig", __base__=ObstaclesConfig, __module__=__name__, **fields)
+
+
 class ObstacleExtension(Extension):
     """The ``[obstacles]`` table: the β term of eq. 4 and the obstacle metrics (module docstring)."""
 
     table = "obstacles"
-    model = ObstaclesConfig
+    model = obstacles_model()
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
