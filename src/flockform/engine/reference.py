@@ -16,7 +16,7 @@ from ..terms.backends import default_terms
 from ..terms.control import ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
-from .checks import INTEGRATORS, Integrator, check_run_arguments, resolve_formation
+from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, resolve_formation
 
 __all__ = ["simulate", "step"]
 
@@ -156,6 +156,12 @@ def simulate(
     Returns
     -------
     Trajectory
+        A member whose state leaves the finite range (:func:`diverged_agents`)
+        at step k + 1 is *diverged*: an event ``{"kind": "diverged", "time_s":
+        (k + 1) dt, "batch": b, "agent": i}`` names the time and the first
+        (lowest-index) such agent, and the member's state is frozen at its
+        last finite value for the rest of the run, so that no NaN reaches the
+        recorded frames, the supervisors or the other members.
     """
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
@@ -173,28 +179,38 @@ def simulate(
     events: list[dict] = []
     state = initial
     memories = start_supervisors(all_supervisors, state, formation)
-    for k in range(n_steps + 1):
-        t = k * dt
-        state, formation, ev, memories = run_supervisors(all_supervisors, t, state, formation, memories)
-        events.extend(ev)
-        q_r = np.broadcast_to(leader.position(t), (B, D))
-        p_r = np.broadcast_to(leader.velocity(t), (B, D))
-        if k % record_every == 0 or k == n_steps:
-            recorder.record(t, state, q_r[0], p_r[0], formation)
-        if k == n_steps:
-            break
-        ctx = StepContext(
-            q=state.q,
-            p=state.p,
-            sensed=failure_supervisor.sensed(state.alive),
-            active=state.alive,
-            t=t,
-            q_r=q_r,
-            p_r=p_r,
-            params=params,
-            formation=formation,
-        )
-        state = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt)
-        if progress is not None:
-            progress(k + 1, n_steps)
+    diverged = np.zeros(B, dtype=bool)
+    with np.errstate(all="ignore"):  # a blow-up is detected explicitly, not through warnings
+        for k in range(n_steps + 1):
+            t = k * dt
+            state, formation, ev, memories = run_supervisors(all_supervisors, t, state, formation, memories)
+            events.extend(ev)
+            q_r = np.broadcast_to(leader.position(t), (B, D))
+            p_r = np.broadcast_to(leader.velocity(t), (B, D))
+            if k % record_every == 0 or k == n_steps:
+                recorder.record(t, state, q_r[0], p_r[0], formation)
+            if k == n_steps:
+                break
+            ctx = StepContext(
+                q=state.q,
+                p=state.p,
+                sensed=failure_supervisor.sensed(state.alive),
+                active=state.alive,
+                t=t,
+                q_r=q_r,
+                p_r=p_r,
+                params=params,
+                formation=formation,
+            )
+            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt)
+            bad = diverged_agents(new.q, new.p)
+            for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
+                events.append({"time_s": float((k + 1) * dt), "batch": int(b), "kind": "diverged", "agent": int(np.argmax(bad[b]))})
+                diverged[b] = True
+            if diverged.any():
+                frozen = diverged[:, None, None]
+                new = State.unchecked(np.where(frozen, state.q, new.q), np.where(frozen, state.p, new.p), ctx.active, (k + 1) * dt)
+            state = new
+            if progress is not None:
+                progress(k + 1, n_steps)
     return recorder.build(params, dt, int(record_every), events)

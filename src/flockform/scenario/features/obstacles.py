@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 from pydantic import Field, create_model
 
-from ...errors import ConfigError
+from ...errors import ConfigError, InputError
 from ...metrics.formation import min_inter_agent_distance
 from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
 from ...obstacles import ObstacleField, ObstaclesConfig
@@ -81,10 +81,13 @@ class ObstacleExtension(Extension):
     table = "obstacles"
     model = obstacles_model()
 
+    def check(self, cfg: ScenarioConfig) -> None:
+        """The obstacles have the agents' dimension (see :meth:`Extension.check`)."""
+        if cfg.obstacles.dim != cfg.agents.dim:
+            raise InputError(f"obstacles: the obstacles are {cfg.obstacles.dim}-D but agents.dim = {cfg.agents.dim} (allowed: obstacles of dimension agents.dim)")
+
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
-        if cfg.obstacles.dim != cfg.agents.dim:
-            raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())

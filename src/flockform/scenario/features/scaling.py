@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Sequence
 
-from ...errors import ConfigError
+from ...errors import InputError
 from ...obstacles import ObstacleField
 from ...params import BatchParams
 from ...state import State
@@ -30,10 +30,13 @@ class ScalingExtension(Extension):
     table = "scaling"
     model = ScalingConfig
 
+    def check(self, cfg: ScenarioConfig) -> None:
+        """A ``[scaling]`` table needs an ``[obstacles]`` table (see :meth:`Extension.check`)."""
+        if cfg.obstacles is None:
+            raise InputError("scaling: a [scaling] table needs an [obstacles] table (the radius reacts to obstacles)")
+
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         """Add the supervisor when ``scaling.enabled`` (see :meth:`Extension.contribute`)."""
-        if cfg.obstacles is None:
-            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
         if not cfg.scaling.enabled:
             return
         field = ObstacleField.from_config(cfg.obstacles)
