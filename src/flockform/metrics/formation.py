@@ -203,7 +203,9 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
     Parameters
     ----------
     traj : Trajectory
-    rule : AdjacencyRule, optional
+        Shapes (T, B, N, D).
+    rule : {"shortest", "angular"}, optional
+        How adjacent distances are chosen (:func:`adjacent_distances`).
 
     Returns
     -------
@@ -248,6 +250,11 @@ def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
     Parameters
     ----------
     traj : Trajectory
+        Shapes (T, B, N, D).
+
+    Returns
+    -------
+    ndarray, shape (B,)
     """
     return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
@@ -261,8 +268,15 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
     Parameters
     ----------
     traj : Trajectory
+        Shapes (T, B, N, D).
     radius_tol : float, optional
+        Relative tolerance on every agent–leader distance, in (0, 1).
     spacing_tol : float, optional
+        Relative tolerance on every angular gap, in (0, 1).
+
+    Returns
+    -------
+    ndarray of bool, shape (T, B)
     """
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
         raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
@@ -281,8 +295,15 @@ def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarr
     Parameters
     ----------
     traj : Trajectory
+        Shapes (T, B, N, D).
     after : float, optional
+        Earliest time counted, s.
     **tolerances
+        ``radius_tol`` and ``spacing_tol`` of :func:`formed_mask`.
+
+    Returns
+    -------
+    ndarray, shape (B,)
     """
     formed = formed_mask(traj, **tolerances) & (traj.t >= after - 1e-9)[:, None]
     first = np.argmax(formed, axis=0)
@@ -325,7 +346,9 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest") -> list[Format
     Parameters
     ----------
     traj : Trajectory
-    rule : AdjacencyRule, optional
+        Shapes (T, B, N, D).
+    rule : {"shortest", "angular"}, optional
+        Adjacency rule of the eq. 15 fitness (:func:`fitness_eq15`).
 
     Returns
     -------

@@ -29,7 +29,9 @@ def obstacle_clearance(cfg: ScenarioConfig, traj: Trajectory) -> np.ndarray:
     Parameters
     ----------
     cfg : ScenarioConfig
+        Has an ``[obstacles]`` table with K obstacles.
     traj : Trajectory
+        Shapes (T, B, N, D).
 
     Returns
     -------
@@ -46,6 +48,11 @@ def formation_radius(traj: Trajectory) -> np.ndarray:
     Parameters
     ----------
     traj : Trajectory
+        Shapes (T, B, N, D).
+
+    Returns
+    -------
+    ndarray, shape (T, B)
     """
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
     return np.nanmean(leader_distances(traj.q, q_r, traj.alive), axis=-1)
@@ -57,6 +64,12 @@ def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
     Parameters
     ----------
     traj : Trajectory
+        Shapes (T, B, N, D).
+
+    Returns
+    -------
+    list of float or None
+        Length B.
     """
     formed_at = time_to_form(traj)
     dist = closest_pair_per_frame(traj.q, traj.alive)  # (T, B)
@@ -70,6 +83,11 @@ def scaling_events(traj: Trajectory, b: int) -> list[dict]:
     ----------
     traj : Trajectory
     b : int
+        Batch member.
+
+    Returns
+    -------
+    list of dict
     """
     return [
         {"time_s": float(e["time_s"]), "kind": e["kind"], "d_L": float(e["d_L"])}

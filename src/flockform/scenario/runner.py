@@ -33,6 +33,12 @@ def build_leader(cfg: LeaderConfig) -> Reference:
     Parameters
     ----------
     cfg : LeaderConfig
+        The ``[leader]`` table.
+
+    Returns
+    -------
+    Reference
+        Of dimension ``len(cfg.origin)``.
     """
     if cfg.kind == "stationary":
         return Stationary(np.array(cfg.origin))
@@ -61,7 +67,13 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
     Parameters
     ----------
     cfg : ScenarioConfig
-    seeds : Sequence[int]
+    seeds : sequence of int
+        One seed per batch member, length B.
+
+    Returns
+    -------
+    State
+        Shape (B, N, D) with N = ``agents.n``, D = ``agents.dim``.
     """
     rngs = _member_rngs(seeds)
     q = np.stack([r_init.normal(0.0, cfg.agents.init_std, size=(cfg.agents.n, cfg.agents.dim)) for r_init, _ in rngs])
@@ -74,7 +86,13 @@ def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedu
     Parameters
     ----------
     cfg : ScenarioConfig
-    seeds : Sequence[int]
+    seeds : sequence of int
+        One seed per batch member, length B.
+
+    Returns
+    -------
+    FailureSchedule
+        Failure times of shape (B, N).
     """
     f = cfg.failures
     n = cfg.agents.n
@@ -117,6 +135,7 @@ def reformation_report(traj: Trajectory, b: int = 0) -> list[dict]:
     ----------
     traj : Trajectory
     b : int, optional
+        Batch member (default 0).
 
     Returns
     -------

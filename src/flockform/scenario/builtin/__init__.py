@@ -28,6 +28,12 @@ def scenario_data(name: str) -> dict[str, Any]:
     Parameters
     ----------
     name : str
+        A name of :func:`scenario_names`.
+
+    Returns
+    -------
+    dict
+        The TOML document, not yet validated.
     """
     files = _files()
     if name not in files:
@@ -41,7 +47,13 @@ def get_config(name: str, overrides: dict[str, Any] | None = None) -> ScenarioCo
     Parameters
     ----------
     name : str
-    overrides : dict[str, Any], optional
+        A name of :func:`scenario_names`.
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+
+    Returns
+    -------
+    ScenarioConfig
     """
     data = scenario_data(name)
     return parse_config(apply_overrides(data, overrides or {}), source=f"scenario {name}")
@@ -52,8 +64,15 @@ def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, A
 
     Parameters
     ----------
-    scenario : str | Path | ScenarioConfig
-    overrides : dict[str, Any], optional
+    scenario : str, Path or ScenarioConfig
+        A built-in name, a path to a TOML file, or a config (returned as is
+        without overrides).
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+
+    Returns
+    -------
+    ScenarioConfig
     """
     if isinstance(scenario, ScenarioConfig):
         if not overrides:

@@ -45,6 +45,11 @@ def ring_plan(cfg: ScenarioConfig) -> RingPlan:
     Parameters
     ----------
     cfg : ScenarioConfig
+        Has a ``[rings]`` table; d_L1 = ``shape.d_L``, κ = ``shape.kappa``.
+
+    Returns
+    -------
+    RingPlan
     """
     if cfg.rings is None:
         raise InputError("the scenario has no [rings] table")
@@ -57,7 +62,14 @@ def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None) -> PiecewiseA
     Parameters
     ----------
     cfg : ScenarioConfig
+        Has a ``[rings]`` table.
     plan : RingPlan, optional
+        Default: :func:`ring_plan` of ``cfg``.
+
+    Returns
+    -------
+    PiecewiseAction
+        Eq. 9, or its eq. 10 subclass :class:`~flockform.terms.rings.SwitchingAction`.
     """
     plan = ring_plan(cfg) if plan is None else plan
     r = cfg.rings
@@ -77,6 +89,11 @@ def ring_basins(plan: RingPlan) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     plan : RingPlan
+        n rings.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (n,)
     """
     lo = np.concatenate([[0.0], plan.cutoffs])
     hi = np.concatenate([plan.cutoffs, [2.0 * plan.radii[-1] - plan.cutoffs[-1]]])
