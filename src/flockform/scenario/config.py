@@ -6,14 +6,18 @@ A scenario file has these tables (every key optional unless noted)::
     description = "..."
     seed = 0
 
+    [model]        law = "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
+                   failure_timing (flockform.law; docs/authors.md)
     [simulation]   t_final, dt, integrator, record_every, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
+    [initial]      kind = "normal" | "file" | "inline", path, velocities_path, positions,
+                   velocities (flockform.initial)
     [gains]        c1_alpha, c2_alpha, c1_beta, c2_beta, c1_gamma, c2_gamma
     [shape]        a, b, a_L, b_L, eps, h, eps_L, kappa, d_L, a_sigma_L
     [leader]       kind = "stationary" | "stationary-then-constant" | "waypoints",
                    origin, velocity, t0, times, points
     [failures]     count, window, min_separation, detection_delay, mode, events
-    [obstacles]    circles, walls, d_prime_ratio, r_prime_ratio, h_beta, spacing, allow_overlap
+    [obstacles]    circles, walls, d_prime_ratio, d_prime, r_prime_ratio, h_beta, spacing, allow_overlap
     [scaling]      enabled, trigger_fraction, confirm_steps, expand_factor, shrink_factor, hold_s,
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.scenario.features.rings_config)
@@ -35,14 +39,17 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from ..engine.checks import INTEGRATORS
 from ..errors import ConfigError, InputError
+from ..law import ModelConfig
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.failures import FailureMode
 from ..terms.backends import BACKENDS
 from .features import EXTENSIONS
+from .initial import InitialConfig
 from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
@@ -159,8 +166,10 @@ class CoreConfig(BaseModel):
     name: str = "custom"
     description: str = ""
     seed: int = Field(0, ge=0, description="random seed, >= 0")
+    model: ModelConfig = Field(default_factory=ModelConfig)
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
     agents: AgentsConfig = Field(default_factory=AgentsConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
     gains: Gains = Field(default_factory=Gains)
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
@@ -199,6 +208,10 @@ class CoreConfig(BaseModel):
                 f"failures.events lists {len(self.failures.events)} failures; at most agents.n - 3 = {self.agents.n - 3} "
                 f"may fail (Assumption 3 keeps >= 3 agents)"
             )
+        for key in ("positions", "velocities"):
+            given = getattr(self.initial, key)
+            if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
+                raise InputError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
         for table, ext in EXTENSIONS.items():
             if getattr(self, table, None) is not None:
                 ext.check(self)

@@ -15,33 +15,35 @@ from functools import partial
 from typing import Callable
 
 from ..errors import InputError
+from ..law import LawOptions
 from ..pairs import PAIR_BACKENDS, make_backend
-from .control import AlphaTerm, ControlTerm, GammaTerm
+from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
 
 __all__ = ["ALPHA_BACKENDS", "BACKENDS", "default_terms"]
 
 
-def _pair_alpha(name: str) -> ControlTerm:
+def _pair_alpha(name: str, sigmoid: str) -> ControlTerm:
     """The NumPy α term over pair backend ``name`` of :mod:`flockform.pairs`."""
-    return AlphaTerm(make_backend(name))
+    return AlphaTerm(make_backend(name), sigmoid=sigmoid)
 
 
-def _numba_alpha() -> ControlTerm:
+def _numba_alpha(sigmoid: str) -> ControlTerm:
     """The compiled α term (imported on demand: numba's import is slow)."""
     from .alpha_numba import NumbaAlphaTerm
 
-    return NumbaAlphaTerm()
+    return NumbaAlphaTerm(sigmoid=sigmoid)
 
 
-#: Factories of the α term, by backend name: the pair backends of
-#: :mod:`flockform.pairs` and the compiled term of :mod:`flockform.terms.alpha_numba`.
-ALPHA_BACKENDS: dict[str, Callable[[], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
+#: Factories of the α term, by backend name (called with the law's α sigmoid):
+#: the pair backends of :mod:`flockform.pairs` and the compiled term of
+#: :mod:`flockform.terms.alpha_numba`.
+ALPHA_BACKENDS: dict[str, Callable[[str], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
 
 #: The backend names, in table order.
 BACKENDS: tuple[str, ...] = tuple(ALPHA_BACKENDS)
 
 
-def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
+def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tuple[ControlTerm, ...]:
     """The α and γ terms of eq. 4 with the single-circle leader action.
 
     Parameters
@@ -50,6 +52,9 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
         How the α term is evaluated, a name of :data:`BACKENDS`: a pair
         backend of :mod:`flockform.pairs`, or ``"numba"`` for the compiled
         :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
+    law : LawOptions
+        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
+        the paper's law by default.
 
     Returns
     -------
@@ -58,4 +63,5 @@ def default_terms(backend: str = "dense") -> tuple[ControlTerm, ...]:
     """
     if backend not in ALPHA_BACKENDS:
         raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    return (ALPHA_BACKENDS[backend](), GammaTerm())
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
+    return (ALPHA_BACKENDS[backend](law.alpha_sigmoid), gamma)

@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 
 from .control import StepContext
+from ..law import Variant
 from ..obstacles import BETA_SPACINGS, BetaSpacing, ObstacleField, ObstaclesConfig
 from ..potentials import rho_h, sigma1, sigma_norm_scalar
 from ..errors import InputError
@@ -43,6 +44,9 @@ class BetaSettings:
         at ``nominal_spacing``.
     nominal_spacing : ndarray, shape (B,), optional
         d at t = 0; required when ``spacing == "nominal"``.
+    d_prime : float, optional
+        A fixed d′ in length units; when set, ``d_prime_ratio`` and
+        ``spacing`` are not used.
     """
 
     d_prime_ratio: float = 0.6
@@ -50,6 +54,7 @@ class BetaSettings:
     h_beta: float = 0.9
     spacing: BetaSpacing = "current"
     nominal_spacing: np.ndarray | None = None
+    d_prime: float | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.d_prime_ratio < 2:
@@ -60,16 +65,21 @@ class BetaSettings:
             raise InputError(f"h_beta must be in (0, 1); got {self.h_beta}")
         if self.spacing not in BETA_SPACINGS:
             raise InputError(f"spacing must be one of {BETA_SPACINGS}; got {self.spacing!r}")
+        if self.d_prime is not None and not (np.isfinite(self.d_prime) and self.d_prime > 0):
+            raise InputError(f"d_prime must be a finite number > 0; got {self.d_prime}")
         if self.spacing == "nominal" and self.nominal_spacing is None:
             raise InputError("nominal_spacing is required when spacing == 'nominal'")
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, nominal_spacing: np.ndarray) -> "BetaSettings":
         """Settings of an ``[obstacles]`` table; ``nominal_spacing`` (B,) is d at t = 0."""
-        return cls(cfg.d_prime_ratio, cfg.r_prime_ratio, cfg.h_beta, cfg.spacing, np.asarray(nominal_spacing, dtype=float))
+        return cls(cfg.d_prime_ratio, cfg.r_prime_ratio, cfg.h_beta, cfg.spacing, np.asarray(nominal_spacing, dtype=float), cfg.d_prime)
 
     def ranges(self, spacing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(d′, r′)``, each of shape (B,), for the current spacing d(t) of shape (B,)."""
+        if self.d_prime is not None:
+            d_prime = np.full(np.shape(spacing), float(self.d_prime))
+            return d_prime, self.r_prime_ratio * d_prime
         d = self.nominal_spacing if self.spacing == "nominal" else spacing
         d_prime = self.d_prime_ratio * np.asarray(d, dtype=float)
         return d_prime, self.r_prime_ratio * d_prime
@@ -136,14 +146,27 @@ class BetaTerm:
 
     Returns accelerations of shape (B, N, D); zero for agents farther than d′
     from every obstacle surface (φ_β and b_{i,k} vanish there).
+
+    Attributes
+    ----------
+    field : ObstacleField
+    settings : BetaSettings
+    velocity : {"paper", "authors"}
+        ``model.beta_velocity``: the velocity sum uses the projected β-agent
+        velocity ``p̂_{i,k}`` (``paper``, OS06 eq. 40) or ``p̂_{i,k} = 0``, i.e.
+        pure damping ``−c2β Σ_k b_{i,k} p_i`` (``authors``).
     """
 
     field: ObstacleField
     settings: BetaSettings = BetaSettings()
+    velocity: Variant = "paper"
 
     def __call__(self, ctx: StepContext) -> np.ndarray:
         inter = beta_interaction(self.field, self.settings, ctx)
         prm = ctx.params
         gradient = np.einsum("bnk,bnkd->bnd", inter.phi / inter.s, inter.rel)
-        damping = np.einsum("bnk,bnkd->bnd", inter.b, inter.p_hat - ctx.p[:, :, None, :])
+        if self.velocity == "authors":
+            damping = -inter.b.sum(axis=2)[..., None] * ctx.p
+        else:
+            damping = np.einsum("bnk,bnkd->bnd", inter.b, inter.p_hat - ctx.p[:, :, None, :])
         return prm.c1_beta[:, None, None] * gradient + prm.c2_beta[:, None, None] * damping

@@ -91,7 +91,7 @@ class ObstacleExtension(Extension):
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
-        parts.terms.append(BetaTerm(field, settings))
+        parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         """Clearance, inter-agent distance, scaling events and radius per member (module docstring)."""

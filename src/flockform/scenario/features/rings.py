@@ -137,6 +137,8 @@ class RingsExtension(Extension):
 
     def check(self, cfg: ScenarioConfig) -> None:
         """Plan the rings against ``[agents]`` and ``[shape]``; refuse obstacles and scaling (see :meth:`Extension.check`)."""
+        if cfg.rings.init == "annulus" and cfg.initial.kind != "normal":
+            raise InputError("initial.kind and rings.init = 'annulus' both set the start: keep one")
         cfg.rings.check(cfg.agents.n, cfg.agents.dim, cfg.shape.d_L, cfg.shape.kappa)
         if cfg.obstacles is not None or cfg.scaling is not None:
             raise InputError(
