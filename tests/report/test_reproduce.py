@@ -151,7 +151,11 @@ def test_report_lists_every_registered_experiment_and_writes_figures(small_repor
     assert meta["version"] and meta["budget"]["time_scale"] == 0.2
     poly = next(e for e in results["experiments"] if e["name"] == "polygon-failures")
     assert poly["records"]["seeds"] == [1] and poly["records"]["config"]["name"] == "polygon-failures"
-    assert "docs/report.md#failures" in html and "ff-viewer" in html
+    assert "flockform docs, report.md § failures" in html and "ff-viewer" in html
+    # a shared report has no checkout beside it: no link leaves the page
+    links = _Links()
+    links.feed(html)
+    assert all(u.startswith("#") for t, k, u in links.urls if k == "href")
     assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
 
 
@@ -241,6 +245,90 @@ def test_report_records_no_commit_when_flockform_is_not_tracked(monkeypatch):
 
     monkeypatch.setattr(subprocess, "run", fake_run)
     assert reproduce_module._git_commit() is None
+
+
+def test_readings_link_only_to_a_published_docs_url():
+    from flockform.report.html import ExperimentOutcome, render_report
+    from flockform.report.model import Experiment, Reading
+
+    exp = Experiment("x", "X", "Fig. 0", run=lambda b: ExperimentResult(), unavailable=lambda: None)
+    res = ExperimentResult(readings=(Reading("The γ term points from the leader to the agent.", "docs/report.md#formed"),))
+    outcomes = [ExperimentOutcome(exp, "ok", result=res)]
+    meta = {"version": "0"}
+    plain = render_report(outcomes, meta)
+    assert "The γ term points from the leader to the agent." in plain and "report.md § formed" in plain
+    assert "href='docs/" not in plain and "href='../" not in plain
+    linked = render_report(outcomes, meta, docs_url="https://example.org/flockform/docs/")
+    assert "href='https://example.org/flockform/docs/report.md#formed'" in linked
+
+
+def test_cli_reproduce_rejects_a_relative_docs_url(tmp_path, capsys):
+    assert main(["reproduce", "--only", "action-functions", "--out", str(tmp_path), "--docs-url", "docs"]) == 2
+    assert "--docs-url" in capsys.readouterr().err
+
+
+def test_an_interrupted_run_leaves_a_partial_report_and_resume_skips_finished_experiments(tmp_path, scratch_registry):
+    calls = []
+
+    @experiment("stops", "Stops the run", "Fig. 97")
+    def _stops(budget):
+        calls.append("stops")
+        raise KeyboardInterrupt
+
+    @experiment("counted", "Counts its runs", "Fig. 96")
+    def _counted(budget):
+        calls.append("counted")
+        return ExperimentResult(claims=(Claim("x", "1", "1", True),))
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path, budget=SHORT, only=["counted", "stops", "action-functions"], laws=["paper"])
+    html = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert "id='counted'" in html and "Not run yet" in html  # written after the first experiment
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["meta"]["status"] == "partial: 1 of 3 experiments done"
+    assert [e["status"] for e in results["experiments"]] == ["ok", "pending", "pending"]
+
+    logs, steps = [], []
+    summary = reproduce(tmp_path, budget=SHORT, only=["counted", "action-functions"], laws=["paper"], resume=True, log=logs.append,
+                        progress=lambda name, k, n: steps.append((name, k, n)))
+    assert calls == ["counted", "stops"]  # "counted" was not run again
+    assert any("counted: finished in an earlier run" in line for line in logs)
+    assert steps == [("action-functions", 1, 2)]  # a bar only for the experiment that runs
+    assert [o.status for o in summary.outcomes] == ["ok", "ok"]
+    assert json.loads((tmp_path / "results.json").read_text())["meta"]["status"] == "complete"
+    # another budget does not reuse the checkpoint
+    reproduce(tmp_path, budget=Budget(time_scale=0.3, optimiser_iterations=1, optimiser_population=4, jobs=1,
+                                      optimiser_kernel="numpy"), only=["counted"], laws=["paper"], resume=True)
+    assert calls == ["counted", "stops", "counted"]
+
+
+def test_a_damaged_checkpoint_is_run_again(tmp_path, scratch_registry):
+    calls = []
+
+    @experiment("counted2", "Counts its runs", "Fig. 95")
+    def _counted(budget):
+        calls.append(1)
+        return ExperimentResult()
+
+    reproduce(tmp_path, budget=SHORT, only=["counted2"], laws=["paper"])
+    (tmp_path / ".checkpoints" / "counted2.pickle").write_bytes(b"not a pickle")
+    reproduce(tmp_path, budget=SHORT, only=["counted2"], laws=["paper"], resume=True)
+    assert calls == [1, 1]
+
+
+def test_report_progress_reaches_the_simulation_steps():
+    from flockform.report.runs import report_progress, run_for_report
+
+    seen = []
+    with report_progress(lambda done, total: seen.append((done, total))):
+        run_for_report("polygon-failures", Budget(time_scale=0.02))
+    assert seen and seen[-1][0] == seen[-1][1] == 24  # 2 % of 1200 steps
+
+
+def test_budget_row_is_not_a_python_dict(small_report):
+    summary, _ = small_report
+    html = summary.report.read_text(encoding="utf-8")
+    assert "{'seeds'" not in html and "optimiser_iterations = 1" in html
 
 
 def test_report_shows_held_or_not_held_per_law(small_report):

@@ -135,9 +135,15 @@ def member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.rand
 
 
 def _normal(cfg: "ScenarioConfig", seeds: Sequence[int]) -> State:
-    """q ~ N(0, init_std²) per coordinate from each seed's initial-state stream, p = 0."""
-    a = cfg.agents
-    q = np.stack([r_init.normal(0.0, a.init_std, size=(a.n, a.dim)) for r_init, _ in member_rngs(seeds)])
+    """The seeded draw of ``agents.init`` from each seed's initial-state stream, p = 0.
+
+    ``agents.init = "normal"`` (the default) is q ~ N(0, init_std²) per coordinate;
+    ``"box"``, ``"annulus"`` and ``"lattice"`` are the other draws of
+    :mod:`flockform.scenario.starts`.
+    """
+    from .starts import draw_start
+
+    q = np.stack([draw_start(cfg.agents, r_init) for r_init, _ in member_rngs(seeds)])
     return State.at_rest(q)
 
 

@@ -8,7 +8,7 @@ its name in :data:`FEATURES` (docs/extending.md).
 
 >>> from flockform.scenario.features import EXTENSIONS
 >>> list(EXTENSIONS)
-['obstacles', 'scaling', 'rings', 'optimize']
+['obstacles', 'scaling', 'rings', 'formation', 'optimize']
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from ..extension import Extension
 __all__ = ["FEATURES", "EXTENSIONS"]
 
 #: The feature modules of this package, in the order their hooks run.
-FEATURES: tuple[str, ...] = ("obstacles", "scaling", "rings", "optimize")
+FEATURES: tuple[str, ...] = ("obstacles", "scaling", "rings", "formation", "optimize")
 
 #: Every feature's extension, by the config table that switches it on.
 EXTENSIONS: dict[str, Extension] = {ext.table: ext for ext in (import_module(f"{__name__}.{name}").EXTENSION for name in FEATURES)}

@@ -57,7 +57,7 @@ def ring_plan(cfg: ScenarioConfig) -> RingPlan:
 
 
 def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None) -> PiecewiseAction:
-    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (DESIGN §8).
+    """The leader action of ``rings.action``; ts = ``rings.switch_steps × simulation.dt`` (reading 8, docs/readings.md).
 
     Parameters
     ----------
@@ -159,7 +159,7 @@ class RingsExtension(Extension):
             parts.supervisors.append(RingSwitchSupervisor(action, B))
         if cfg.rings.init == "annulus":
             width = cfg.rings.annulus_half_width
-            origin = np.array(cfg.leader.origin)
+            origin = np.array(cfg.leader.start_point(cfg.agents.dim))
             # child 2 of SeedSequence(seed): independent of the runner's initial-state and failure streams
             rngs = [np.random.default_rng(np.random.SeedSequence(int(s)).spawn(3)[2]) for s in seeds]
             parts.initial = State.at_rest(np.stack([annulus_positions(plan, width, origin, r) for r in rngs]))
