@@ -9,14 +9,17 @@ is stationary until the formation has formed, then moves at constant speed
 
 from __future__ import annotations
 
-from .errors import InputError
-
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "CirclePath", "Sinusoid", "FigureEight"]
+from .errors import InputError
+
+#: End conditions of a :class:`Spline` (``leader.bc``).
+SPLINE_BCS: tuple[str, ...] = ("clamped", "natural")
+
+__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "SPLINE_BCS", "CirclePath", "Sinusoid", "FigureEight"]
 
 
 def _vector(name: str, value, dim: int | None = None) -> np.ndarray:
@@ -165,8 +168,8 @@ class Spline:
         wp = Waypoints(self.times, self.points)
         if len(wp.times) < 2:
             raise InputError("a spline needs at least 2 points")
-        if self.bc not in ("clamped", "natural"):
-            raise InputError(f"bc must be 'clamped' or 'natural'; got {self.bc!r}")
+        if self.bc not in SPLINE_BCS:
+            raise InputError(f"bc must be one of {list(SPLINE_BCS)}; got {self.bc!r}")
         object.__setattr__(self, "times", wp.times)
         object.__setattr__(self, "points", wp.points)
         object.__setattr__(self, "_spline", CubicSpline(wp.times, wp.points, axis=0, bc_type=self.bc))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+
 from .errors import InputError
 
 __all__ = ["read_path_csv"]

@@ -27,13 +27,13 @@ import numpy as np
 
 from ..version import __version__
 from ..scenario.config import ScenarioConfig
+from ..errors import InputError
 from ..geometry import polygon_spacing
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import Run, config_to_toml, dumps_finite, load_run
 from ..metrics.formation import distance_rmse, pairwise_distances
 from ..trajectory import Trajectory
 from .viewer import frame_indices, report_stylesheet, viewer_payload, viewer_script
-from ..errors import InputError
 
 __all__ = ["RunReportSummary", "comparison_rows", "run_viewer_payload", "render_run_report", "write_run_report"]
 

@@ -48,11 +48,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 from ..engine.checks import INTEGRATORS
 from ..errors import ConfigError, InputError
 from ..law import ModelConfig
+from ..leader import SPLINE_BCS
 from ..params import ControllerParams, Gains, ShapeParams
 from ..supervisors.failures import FailureMode
 from ..terms.backends import BACKENDS
 from .features import EXTENSIONS
 from .initial import InitialConfig
+from .starts import START_KINDS
 from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
@@ -93,7 +95,7 @@ class AgentsConfig(BaseModel):
 
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
-    init: Literal["normal", "box", "annulus", "lattice"] = "normal"
+    init: Literal[START_KINDS] = "normal"
     init_std: float = Field(10.0, gt=0, description="std of the normal initial positions, > 0")
     init_center: list[float] | None = Field(None, min_length=2, max_length=3, description="centre of the start (agents.dim entries; default the origin)")
     init_half_width: float = Field(10.0, gt=0, allow_inf_nan=False, description="half width of the box start, > 0")
@@ -128,7 +130,7 @@ class LeaderConfig(BaseModel):
     radius: float = Field(20.0, gt=0, allow_inf_nan=False, description="radius of the circle path, > 0")
     amplitude: float = Field(20.0, gt=0, allow_inf_nan=False, description="sideways amplitude (sinusoid) or half width (figure-eight), > 0")
     period: float = Field(120.0, gt=0, allow_inf_nan=False, description="period of the circle, sinusoid or figure-eight in s, > 0")
-    bc: Literal["clamped", "natural"] = "clamped"
+    bc: Literal[SPLINE_BCS] = "clamped"
     file: str | None = Field(None, description="CSV file of the csv path: columns t, x, y[, z]")
     interpolation: Literal["spline", "linear"] = "spline"
 

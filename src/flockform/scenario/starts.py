@@ -24,9 +24,10 @@ import math
 from typing import Callable, Protocol
 
 import numpy as np
+
 from ..errors import InputError
 
-__all__ = ["STARTS", "draw_start", "normal_start", "box_start", "annulus_start", "lattice_start"]
+__all__ = ["STARTS", "START_KINDS", "draw_start", "normal_start", "box_start", "annulus_start", "lattice_start"]
 
 
 class _Agents(Protocol):
@@ -122,6 +123,9 @@ STARTS: dict[str, Callable[[_Agents, np.random.Generator], np.ndarray]] = {
     "annulus": annulus_start,
     "lattice": lattice_start,
 }
+
+#: The values of ``agents.init``, in registry order.
+START_KINDS: tuple[str, ...] = tuple(STARTS)
 
 
 def draw_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
