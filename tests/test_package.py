@@ -182,7 +182,12 @@ def _public_functions():
     """Functions named in a module's ``__all__`` and defined there; CLI commands are documented by ``--help``."""
     from flockform.cli.app import app
 
-    commands = {c.callback for c in app.registered_commands}
+    def callbacks(typer_app):
+        yield from (c.callback for c in typer_app.registered_commands)
+        for group in typer_app.registered_groups:
+            yield from callbacks(group.typer_instance)
+
+    commands = set(callbacks(app))
     for name in MODULES:
         module = importlib.import_module(name)
         for attr in getattr(module, "__all__", ()):

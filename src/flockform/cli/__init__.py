@@ -6,5 +6,6 @@ from . import reproduce as _reproduce  # noqa: F401,E402  (registers `flockform 
 from . import rings  # noqa: F401  (registers plan-rings)
 from . import optimize as _optimize  # noqa: F401  (registers optimize)
 from . import report as _report  # noqa: F401  (registers `flockform report`)
+from . import study as _study  # noqa: F401,E402  (registers `flockform study formed`)
 
 __all__ = ["app", "entry", "main"]

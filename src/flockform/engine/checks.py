@@ -12,7 +12,7 @@ from ..params import BatchParams
 from ..state import State
 from ..errors import InputError, InputTypeError
 
-__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents"]
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment"]
 
 #: The integrators of eq. 3, by name: the one list of them (the config's
 #: ``simulation.integrator`` values and the docs derive from it).
@@ -104,3 +104,26 @@ def diverged_agents(q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """
     ok = (np.abs(q) <= DIVERGENCE_BOUND) & (np.abs(p) <= DIVERGENCE_BOUND)  # False for NaN
     return ~ok.all(axis=-1)
+
+
+def leader_velocity_increment(leader: Reference, t: float, dt: float) -> np.ndarray:
+    """The leader's velocity change over the step from ``t``, ``p_r(t + dt) − p_r(t)``, shape (D,).
+
+    The robust law's feedforward (``LawOptions.leader_feedforward``) adds it,
+    divided by dt, to every alive agent's u in both loops (reference and
+    fused). Under explicit Euler (positions move with the old velocity) an
+    agent's velocity then follows the leader's exactly when nothing else acts,
+    so a leader that starts moving carries the formation with it; under
+    semi-implicit Euler the agent moves one step early, an offset of
+    ``dt |Δp_r|`` that the γ term then removes.
+
+    Parameters
+    ----------
+    leader : Reference
+        The virtual leader, dimension D.
+    t : float
+        Start of the step, s.
+    dt : float
+        Step length, s.
+    """
+    return np.asarray(leader.velocity(t + dt), dtype=float) - np.asarray(leader.velocity(t), dtype=float)

@@ -10,13 +10,14 @@ every :class:`flockform.leader.Reference` works.
 
 from __future__ import annotations
 
-from ..errors import InputError
+import math
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, resolve_formation
+from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
+from ..errors import InputError
 from ..formation import Formation
 from ..law import LawOptions
 from ..leader import Reference
@@ -29,7 +30,7 @@ __all__ = ["simulate_fused", "record_slots"]
 
 
 @njit(cache=False, parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, rec_p, bound, div_step, div_agent):
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     A member whose next state would hold a component that is non-finite or
@@ -43,11 +44,20 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
     coeffs : ndarray, shape (B, N_COEFFS)
     leader_q, leader_p : ndarray, shape (K + 1, D)
         Leader position and velocity at every step time ``k dt``.
+    leader_dv : ndarray, shape (K + 1, D)
+        Leader velocity increment added to every agent at step k (the robust
+        law's feedforward, :func:`flockform.engine.leader_velocity_increment`);
+        zeros otherwise.
     dt : float
     semi_implicit : bool
     slots : ndarray of int, shape (K + 1,)
         Frame index of step k, or −1 when it is not recorded.
     rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
+    pair_from : int
+        First step at which the closest pair is tracked; −1 tracks nothing.
+    min_pair : ndarray, shape (B,), filled in place
+        Smallest distance between two agents over steps ``k >= pair_from``
+        (``inf`` when nothing is tracked).
     bound : float
     div_step, div_agent : ndarray of int, shape (B,), filled in place (−1: did not diverge)
     """
@@ -59,10 +69,19 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
         p = p0[b].copy()
         u = np.empty((n, dim))
         c = coeffs[b]
+        closest = np.inf
         for k in range(n_steps + 1):
             if slots[k] >= 0:
                 rec_q[slots[k], b] = q
                 rec_p[slots[k], b] = p
+            if pair_from >= 0 and k >= pair_from:
+                for i in range(n):
+                    for j in range(i + 1, n):
+                        sq = 0.0
+                        for d in range(dim):
+                            sq += (q[j, d] - q[i, d]) ** 2
+                        if sq < closest:
+                            closest = sq
             if k == n_steps:
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
@@ -71,6 +90,9 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
             alpha_member(q, p, sensed, c, u)
             gamma_member(q, p, leader_q[k], leader_p[k], c, u)
             bad = -1
+            for i in range(n):
+                for d in range(dim):
+                    u[i, d] += leader_dv[k, d] / dt
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
@@ -96,6 +118,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, dt, semi_implicit, slots, rec_q, re
                     else:
                         q[i, d] += dt * p[i, d]
                         p[i, d] += dt * u[i, d]
+        min_pair[b] = math.sqrt(closest)
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -127,6 +150,8 @@ def simulate_fused(
     record_every: int = 1,
     parallel: bool = True,
     law: LawOptions = LawOptions(),
+    closest_pair_after: float | None = None,
+    closest_pair_out: np.ndarray | None = None,
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -157,8 +182,15 @@ def simulate_fused(
         Spread batch members over numba's threads (``numba.set_num_threads``);
         False runs on one thread, for callers that already run one process per core.
     law : LawOptions
-        Its ``alpha_sigmoid`` and ``leader_sigmoid`` apply (the kernel has no
-        β term and no failures).
+        Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
+        (``c2_gamma_tangential``, ``alpha_unit_repulsion``,
+        ``leader_feedforward``) apply (the kernel has no β term and no failures).
+    closest_pair_after : float, optional
+        Track the smallest distance between two agents at every *step* (not
+        only recorded frames) from this time on.
+    closest_pair_out : ndarray, shape (B,), optional
+        Filled in place with that distance per member (needs
+        ``closest_pair_after``).
 
     Returns
     -------
@@ -176,12 +208,21 @@ def simulate_fused(
     times = np.arange(n_steps + 1) * dt
     leader_q = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     leader_p = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    leader_dv = np.zeros_like(leader_p)
+    if law.leader_feedforward:
+        leader_dv = np.array([leader_velocity_increment(leader, t, dt) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     slots = record_slots(n_steps, int(record_every))
     kept = slots >= 0
     T = int(kept.sum())
     rec_q = np.empty((T, B, N, D))
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L, law)
+    if (closest_pair_after is None) != (closest_pair_out is None):
+        raise InputError("closest_pair_after and closest_pair_out go together: give both or neither")
+    if closest_pair_out is not None and closest_pair_out.shape != (B,):
+        raise InputError(f"closest_pair_out must have shape ({B},); got {closest_pair_out.shape}")
+    pair_from = -1 if closest_pair_after is None else int(np.ceil(closest_pair_after / dt - 1e-9))
+    min_pair = np.empty(B)
     div_step = np.full(B, -1, dtype=np.int64)
     div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
@@ -193,17 +234,22 @@ def simulate_fused(
             coeffs,
             leader_q,
             leader_p,
+            leader_dv,
             float(dt),
             integrator == "semi-implicit",
             slots,
             rec_q,
             rec_p,
+            pair_from,
+            min_pair,
             DIVERGENCE_BOUND,
             div_step,
             div_agent,
         )
     finally:
         numba.set_num_threads(n_threads)
+    if closest_pair_out is not None:
+        closest_pair_out[:] = min_pair
     return Trajectory(
         t=times[kept],
         q=rec_q,

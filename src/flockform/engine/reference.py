@@ -16,17 +16,26 @@ from ..terms.backends import default_terms
 from ..terms.control import ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
-from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, resolve_formation
+from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
 
 __all__ = ["simulate", "step"]
 
 
-def _advance(state: State, ctx: StepContext, terms: Sequence[ControlTerm], dt: float, integrator: str, t_next: float) -> State:
-    """Sum the terms of eq. 4 at ``ctx`` and take one step of eq. 3 to time ``t_next``."""
+def _advance(
+    state: State, ctx: StepContext, terms: Sequence[ControlTerm], dt: float, integrator: str, t_next: float, feedforward: np.ndarray | None = None
+) -> State:
+    """Sum the terms of eq. 4 at ``ctx`` and take one step of eq. 3 to time ``t_next``.
+
+    ``feedforward`` (shape (D,)), when given, is the leader's velocity change over
+    the step (:func:`~flockform.engine.checks.leader_velocity_increment`); every
+    alive agent adds it over dt to u (the robust law's ``leader_feedforward``).
+    """
     u = terms[0](ctx)
     for term in terms[1:]:
         u = u + term(ctx)
     alive3 = state.alive[..., None]
+    if feedforward is not None:
+        u = u + feedforward[None, None, :] / dt
     u = np.where(alive3, u, 0.0)
     if integrator == "euler":
         q_new = state.q + dt * state.p
@@ -47,6 +56,7 @@ def step(
     integrator: Integrator = "euler",
     terms: Sequence[ControlTerm] | None = None,
     sensed: np.ndarray | None = None,
+    leader_feedforward: bool = False,
 ) -> State:
     """One step of eq. 3 with the control law of eq. 4, from ``state.t`` to ``state.t + dt``.
 
@@ -72,6 +82,8 @@ def step(
         :func:`~flockform.terms.backends.default_terms`.
     sensed : ndarray of bool, shape (B, N), optional
         Agents the others perceive; by default the alive ones.
+    leader_feedforward : bool
+        The robust law's feedforward, as in :func:`simulate`.
 
     Returns
     -------
@@ -104,7 +116,8 @@ def step(
         params=params,
         formation=formation,
     )
-    return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt)
+    feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
+    return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt, feedforward)
 
 
 def simulate(
@@ -121,6 +134,7 @@ def simulate(
     terms: Sequence[ControlTerm] | None = None,
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    leader_feedforward: bool = False,
 ) -> Trajectory:
     """Integrate eq. 3 with the control law of eq. 4 for a batch of runs.
 
@@ -152,6 +166,10 @@ def simulate(
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
         ``progress(step, n_steps)`` called after each step.
+    leader_feedforward : bool
+        The robust law's feedforward (``LawOptions.leader_feedforward``): every
+        alive agent adds :func:`~flockform.engine.checks.leader_velocity_increment`
+        over dt to eq. 4's u.
 
     Returns
     -------
@@ -202,7 +220,8 @@ def simulate(
                 params=params,
                 formation=formation,
             )
-            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt)
+            feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
+            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward)
             bad = diverged_agents(new.q, new.p)
             for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
                 events.append({"time_s": float((k + 1) * dt), "batch": int(b), "kind": "diverged", "agent": int(np.argmax(bad[b]))})

@@ -22,22 +22,23 @@ from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
 __all__ = ["ALPHA_BACKENDS", "BACKENDS", "default_terms"]
 
 
-def _pair_alpha(name: str, sigmoid: str) -> ControlTerm:
+def _pair_alpha(name: str, sigmoid: str, unit_repulsion: bool) -> ControlTerm:
     """The NumPy α term over pair backend ``name`` of :mod:`flockform.pairs`."""
-    return AlphaTerm(make_backend(name), sigmoid=sigmoid)
+    return AlphaTerm(make_backend(name), sigmoid=sigmoid, unit_repulsion=unit_repulsion)
 
 
-def _numba_alpha(sigmoid: str) -> ControlTerm:
+def _numba_alpha(sigmoid: str, unit_repulsion: bool) -> ControlTerm:
     """The compiled α term (imported on demand: numba's import is slow)."""
     from .alpha_numba import NumbaAlphaTerm
 
-    return NumbaAlphaTerm(sigmoid=sigmoid)
+    return NumbaAlphaTerm(sigmoid=sigmoid, unit_repulsion=unit_repulsion)
 
 
-#: Factories of the α term, by backend name (called with the law's α sigmoid):
+#: Factories of the α term, by backend name (called with the law's
+#: ``alpha_sigmoid`` and ``alpha_unit_repulsion``):
 #: the pair backends of :mod:`flockform.pairs` and the compiled term of
 #: :mod:`flockform.terms.alpha_numba`.
-ALPHA_BACKENDS: dict[str, Callable[[str], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
+ALPHA_BACKENDS: dict[str, Callable[[str, bool], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
 
 #: The backend names, in table order.
 BACKENDS: tuple[str, ...] = tuple(ALPHA_BACKENDS)
@@ -53,8 +54,8 @@ def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tup
         backend of :mod:`flockform.pairs`, or ``"numba"`` for the compiled
         :class:`flockform.terms.alpha_numba.NumbaAlphaTerm`.
     law : LawOptions
-        Its ``alpha_sigmoid`` and ``leader_sigmoid`` (:mod:`flockform.law`);
-        the paper's law by default.
+        Its ``alpha_sigmoid``, ``leader_sigmoid``, ``alpha_unit_repulsion`` and
+        ``c2_gamma_tangential`` (:mod:`flockform.law`); the paper's law by default.
 
     Returns
     -------
@@ -63,5 +64,5 @@ def default_terms(backend: str = "dense", law: LawOptions = LawOptions()) -> tup
     """
     if backend not in ALPHA_BACKENDS:
         raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid))
-    return (ALPHA_BACKENDS[backend](law.alpha_sigmoid), gamma)
+    gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid), tangential=law.c2_gamma_tangential)
+    return (ALPHA_BACKENDS[backend](law.alpha_sigmoid, law.alpha_unit_repulsion), gamma)
