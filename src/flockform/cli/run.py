@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 import tomllib
 from datetime import datetime, timezone
 from pathlib import Path
@@ -179,7 +180,7 @@ def run(
     Exits 3 after writing the run when a member diverged (``meta.json`` status ``diverged``).
     """
     from ..plots import write_figures
-    from ..scenario.runner import reformation_report, run_scenario
+    from ..scenario.runner import ScenarioWarning, reformation_report, run_scenario
 
     if not (math.isfinite(memory_budget) and memory_budget > 0):
         raise BadInput(f"--memory-budget must be a finite number of GiB > 0; got {memory_budget}")
@@ -193,7 +194,11 @@ def run(
     with run_lock(out):
         meta = begin_run(out, cfg, seed_list, argv)
         with DelayedProgress(f"{cfg.name} ({len(seed_list)} seed{'s' if len(seed_list) > 1 else ''})") as bar:
-            result = run_scenario(cfg, seeds=seed_list, progress=bar, memory_budget=None)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ScenarioWarning)  # printed below, once, without a source line
+                result = run_scenario(cfg, seeds=seed_list, progress=bar, memory_budget=None)
+        for message in result.warnings:
+            typer.echo(f"warning: {message}", err=True)
         metrics = [m | {"reformation_report": reformation_report(result.trajectory, b)} for b, m in enumerate(result.metrics)]
         save_results(out, cfg, result.trajectory, seed_list, metrics)
         files: list[Path] = [out / RUN_FILES[k] for k in ("config", "trajectory", "metrics")]

@@ -13,7 +13,7 @@ from ..state import State
 from ..supervisors.base import StatefulSupervisor, Supervisor, run_supervisors, start_supervisors
 from ..supervisors.failures import FailureSchedule, FailureSupervisor
 from ..terms.backends import default_terms
-from ..terms.control import ControlTerm, StepContext
+from ..terms.control import AccelerationFilter, ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
 from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
@@ -22,13 +22,22 @@ __all__ = ["simulate", "step"]
 
 
 def _advance(
-    state: State, ctx: StepContext, terms: Sequence[ControlTerm], dt: float, integrator: str, t_next: float, feedforward: np.ndarray | None = None
+    state: State,
+    ctx: StepContext,
+    terms: Sequence[ControlTerm],
+    dt: float,
+    integrator: str,
+    t_next: float,
+    feedforward: np.ndarray | None = None,
+    filters: Sequence[AccelerationFilter] = (),
 ) -> State:
     """Sum the terms of eq. 4 at ``ctx`` and take one step of eq. 3 to time ``t_next``.
 
     ``feedforward`` (shape (D,)), when given, is the leader's velocity change over
     the step (:func:`~flockform.engine.checks.leader_velocity_increment`); every
     alive agent adds it over dt to u (the robust law's ``leader_feedforward``).
+    ``filters`` then change the commanded u in order (e.g. the obstacle safety
+    filter, :class:`~flockform.terms.safety.SafetyFilter`).
     """
     u = terms[0](ctx)
     for term in terms[1:]:
@@ -37,6 +46,8 @@ def _advance(
     if feedforward is not None:
         u = u + feedforward[None, None, :] / dt
     u = np.where(alive3, u, 0.0)
+    for filt in filters:
+        u = filt(ctx, u, dt, integrator)
     if integrator == "euler":
         q_new = state.q + dt * state.p
         p_new = state.p + dt * u
@@ -132,6 +143,7 @@ def simulate(
     failures: FailureSchedule | None = None,
     supervisors: Sequence[Supervisor | StatefulSupervisor] = (),
     terms: Sequence[ControlTerm] | None = None,
+    filters: Sequence[AccelerationFilter] = (),
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
     leader_feedforward: bool = False,
@@ -162,6 +174,9 @@ def simulate(
         Extra discrete logic run after the failure supervisor at every step.
     terms : sequence of ControlTerm, optional
         The terms of eq. 4 to sum; by default :func:`default_terms`.
+    filters : sequence of AccelerationFilter
+        Applied in order to the summed acceleration (after failed agents'
+        accelerations are zeroed), e.g. the obstacle safety filter.
     record_every : int
         Keep every k-th step (the first and last are always kept).
     progress : callable, optional
@@ -221,7 +236,7 @@ def simulate(
                 formation=formation,
             )
             feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
-            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward)
+            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward, filters)
             bad = diverged_agents(new.q, new.p)
             for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
                 events.append({"time_s": float((k + 1) * dt), "batch": int(b), "kind": "diverged", "agent": int(np.argmax(bad[b]))})

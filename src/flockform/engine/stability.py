@@ -20,16 +20,37 @@ This is a *necessary* condition: a step above the limit makes every agent's
 distance to the leader oscillate with growing amplitude; the α coupling (eq. 4)
 adds damping c2α Σ a_ij and can lower the real limit further. flockform warns
 before a run whose ``simulation.dt`` exceeds it (``docs/cli.md``).
+
+The whole formation
+-------------------
+:func:`step_matrix`, :func:`spectral_radius` and :func:`largest_stable_dt`
+take the full Jacobians of the closed loop instead of one mode: near an
+equilibrium eqs. 3–4 are ``δq̈ = J_q δq + J_p δp`` (shape (n, n), n = N·D), and
+one step maps ``(δq, δp)`` by
+
+* ``euler``:         ``[[I, dt I], [dt J_q, I + dt J_p]]``;
+* ``semi-implicit``: ``[[I + dt² J_q, dt (I + dt J_p)], [dt J_q, I + dt J_p]]``,
+
+which reduce to the single-mode matrices above for ``J_q = −k``, ``J_p = −c``.
+The obstacle scenarios check this map at the formed polygon, with the α
+coupling included (``flockform.scenario.features.obstacle_checks``): for the
+semi-implicit scheme the −1 eigenvalue (a period-2 velocity flip) appears when
+``2 c dt + k dt² > 4``, so the damping alone (``c dt < 2``) is not the limit
+once the α gradient stiffness adds to it; this is what makes the
+``obstacles-moving-leader`` decagon of Table 2 (c1α = 6.6, c2γ = 11.2) flip at
+dt = 0.1 (docs/obstacles.md, "Step size").
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..potentials import sigma_norm_scalar, sigmoid_offset
 from ..errors import InputError
 
-__all__ = ["euler_dt_limit", "leader_mode", "leader_dt_limit", "stability_warning"]
+__all__ = ["euler_dt_limit", "leader_mode", "leader_dt_limit", "stability_warning", "step_matrix", "spectral_radius", "largest_stable_dt"]
 
 
 def euler_dt_limit(damping: float, stiffness: float, integrator: str = "euler") -> float:
@@ -126,3 +147,70 @@ def stability_warning(cfg) -> str | None:
         f"{limit:.4g} s of the agent-leader mode (gains.c2_gamma = {cfg.gains.c2_gamma:g}, "
         f"gains.c1_gamma = {cfg.gains.c1_gamma:g}); the run is likely to diverge: lower dt below {limit:.4g} s"
     )
+
+
+def step_matrix(jac_q: np.ndarray, jac_p: np.ndarray, dt: float, integrator: str) -> np.ndarray:
+    """The linearised one-step map of eq. 3 (module docstring).
+
+    Parameters
+    ----------
+    jac_q, jac_p : ndarray, shape (n, n)
+        ``∂u/∂q`` and ``∂u/∂p`` at the equilibrium, n = N·D.
+    dt : float
+    integrator : {"euler", "semi-implicit"}
+
+    Returns
+    -------
+    ndarray, shape (2n, 2n)
+        Acting on ``(δq, δp)`` stacked.
+    """
+    jac_q = np.asarray(jac_q, dtype=float)
+    jac_p = np.asarray(jac_p, dtype=float)
+    n = jac_q.shape[0]
+    eye = np.eye(n)
+    vel = eye + dt * jac_p
+    if integrator == "euler":
+        return np.block([[eye, dt * eye], [dt * jac_q, vel]])
+    if integrator == "semi-implicit":
+        return np.block([[eye + dt * dt * jac_q, dt * vel], [dt * jac_q, vel]])
+    raise InputError(f"integrator must be 'euler' or 'semi-implicit'; got {integrator!r}")
+
+
+def spectral_radius(matrix: np.ndarray) -> float:
+    """Largest eigenvalue modulus of a square matrix.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (M, M)
+        A square matrix.
+    """
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+
+
+def largest_stable_dt(jac_q: np.ndarray, jac_p: np.ndarray, integrator: str, dt_max: float = 1.0, tol: float = 1e-4) -> float:
+    """Largest dt in (0, dt_max] with spectral radius <= 1 + 1e-9, by bisection.
+
+    Assumes stability is lost once as dt grows (true for the single modes of
+    :func:`euler_dt_limit`). Returns ``dt_max`` if it is stable and 0 if even
+    ``tol`` is not.
+
+    Parameters
+    ----------
+    jac_q, jac_p : ndarray, shape (n, n)
+    integrator : {"euler", "semi-implicit"}
+    dt_max, tol : float
+    """
+
+    def stable(dt: float) -> bool:
+        return spectral_radius(step_matrix(jac_q, jac_p, dt, integrator)) <= 1.0 + 1e-9
+
+    if stable(dt_max):
+        return float(dt_max)
+    lo, hi = 0.0, float(dt_max)
+    if not stable(tol):
+        return 0.0
+    lo = tol
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo

@@ -21,12 +21,13 @@ Hooks run in registry order; the defaults do nothing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar, Sequence
 
 from pydantic import BaseModel
 
 from ..formation import Formation
+from ..leader import Reference
 from ..state import State
 from ..trajectory import Trajectory
 
@@ -50,12 +51,22 @@ class SimulationParts:
         The initial desired geometry.
     initial : State, optional
         Replaces the initial state drawn from ``[agents]`` when set.
+    leader : Reference, optional
+        The virtual leader of the run (read-only for extensions).
+    filters : list of AccelerationFilter
+        Applied to the summed acceleration before each step (the obstacle safety filter).
+    warnings : list of str
+        Pre-run findings that do not stop the run (infeasible-looking layouts,
+        an unstable step size); copied to ``ScenarioResult.warnings``.
     """
 
     terms: list
     supervisors: list
     formation: Formation
     initial: State | None = None
+    leader: Reference | None = None
+    filters: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
 
 
 class Extension:

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+import warnings
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .config import LeaderConfig, ScenarioConfig
 from ..engine.reference import simulate
-from ..errors import ConfigError
+from ..errors import ConfigError, InputError
 from ..supervisors.failures import FailureSchedule, random_failure_times
 from ..formation import Formation
 from .initial import build_initial_state, member_rngs
@@ -26,7 +27,11 @@ from ..terms.backends import default_terms
 from ..trajectory import Trajectory
 from ..errors import InputError
 
-__all__ = ["ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+__all__ = ["ScenarioWarning", "PreparedRun", "prepare_scenario", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
+
+
+class ScenarioWarning(UserWarning):
+    """A pre-run finding about a scenario that does not stop the run (see ``SimulationParts.warnings``)."""
 
 
 def build_leader(cfg: LeaderConfig, dim: int | None = None) -> Reference:
@@ -134,12 +139,15 @@ class ScenarioResult:
     trajectory : Trajectory
     metrics : list of dict
         Headline metrics per batch member (see :func:`flockform.metrics.formation.summarize`).
+    warnings : list of str
+        Pre-run warnings of the extensions (also issued with :func:`warnings.warn`).
     """
 
     config: ScenarioConfig
     seeds: list[int]
     trajectory: Trajectory
     metrics: list[dict]
+    warnings: list[str] = field(default_factory=list)
 
 
 def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = SettleTolerances()) -> list[dict]:
@@ -198,6 +206,83 @@ def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = Set
     return out
 
 
+@dataclass
+class PreparedRun:
+    """A scenario built and ready to simulate (what :func:`run_scenario` integrates).
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+    seeds : list of int
+    params : BatchParams
+        Fields of shape (B,).
+    initial : State
+        Shape (B, N, D).
+    parts : SimulationParts
+        After every applicable extension has contributed.
+    extensions : list of Extension
+        The extensions that apply to ``config``.
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    params: BatchParams
+    initial: State
+    parts: SimulationParts
+    extensions: list
+
+    def simulate(self, supervisors: Sequence = (), record_every: int | None = None, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        """Integrate the run; ``supervisors`` are appended to the extensions' (e.g. monitors)."""
+        cfg, sim = self.config, self.config.simulation
+        return simulate(
+            self.initial,
+            self.params,
+            build_leader(cfg.leader, cfg.agents.dim),
+            t_final=sim.t_final,
+            dt=sim.dt,
+            integrator=sim.integrator,
+            formation=self.parts.formation,
+            failures=failure_schedule(cfg, self.seeds),
+            supervisors=[*self.parts.supervisors, *supervisors],
+            terms=self.parts.terms,
+            filters=self.parts.filters,
+            record_every=sim.record_every if record_every is None else record_every,
+            progress=progress,
+            leader_feedforward=cfg.model.options.leader_feedforward,
+        )
+
+
+def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
+    """Build the parameters, initial state and simulation parts of ``cfg`` for ``seeds`` (no simulation).
+
+    Raises :class:`~flockform.errors.ConfigError` where an extension rejects
+    the configuration (e.g. a start inside an obstacle).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        The validated scenario.
+    seeds : sequence of int
+        One seed per batch member, >= 0, at least one.
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise InputError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+    B = len(seeds)
+    params = BatchParams.from_params(cfg.controller_params, batch=B)
+    state = initial_state(cfg, seeds)
+    parts = SimulationParts(
+        terms=list(default_terms(cfg.simulation.backend, cfg.model.options)),
+        supervisors=[],
+        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+        leader=build_leader(cfg.leader, cfg.agents.dim),
+    )
+    active = [ext for ext in EXTENSIONS.values() if ext.applies(cfg)]
+    for ext in active:
+        ext.contribute(cfg, seeds, parts, state)
+    return PreparedRun(cfg, seeds, params, state if parts.initial is None else parts.initial, parts, active)
+
+
 def run_scenario(
     scenario: str | Path | ScenarioConfig,
     seeds: Sequence[int] | None = None,
@@ -236,35 +321,14 @@ def run_scenario(
         raise InputError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
     B = len(seeds)
     if memory_budget is not None:
-        check_resources(cfg, B, memory_budget)
-    params = BatchParams.from_params(cfg.controller_params, batch=B)
-    sim = cfg.simulation
-    state = initial_state(cfg, seeds)
-    parts = SimulationParts(
-        terms=list(default_terms(sim.backend, cfg.model.options)),
-        supervisors=[],
-        formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
-    )
-    active = [ext for ext in EXTENSIONS.values() if ext.applies(cfg)]
-    for ext in active:
-        ext.contribute(cfg, seeds, parts, state)
-    traj = simulate(
-        state if parts.initial is None else parts.initial,
-        params,
-        build_leader(cfg.leader, cfg.agents.dim),
-        t_final=sim.t_final,
-        dt=sim.dt,
-        integrator=sim.integrator,
-        formation=parts.formation,
-        failures=failure_schedule(cfg, seeds),
-        supervisors=parts.supervisors,
-        terms=parts.terms,
-        record_every=sim.record_every,
-        progress=progress,
-        leader_feedforward=cfg.model.options.leader_feedforward,
-    )
+        check_resources(cfg, len(seeds), memory_budget)
+    prepared = prepare_scenario(cfg, seeds)
+    for message in prepared.parts.warnings:
+        warnings.warn(message, ScenarioWarning, stacklevel=2)
+    traj = prepared.simulate(progress=progress)
+    parts, active = prepared.parts, prepared.extensions
     metrics = [s.to_dict() | {"seed": seed} for s, seed in zip(summarize(traj), seeds)]
     for ext in active:
         for m, extra in zip(metrics, ext.metrics(cfg, traj)):
             m.update(extra)
-    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics)
+    return ScenarioResult(config=cfg, seeds=seeds, trajectory=traj, metrics=metrics, warnings=list(parts.warnings))

@@ -38,6 +38,20 @@ radius:
    it linearly over that many seconds instead (the hold counts from the start
    of the change).
 
+4. **Re-arm** (``rearm``, not in the paper). With ``"immediate"`` (default)
+   the trigger is checked again from the step after the restore, so an
+   obstacle still in range scales the formation again at once. With
+   ``"leave"`` the obstacles whose range held the agents of S when the change
+   fired are *disarmed* at the restore: they do not count toward the trigger
+   until (a) no alive agent is within their trigger range (``r′`` or ``d′`` as
+   above) and (b) the nominal circle around the leader clears their surface
+   by the nominal ``r′`` (leader–surface distance ``≥ d_L + r′``, with d_L and
+   r′ at the nominal radius); then they count again. Condition (b) keeps a
+   ring that is contracting back to d_L next to the obstacle it has just
+   passed from re-triggering on it; it needs the leader's reference. Other obstacles stay armed, so the radius
+   returns after the hold and stays until a different obstacle (or the same
+   one, approached anew) triggers.
+
 Each change is recorded as an event ``{time_s, batch, kind, d_L, n_in_range}``
 with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
 """
@@ -52,7 +66,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..errors import InputError
 from ..formation import Formation
-from ..geometry import interaction_range
+from ..geometry import interaction_range, polygon_spacing
+from ..leader import Reference
 from ..obstacles import ObstacleField
 from ..params import BatchParams
 from ..state import State
@@ -82,6 +97,11 @@ class ScalingConfig(BaseModel):
     rule: ScalingRule = "connected"
     trigger_range: Literal["r_prime", "b_positive"] = "r_prime"
     ramp_s: float = Field(0.0, ge=0, description="seconds over which d_L moves linearly to its new value, >= 0 (0: a jump)")
+    rearm: Literal["immediate", "leave"] = Field(
+        "immediate",
+        description="after a restore, 'immediate' checks every obstacle again at once (Sec. II-D step 3 as printed); "
+        "'leave' ignores the obstacles that caused the change until no agent is in their range",
+    )
 
     @model_validator(mode="after")
     def _ramp_within_hold(self) -> "ScalingConfig":
@@ -181,6 +201,12 @@ class ScalingMemory:
         d_L at the start of the current ramp.
     target : ndarray of float
         d_L at the end of the current ramp.
+    cause : ndarray of bool, shape (B, K), optional
+        The obstacles that triggered each member's current change (None before
+        the first check of the trigger).
+    disarmed : ndarray of bool, shape (B, K), optional
+        Obstacles that may not trigger again until the formation has left them
+        (``rearm = "leave"``); None before the first check of the trigger.
     """
 
     mode: np.ndarray
@@ -189,6 +215,8 @@ class ScalingMemory:
     nominal: np.ndarray
     start: np.ndarray
     target: np.ndarray
+    cause: np.ndarray | None = None
+    disarmed: np.ndarray | None = None
 
     @classmethod
     def fresh(cls, nominal: np.ndarray) -> "ScalingMemory":
@@ -223,12 +251,19 @@ class ScalingSupervisor:
     params : BatchParams
         ε and κ per member, shape (B,).
     config : ScalingConfig
+    leader : Reference, optional
+        The leader's trajectory; required for ``rearm = "leave"``.
     """
 
     field: ObstacleField
     beta: BetaSettings
     params: BatchParams
     config: ScalingConfig
+    leader: Reference | None = None
+
+    def __post_init__(self) -> None:
+        if self.config.rearm == "leave" and self.leader is None:
+            raise InputError("rearm = 'leave' needs the leader reference")
 
     def start(self, state: State, formation: Formation) -> ScalingMemory | None:
         """The memory before the first step: none yet (the first step records the nominal d_L).
@@ -282,6 +317,13 @@ class ScalingSupervisor:
             return inter.b > 0.0
         return inter.neighbour
 
+    def _circle_clear(self, t: float, formation: Formation, nominal: np.ndarray) -> np.ndarray:
+        """Whether the nominal circle (d_L ``nominal``, shape (B,)) around the leader clears each obstacle by the nominal r′, shape (B, K)."""
+        leader = np.asarray(self.leader.position(t), dtype=float)
+        surface = self.field.clearance(leader[None, None, :], t)[0, 0]  # (K,)
+        _, r_prime = self.beta.ranges(polygon_spacing(formation.n_agents, nominal))
+        return surface[None, :] >= (nominal + r_prime)[:, None]
+
     def _choose(self, state: State, formation: Formation, near: np.ndarray, members: np.ndarray) -> np.ndarray:
         """Expand (True) or shrink (False) per member, shape (B,), by the configured rule."""
         if self.config.rule == "obstacle":
@@ -323,6 +365,8 @@ class ScalingSupervisor:
             memory = ScalingMemory.fresh(formation.d_L)
         mode, since, count = memory.mode.copy(), memory.since.copy(), memory.count.copy()
         start, target, nominal_d = memory.start.copy(), memory.target.copy(), memory.nominal
+        cause = None if memory.cause is None else memory.cause.copy()
+        disarmed = None if memory.disarmed is None else memory.disarmed.copy()
         current = formation.d_L
         events: list[dict] = []
 
@@ -341,6 +385,13 @@ class ScalingSupervisor:
         nominal = mode == _NOMINAL
         if nominal.any():
             near = self.in_range(state, formation)
+            if disarmed is None:
+                disarmed = np.zeros(near.shape[::2], dtype=bool)
+                cause = np.zeros(near.shape[::2], dtype=bool)
+            if cfg.rearm == "leave":
+                disarmed |= held[:, None] & cause
+                disarmed &= np.any(near & state.alive[:, :, None], axis=1) | ~self._circle_clear(t, formation, nominal_d)
+                near = near & ~disarmed[:, None, :]
             members = np.any(near, axis=2) & state.alive & nominal[:, None]
             n_in = members.sum(axis=1)
             triggered = nominal & (n_in >= cfg.trigger_fraction * formation.n_agents)
@@ -353,6 +404,7 @@ class ScalingSupervisor:
                     value = nominal_d[b] * (cfg.expand_factor if grow else cfg.shrink_factor)
                     begin(b, value)
                     mode[b] = _EXPANDED if grow else _SHRUNK
+                    cause[b] = np.any(near[b] & members[b][:, None], axis=0)
                     count[b] = 0
                     events.append(
                         {"time_s": float(t), "batch": int(b), "kind": "expand" if grow else "shrink", "d_L": float(value), "n_in_range": int(n_in[b])}
@@ -361,4 +413,4 @@ class ScalingSupervisor:
         if not np.array_equal(d_L, current):
             formation = formation.with_changes(d_L=d_L)
         events.sort(key=lambda e: e["batch"])
-        return state, formation, events, ScalingMemory(mode, since, count, nominal_d, start, target)
+        return state, formation, events, ScalingMemory(mode, since, count, nominal_d, start, target, cause, disarmed)

@@ -37,7 +37,9 @@ def _beta_reading(cfg) -> Reading:
     o = cfg.obstacles
     d_prime = f"d′ = {o.d_prime:g}" if o.d_prime is not None else f"d′ = {o.d_prime_ratio:g} d"
     return Reading(f"β-agents on circular obstacles follow Olfati-Saber 2006 eq. 40; the paper gives no d′ or r′: this scenario "
-                   f"uses {d_prime}, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}.", "docs/report.md#beta-agents")
+                   f"uses {d_prime}, r′ = {o.r_prime_ratio:g} d′, h_β = {o.h_beta:g}; "
+                   + ("the safety filter (obstacles.safety = 'cbf', not in the paper) keeps agents out of obstacles."
+                      if o.safety == "cbf" else "the β term alone (obstacles.safety = 'off', the paper)."), "docs/report.md#beta-agents")
 
 
 def _scaling_reading(cfg) -> Reading:
@@ -45,7 +47,7 @@ def _scaling_reading(cfg) -> Reading:
     sc = cfg.scaling
     return Reading(f"Size scaling: trigger when ≥ {sc.trigger_fraction:g}·N agents are in an obstacle's range "
                    f"({sc.trigger_range}) for {sc.confirm_steps} steps; choice rule '{sc.rule}'; d_L × {sc.expand_factor:g} or "
-                   f"× {sc.shrink_factor:g}, held {sc.hold_s:g} s, changed over a {sc.ramp_s:g} s ramp.", "docs/report.md#size-scaling-rule")
+                   f"× {sc.shrink_factor:g}, held {sc.hold_s:g} s, changed over a {sc.ramp_s:g} s ramp; re-arm '{sc.rearm}'.", "docs/report.md#size-scaling-rule")
 
 
 def static_circles(cfg) -> list[dict]:
@@ -169,7 +171,8 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
         if exp is not None and abs(exp["d_L"] - 2 * nominal) <= 1e-9 * nominal:
             doubled += 1
             back = first(ev, "restore", exp["time_s"])
-            if back is not None and abs(back["d_L"] - nominal) <= 1e-9 * nominal and abs(back["time_s"] - exp["time_s"] - hold_s) <= 0.5:
+            stays = back is not None and next((e["kind"] for e in ev if e["time_s"] > back["time_s"]), "shrink") == "shrink"
+            if back is not None and abs(back["d_L"] - nominal) <= 1e-9 * nominal and abs(back["time_s"] - exp["time_s"] - hold_s) <= 0.5 and stays:
                 restored1 += 1
         shr = first(ev, "shrink")
         if shr is not None and abs(shr["d_L"] - nominal / 2) <= 1e-9 * nominal:
@@ -184,9 +187,10 @@ def _scaling_claims(metrics: list[dict], nominal: float, hold_s: float) -> list[
     return [
         Claim("The radius of the formation is doubled at the large obstacle (Fig. 10).", f"d_L: {nominal:g} → {2 * nominal:g}",
               ours("doubled", doubled), doubled == n, "an expand event to 2·d_L in every seed"),
-        Claim("After 20 seconds and passing the obstacle, the radius returns to the first state.", f"restore to {nominal:g} after 20 s",
-              ours("restored after the hold time", restored1), restored1 == n,
-              f"a restore to d_L {hold_s:g} s (±0.5 s) after the expansion, in every seed"),
+        Claim("After 20 seconds and passing the obstacle, the radius returns to the first state.", f"restore to {nominal:g} after 20 s, and stays",
+              ours("restored after the hold time and stayed", restored1), restored1 == n,
+              f"a restore to d_L {hold_s:g} s (±0.5 s) after the expansion, and no further expansion before the shrink "
+              "(the radius returns and stays), in every seed"),
         Claim("When agents reach the side obstacles, the formation radius is halved.", f"d_L: {nominal:g} → {nominal / 2:g}",
               ours("halved", halved), halved == n, "a shrink event to d_L/2 in every seed"),
         Claim("After passing the side obstacles, the radius returns to the first state.", "restored",

@@ -31,8 +31,10 @@ from ...obstacles import ObstacleField, ObstaclesConfig
 from ...shapes import SHAPE_MODELS
 from ...state import State
 from ...terms.beta import BetaSettings, BetaTerm
+from ...terms.safety import SafetyFilter
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
+from .obstacle_checks import layout_problems, step_stability_warning
 
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
@@ -90,8 +92,17 @@ class ObstacleExtension(Extension):
         """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
+        errors, layout_warnings = layout_problems(cfg)
+        if errors:
+            raise ConfigError("; ".join(errors))
+        parts.warnings.extend(layout_warnings)
+        unstable = step_stability_warning(cfg)
+        if unstable is not None:
+            parts.warnings.append(unstable)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
+        if cfg.obstacles.safety == "cbf":
+            parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
         """Clearance, inter-agent distance, scaling events and radius per member (module docstring)."""

@@ -42,7 +42,7 @@ class ScalingExtension(Extension):
         field = ObstacleField.from_config(cfg.obstacles)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-        parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling))
+        parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, parts.leader))
 
 
 #: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
