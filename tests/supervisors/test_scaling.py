@@ -186,10 +186,11 @@ def _rearm_steps(rearm: str) -> list[tuple[float, str]]:
     away[0] = (11.0, 0.0)
     formation = Formation.uniform(1, D_L, N)
     out = []
+    memory = sup.start(State.at_rest(near[None]), formation)
     for k in range(40):
         t = 0.1 * k
         q = near if (k < 20 or k >= 25) else away  # away during t in [2.0, 2.5)
-        _, formation, ev = sup(t, State.at_rest(q[None]), formation)
+        _, formation, ev, memory = sup.update(t, State.at_rest(q[None]), formation, memory)
         out += [(round(e["time_s"], 1), e["kind"]) for e in ev]
     return out
 
@@ -214,8 +215,9 @@ def test_rearm_leave_waits_until_the_leaders_circle_clears_the_obstacle():
     away[0] = (11.0, 0.0)
     formation = Formation.uniform(1, D_L, N)
     kinds = []
+    memory = sup.start(State.at_rest(near[None]), formation)
     for k in range(40):
-        _, formation, ev = sup(0.1 * k, State.at_rest((near if (k < 20 or k >= 25) else away)[None]), formation)
+        _, formation, ev, memory = sup.update(0.1 * k, State.at_rest((near if (k < 20 or k >= 25) else away)[None]), formation, memory)
         kinds += [e["kind"] for e in ev]
     assert kinds == ["expand", "restore"]
 
