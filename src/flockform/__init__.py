@@ -20,6 +20,7 @@ _LAZY = {
     "StepContext": "terms.control",
     "default_terms": "terms.backends",
     "simulate": "engine.reference",
+    "step": "engine.reference",
     "FailureSchedule": "supervisors.failures",
     "Formation": "formation",
     "interaction_range": "geometry",
@@ -81,4 +82,5 @@ __all__ = [
     "interaction_range",
     "polygon_spacing",
     "simulate",
+    "step",
 ]

@@ -31,6 +31,7 @@ from .formation import Formation
 from .geometry import polygon_spacing
 from .metrics.formation import SettleTolerances, min_inter_agent_distance, time_to_settle
 from .params import BatchParams
+from .errors import InputError
 
 __all__ = [
     "STUDY_INTEGRATORS",
@@ -72,7 +73,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
         Lower and upper bound, within [0, 1].
     """
     if n < 1 or not 0 <= successes <= n:
-        raise ValueError(f"need 0 <= successes <= n and n >= 1; got {successes}, {n}")
+        raise InputError(f"need 0 <= successes <= n and n >= 1; got {successes}, {n}")
     p = successes / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
@@ -163,6 +164,23 @@ def case_config(
     the keys they leave open (``scripts/robust_leads.py`` measures variants
     this way).
 
+    Parameters
+    ----------
+    mode : str
+        ``model.law`` of the case (a name of :data:`flockform.law.LAWS`).
+    n : int
+        Number of agents, >= 3.
+    integrator : str
+        ``simulation.integrator`` (default ``semi-implicit``).
+    leader_speed : float
+        Leader speed along x from 10 s, m/s (default 0: stationary).
+    t_final : float
+        Run length, s, > 0 (default 30).
+    record_every : int
+        Keep every k-th step (default 5).
+    overrides : dict, optional
+        Dotted keys set in the raw table before validation.
+
     Raises
     ------
     ConfigError
@@ -251,6 +269,13 @@ def failures_config(mode: str, record_every: int = 5) -> ScenarioConfig:
     apart, detected at once, leader stationary for 20 s then 0.5 m/s along x,
     T = 120 s, semi-implicit Euler, dt = 0.1 s. Only ``model.law`` differs
     from a minimal file: the gains are the law's defaults.
+
+    Parameters
+    ----------
+    mode : str
+        ``model.law`` of the run.
+    record_every : int
+        Keep every k-th step (default 5).
     """
     data = {
         "name": f"study-formed-failures-{mode}",
@@ -269,6 +294,17 @@ def run_failures_case(mode: str, seeds: Sequence[int], tol: SettleTolerances = S
     Runs the reference engine (failures need the supervisor) on chunks of
     seeds. The closest pair after 5 s is taken over the recorded frames
     (every 0.5 s), since the engine records frames only.
+
+    Parameters
+    ----------
+    mode : str
+        ``model.law`` of the run.
+    seeds : sequence of int
+        The seeds, one batch member each.
+    tol : SettleTolerances, optional
+        Tolerances of the settled metric (default: :class:`~flockform.metrics.formation.SettleTolerances` ()).
+    chunk : int
+        Seeds per batched run (default 500).
 
     Returns
     -------
@@ -304,7 +340,13 @@ _COLUMNS = tuple(CaseResult.__dataclass_fields__)
 
 
 def results_csv(results: Sequence[CaseResult]) -> str:
-    """The results as CSV text, one row per case, columns in :class:`CaseResult` order."""
+    """The results as CSV text, one row per case, columns in :class:`CaseResult` order.
+
+    Parameters
+    ----------
+    results : sequence of CaseResult
+        One entry per study case.
+    """
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=_COLUMNS, lineterminator="\n")
     w.writeheader()
@@ -318,7 +360,15 @@ def _fmt_time(v: float | None) -> str:
 
 
 def results_markdown(results: Sequence[CaseResult], failures: Sequence[dict] = ()) -> str:
-    """The results as a markdown table (and the failures table when given)."""
+    """The results as a markdown table (and the failures table when given).
+
+    Parameters
+    ----------
+    results : sequence of CaseResult
+        One entry per study case.
+    failures : sequence of dict, optional
+        Outcomes of :func:`run_failures_case`; default none (no failures table).
+    """
     head = ("| law | N | integrator | leader speed (m/s) | settled | rate (95 % CI) | median / p90 time to settle (s) "
             "| closest pair after 5 s (× d) | runs < 0.5 d | NaN runs |")
     lines = [head, "|" + "---|" * 10]
@@ -339,6 +389,11 @@ def results_markdown(results: Sequence[CaseResult], failures: Sequence[dict] = (
 
 def plot_results(results: Sequence[CaseResult]):
     """Settled rate against N with 95 % Wilson intervals, and median time to settle, per case family.
+
+    Parameters
+    ----------
+    results : sequence of CaseResult
+        One entry per study case.
 
     Returns
     -------

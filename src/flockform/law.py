@@ -34,9 +34,11 @@ The four deviations, each ``"paper"`` or ``"authors"``:
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+from .choices import OneOf
+from .errors import InputError
 
 __all__ = ["Variant", "LawOptions", "LAWS", "DEVIATIONS", "ModelConfig", "law_names"]
 
@@ -99,7 +101,7 @@ class ModelConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    law: str = Field("robust", description="control law bundle: one of the names in flockform.law.LAWS (default 'robust', the mode that forms; the paper scenarios name 'paper')")
+    law: Annotated[str, OneOf(law_names)] = Field("robust", description="control law bundle: one of the names in flockform.law.LAWS (default 'robust', the mode that forms; the paper scenarios name 'paper')")
     alpha_sigmoid: Variant | None = Field(None, description="α sigmoid argument: 'paper' (z − d_α + c) or 'authors' ((z − d_α)/d + c)")
     leader_sigmoid: Variant | None = Field(None, description="leader sigmoid argument: 'paper' (a_σL(z − d_αL)/d_αL + c_L) or 'authors' ((z − d_αL)/d_L + c_L)")
     beta_velocity: Variant | None = Field(None, description="β velocity term: 'paper' (p̂ projected) or 'authors' (p̂ = 0, pure damping)")
@@ -112,7 +114,7 @@ class ModelConfig(BaseModel):
     @classmethod
     def _known_law(cls, value: str) -> str:
         if value not in LAWS:
-            raise ValueError(f"model.law must be one of {', '.join(repr(n) for n in LAWS)}; got {value!r}")
+            raise InputError(f"model.law must be one of {', '.join(repr(n) for n in LAWS)}; got {value!r}")
         return value
 
     @property

@@ -14,17 +14,22 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "CirclePath", "Sinusoid", "FigureEight"]
+from .errors import InputError
+
+#: End conditions of a :class:`Spline` (``leader.bc``).
+SPLINE_BCS: tuple[str, ...] = ("clamped", "natural")
+
+__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "SPLINE_BCS", "CirclePath", "Sinusoid", "FigureEight"]
 
 
 def _vector(name: str, value, dim: int | None = None) -> np.ndarray:
     v = np.asarray(value, dtype=float)
     if v.ndim != 1 or v.shape[0] not in (2, 3):
-        raise ValueError(f"{name} must be a vector of length 2 or 3; got shape {v.shape}")
+        raise InputError(f"{name} must be a vector of length 2 or 3; got shape {v.shape}")
     if dim is not None and v.shape[0] != dim:
-        raise ValueError(f"{name} must have length {dim}; got {v.shape[0]}")
+        raise InputError(f"{name} must have length {dim}; got {v.shape[0]}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite; got {value!r}")
+        raise InputError(f"{name} must be finite; got {value!r}")
     return v
 
 
@@ -77,7 +82,7 @@ class StationaryThenConstant:
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "velocity_after", _vector("velocity_after", self.velocity_after, origin.shape[0]))
         if not np.isfinite(self.t0) or self.t0 < 0:
-            raise ValueError(f"t0 must be a finite time >= 0; got {self.t0!r}")
+            raise InputError(f"t0 must be a finite time >= 0; got {self.t0!r}")
 
     @property
     def dim(self) -> int:
@@ -107,13 +112,13 @@ class Waypoints:
         times = np.asarray(self.times, dtype=float)
         points = np.asarray(self.points, dtype=float)
         if times.ndim != 1 or times.shape[0] < 1:
-            raise ValueError(f"times must be a non-empty 1-D array; got shape {times.shape}")
+            raise InputError(f"times must be a non-empty 1-D array; got shape {times.shape}")
         if points.ndim != 2 or points.shape[0] != times.shape[0] or points.shape[1] not in (2, 3):
-            raise ValueError(f"points must have shape ({times.shape[0]}, 2 or 3); got {points.shape}")
+            raise InputError(f"points must have shape ({times.shape[0]}, 2 or 3); got {points.shape}")
         if np.any(np.diff(times) <= 0):
-            raise ValueError("times must be strictly increasing")
+            raise InputError("times must be strictly increasing")
         if not (np.all(np.isfinite(times)) and np.all(np.isfinite(points))):
-            raise ValueError("times and points must be finite")
+            raise InputError("times and points must be finite")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "points", points)
 
@@ -162,9 +167,9 @@ class Spline:
 
         wp = Waypoints(self.times, self.points)
         if len(wp.times) < 2:
-            raise ValueError("a spline needs at least 2 points")
-        if self.bc not in ("clamped", "natural"):
-            raise ValueError(f"bc must be 'clamped' or 'natural'; got {self.bc!r}")
+            raise InputError("a spline needs at least 2 points")
+        if self.bc not in SPLINE_BCS:
+            raise InputError(f"bc must be one of {list(SPLINE_BCS)}; got {self.bc!r}")
         object.__setattr__(self, "times", wp.times)
         object.__setattr__(self, "points", wp.points)
         object.__setattr__(self, "_spline", CubicSpline(wp.times, wp.points, axis=0, bc_type=self.bc))
@@ -197,7 +202,7 @@ class _Preset:
     def __post_init__(self) -> None:
         object.__setattr__(self, "origin", _vector("origin", self.origin))
         if not np.isfinite(self.t0) or self.t0 < 0:
-            raise ValueError(f"t0 must be a finite time >= 0; got {self.t0!r}")
+            raise InputError(f"t0 must be a finite time >= 0; got {self.t0!r}")
 
     @property
     def dim(self) -> int:
@@ -221,7 +226,7 @@ class _Preset:
 
 def _positive(name: str, value: float) -> float:
     if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0; got {value!r}")
+        raise InputError(f"{name} must be finite and > 0; got {value!r}")
     return float(value)
 
 
@@ -263,7 +268,7 @@ class Sinusoid(_Preset):
         super().__post_init__()
         v = _vector("velocity_after", self.velocity_after)
         if np.hypot(v[0], v[1]) <= 0:
-            raise ValueError("velocity_after must have a non-zero x–y part (the drift direction)")
+            raise InputError("velocity_after must have a non-zero x–y part (the drift direction)")
         object.__setattr__(self, "velocity_after", v)
         _positive("amplitude", self.amplitude)
         _positive("period", self.period)

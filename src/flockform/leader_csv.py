@@ -10,11 +10,18 @@ import csv
 import math
 from pathlib import Path
 
+from .errors import InputError
+
 __all__ = ["read_path_csv"]
 
 
 def read_path_csv(path: str | Path) -> tuple[list[float], list[list[float]]]:
     """``(times, points)`` of a path CSV; ``points`` has 2 or 3 coordinates per row.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file: rows ``t, x, y`` or ``t, x, y, z`` (a header line is allowed).
 
     Raises
     ------
@@ -26,9 +33,9 @@ def read_path_csv(path: str | Path) -> tuple[list[float], list[list[float]]]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ValueError(f"leader.file {path}: no such file") from None
+        raise InputError(f"leader.file {path}: no such file") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"leader.file {path}: cannot read it ({err})") from None
+        raise InputError(f"leader.file {path}: cannot read it ({err})") from None
     times: list[float] = []
     points: list[list[float]] = []
     width = None
@@ -42,16 +49,16 @@ def read_path_csv(path: str | Path) -> tuple[list[float], list[list[float]]]:
             if not times and width is None:
                 width = -1  # a header line: skip it, once
                 continue
-            raise ValueError(f"leader.file {path}, line {line_no}: expected numbers t, x, y[, z]; got {row}") from None
+            raise InputError(f"leader.file {path}, line {line_no}: expected numbers t, x, y[, z]; got {row}") from None
         if len(values) not in (3, 4):
-            raise ValueError(f"leader.file {path}, line {line_no}: expected 3 or 4 columns (t, x, y[, z]); got {len(values)}")
+            raise InputError(f"leader.file {path}, line {line_no}: expected 3 or 4 columns (t, x, y[, z]); got {len(values)}")
         if width not in (None, -1) and len(values) != width:
-            raise ValueError(f"leader.file {path}, line {line_no}: {len(values)} columns after rows of {width}")
+            raise InputError(f"leader.file {path}, line {line_no}: {len(values)} columns after rows of {width}")
         if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"leader.file {path}, line {line_no}: numbers must be finite; got {row}")
+            raise InputError(f"leader.file {path}, line {line_no}: numbers must be finite; got {row}")
         width = len(values)
         times.append(values[0])
         points.append(values[1:])
     if len(times) < 2:
-        raise ValueError(f"leader.file {path}: needs at least 2 rows of t, x, y[, z]; got {len(times)}")
+        raise InputError(f"leader.file {path}: needs at least 2 rows of t, x, y[, z]; got {len(times)}")
     return times, points

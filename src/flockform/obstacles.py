@@ -30,8 +30,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .leader import Reference, Stationary, Waypoints
+from .errors import InputError
+
+#: How the β term's d′ follows the spacing (``obstacles.spacing``): the one list of the choices.
+BETA_SPACINGS: tuple[str, ...] = ("current", "nominal")
+BetaSpacing = Literal[BETA_SPACINGS]
 
 __all__ = [
+    "PlacedConfig",
     "PathConfig",
     "CircleConfig",
     "WallConfig",
@@ -59,12 +65,12 @@ class PathConfig(BaseModel):
     @model_validator(mode="after")
     def _consistent(self) -> "PathConfig":
         if len(self.times) != len(self.points):
-            raise ValueError(f"path.times and path.points must have equal length; got {len(self.times)} and {len(self.points)}")
+            raise InputError(f"path.times and path.points must have equal length; got {len(self.times)} and {len(self.points)}")
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError("path.times must be strictly increasing")
+            raise InputError("path.times must be strictly increasing")
         dims = {len(p) for p in self.points}
         if len(dims) != 1 or not dims <= {2, 3}:
-            raise ValueError(f"path.points must all have length 2 or all length 3; got lengths {sorted(dims)}")
+            raise InputError(f"path.points must all have length 2 or all length 3; got lengths {sorted(dims)}")
         return self
 
     def reference(self) -> Reference:
@@ -73,7 +79,15 @@ class PathConfig(BaseModel):
 
 
 class _Placed(BaseModel):
-    """An obstacle anchored at a fixed point or moving along ``path``; subclasses name the anchor field."""
+    """An obstacle anchored at a fixed point or moving along ``path``; subclasses name the anchor field.
+
+    A new shape (:mod:`flockform.shapes`) subclasses it as :class:`PlacedConfig`
+    and adds the class attribute ``table`` (its key in ``[obstacles]``), the
+    classmethods ``project(q, p, items, t)`` and ``clearance(q, items, t)``
+    (the β-agents and signed distances of a list of such obstacles, with the
+    shapes of :meth:`ObstacleField.project` and :meth:`ObstacleField.clearance`)
+    and the method ``draw(ax, t)``.
+    """
 
     model_config = _STRICT
 
@@ -88,9 +102,9 @@ class _Placed(BaseModel):
     def _placed(self):
         anchor, name = self._anchor, self._anchor_name
         if (anchor is None) == (self.path is None):
-            raise ValueError(f"give exactly one of {name} (at rest) or path (moving)")
+            raise InputError(f"give exactly one of {name} (at rest) or path (moving)")
         if anchor is not None and len(anchor) not in (2, 3):
-            raise ValueError(f"{name} must have length 2 or 3; got {len(anchor)}")
+            raise InputError(f"{name} must have length 2 or 3; got {len(anchor)}")
         return self
 
     @property
@@ -101,6 +115,10 @@ class _Placed(BaseModel):
     def reference(self) -> Reference:
         """The anchor's trajectory: at rest or along the path."""
         return Stationary(np.array(self._anchor)) if self._anchor is not None else self.path.reference()
+
+
+#: The public name of the base class of an obstacle's config (see :mod:`flockform.shapes`).
+PlacedConfig = _Placed
 
 
 class CircleConfig(_Placed):
@@ -121,9 +139,9 @@ class WallConfig(_Placed):
     @model_validator(mode="after")
     def _valid_normal(self) -> "WallConfig":
         if float(np.linalg.norm(self.normal)) <= 1e-12:
-            raise ValueError(f"normal must be a non-zero vector; got {self.normal}")
+            raise InputError(f"normal must be a non-zero vector; got {self.normal}")
         if len(self.normal) != self.dim:
-            raise ValueError(f"normal must have the length of the wall point ({self.dim}); got {len(self.normal)}")
+            raise InputError(f"normal must have the length of the wall point ({self.dim}); got {len(self.normal)}")
         return self
 
     @property
@@ -153,7 +171,7 @@ class ObstaclesConfig(BaseModel):
     d_prime: float | None = Field(None, gt=0, description="a fixed d′ in length units, > 0 (the authors' scripts use 3); replaces d_prime_ratio and spacing")
     r_prime_ratio: float = Field(1.2, gt=1, lt=2, description="r′ = r_prime_ratio · d′, 1 < ratio < 2")
     h_beta: float = Field(0.9, gt=0, lt=1, description="bump parameter h of the β interaction, 0 < h_beta < 1")
-    spacing: Literal["current", "nominal"] = "current"
+    spacing: BetaSpacing = "current"
     allow_overlap: bool = Field(False, description="allow obstacles that intersect each other")
     safety: Literal["off", "cbf"] = Field(
         "off", description="'cbf' adds the barrier filter of flockform.terms.safety on top of the β term (no agent enters an obstacle); 'off' is the paper's β term alone"
@@ -161,30 +179,56 @@ class ObstaclesConfig(BaseModel):
     safety_rate: float = Field(2.0, gt=0, le=1000, description="barrier rate α in 1/s: clearance decays at most like exp(−α t), 0 < α <= 1000")
     safety_margin: float = Field(1e-3, gt=0, le=1, description="clearance m in m the barrier decays toward, 0 < m <= 1")
 
+    def placed(self) -> list[_Placed]:
+        """Every obstacle of the table: circles, walls, then each added shape's list, in field order.
+
+        Returns
+        -------
+        list of PlacedConfig
+        """
+        return [o for name in type(self).model_fields if isinstance(getattr(self, name), list) for o in getattr(self, name) if isinstance(o, _Placed)]
+
+    def extra_shapes(self) -> list[tuple[type[_Placed], tuple[_Placed, ...]]]:
+        """The non-empty lists of added shapes (:mod:`flockform.shapes`) as ``(model, items)``, in field order.
+
+        Returns
+        -------
+        list of (type, tuple)
+        """
+        out = []
+        for name in type(self).model_fields:
+            if name in ("circles", "walls"):
+                continue
+            items = getattr(self, name)
+            if isinstance(items, list) and items and isinstance(items[0], _Placed):
+                out.append((type(items[0]), tuple(items)))
+        return out
+
     def d_prime_at(self, spacing: float) -> float:
         """d′ at the spacing d: the fixed ``d_prime`` if set, else ``d_prime_ratio · d``."""
         return float(self.d_prime) if self.d_prime is not None else self.d_prime_ratio * float(spacing)
 
     @model_validator(mode="after")
     def _valid_field(self) -> "ObstaclesConfig":
-        if not self.circles and not self.walls:
-            raise ValueError("obstacles: give at least one entry in circles or walls")
-        dims = {o.dim for o in (*self.circles, *self.walls)}
+        if not self.placed():
+            raise InputError("obstacles: give at least one entry in circles or walls")
+        dims = {o.dim for o in self.placed()}
         if len(dims) != 1:
-            raise ValueError(f"obstacles: all obstacles must have the same dimension; got {sorted(dims)}")
+            raise InputError(f"obstacles: all obstacles must have the same dimension; got {sorted(dims)}")
         if not self.allow_overlap:
             _check_no_overlap(self)
         return self
 
     @property
     def dim(self) -> int:
-        return (self.circles or self.walls)[0].dim
+        """Space dimension D of the obstacles (2 or 3)."""
+        return self.placed()[0].dim
 
 
 def _check_times(cfg: ObstaclesConfig) -> list[float]:
     """Instants at which overlap is checked: t = 0 and every waypoint time."""
     times = {0.0}
-    for o in (*cfg.circles, *cfg.walls):
+    for o in cfg.placed():
         if o.path is not None:
             times.update(o.path.times)
     return sorted(times)
@@ -202,7 +246,7 @@ def _check_no_overlap(cfg: ObstaclesConfig) -> None:
         for (i, a), (j, b) in combinations(enumerate(cfg.circles), 2):
             gap = float(np.linalg.norm(centres[i] - centres[j])) - a.radius - b.radius
             if gap <= 0:
-                raise ValueError(
+                raise InputError(
                     f"obstacles.circles[{i}] and obstacles.circles[{j}] overlap at t={t:g} s (surface gap {gap:.4g}); "
                     "move them apart or set obstacles.allow_overlap = true"
                 )
@@ -211,7 +255,7 @@ def _check_no_overlap(cfg: ObstaclesConfig) -> None:
             for i, c in enumerate(cfg.circles):
                 gap = float((centres[i] - y) @ w.unit_normal) - c.radius
                 if gap <= 0:
-                    raise ValueError(
+                    raise InputError(
                         f"obstacles.circles[{i}] crosses obstacles.walls[{j}] at t={t:g} s (surface gap {gap:.4g}); "
                         "move it to the wall's free side or set obstacles.allow_overlap = true"
                     )
@@ -284,12 +328,17 @@ class ObstacleField:
         Path of a point of each wall.
     normals : ndarray, shape (Kw, D)
         Unit normals of the walls, pointing to the free side.
+    extra : tuple of (type, tuple)
+        Obstacles of added shapes (:mod:`flockform.shapes`), after the walls
+        on the K axis: ``(model, items)`` per shape, as
+        :meth:`ObstaclesConfig.extra_shapes` gives them.
     """
 
     circle_paths: tuple[Reference, ...]
     radii: np.ndarray
     wall_paths: tuple[Reference, ...]
     normals: np.ndarray
+    extra: tuple = ()
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig) -> "ObstacleField":
@@ -300,17 +349,19 @@ class ObstacleField:
             radii=np.array([c.radius for c in cfg.circles], dtype=float),
             wall_paths=tuple(w.reference() for w in cfg.walls),
             normals=np.array([w.unit_normal for w in cfg.walls], dtype=float).reshape(-1, dim),
+            extra=tuple(cfg.extra_shapes()),
         )
 
     @property
     def n_obstacles(self) -> int:
         """K, the number of obstacles."""
-        return len(self.circle_paths) + len(self.wall_paths)
+        return len(self.circle_paths) + len(self.wall_paths) + sum(len(items) for _, items in self.extra)
 
     @property
     def names(self) -> list[str]:
         """Config names of the obstacles in K order, e.g. ``"circles[0]"``."""
-        return [f"circles[{k}]" for k in range(len(self.circle_paths))] + [f"walls[{k}]" for k in range(len(self.wall_paths))]
+        extra = [f"{model.table}[{k}]" for model, items in self.extra for k in range(len(items))]
+        return [f"circles[{k}]" for k in range(len(self.circle_paths))] + [f"walls[{k}]" for k in range(len(self.wall_paths))] + extra
 
     @property
     def dim(self) -> int:
@@ -332,6 +383,7 @@ class ObstacleField:
         if self.wall_paths:
             vel = np.array([w.velocity(t) for w in self.wall_paths])
             parts.append(project_walls(q, p, self._wall_points(t), vel, self.normals))
+        parts += [model.project(q, p, items, t) for model, items in self.extra]
         if len(parts) == 1:
             return parts[0]
         return np.concatenate([x[0] for x in parts], axis=2), np.concatenate([x[1] for x in parts], axis=2)
@@ -356,6 +408,7 @@ class ObstacleField:
         if self.wall_paths:
             pts = self._wall_points(t)
             parts.append(np.einsum("...d,wd->...w", q, self.normals) - np.einsum("wd,wd->w", pts, self.normals))
+        parts += [model.clearance(q, items, t) for model, items in self.extra]
         return np.concatenate(parts, axis=-1)
 
     def clearance_history(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:

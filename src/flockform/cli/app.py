@@ -22,7 +22,7 @@ import sys
 import typer
 import typer.core
 
-from ..errors import ConfigError, NumericalError, RunDirBusyError
+from ..errors import ConfigError, NumericalError, RunDirBusyError, UsageError
 from ..version import __version__
 
 # typer vendors click privately; its usage-error base class is reached through
@@ -72,8 +72,8 @@ def _root(
     """Flocking-based circular formation control (Seyed Sajadi & Atrianfar)."""
 
 
-class BadInput(Exception):
-    """Raised by commands for invalid user input; reported with exit code 2."""
+#: Raised by commands for invalid user input; reported with exit code 2.
+BadInput = UsageError
 
 
 #: Exit code of a diverged run or another numerical failure.

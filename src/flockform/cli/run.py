@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
 import typer
+import typer.core
 
 from ..scenario.resources import MEMORY_BUDGET_BYTES, check_resources
 from .app import BadInput, Diverged, app
@@ -37,7 +38,12 @@ def _toml_value(text: str) -> Any:
 
 
 def parse_set(items: list[str] | None) -> dict[str, Any]:
-    """Parse ``--set key=value`` items into dotted-key overrides; values are TOML literals."""
+    """Parse ``--set key=value`` items into dotted-key overrides; values are TOML literals.
+
+    Parameters
+    ----------
+    items : list[str]
+    """
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -64,7 +70,13 @@ def _seed_range(seeds: str | None) -> range:
 
 
 def parse_seeds(seed: list[int] | None, seeds: str | None) -> list[int]:
-    """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded)."""
+    """Seeds from repeated ``--seed N`` and a ``--seeds A:B`` range (A included, B excluded).
+
+    Parameters
+    ----------
+    seed : list[int]
+    seeds : str
+    """
     out = [int(s) for s in seed or []]
     out += list(_seed_range(seeds))
     if any(s < 0 for s in out):
@@ -81,6 +93,14 @@ def resolve_run(
 
     With ``memory_budget`` (bytes), a run above it is refused
     (:func:`flockform.scenario.resources.check_resources`) before the seed list is built.
+
+    Parameters
+    ----------
+    scenario : str
+    sets : list[str]
+    seed : list[int], optional
+    seeds : str, optional
+    memory_budget : int, optional
     """
     from ..scenario.builtin import resolve_config
 
@@ -134,10 +154,43 @@ def _check_formats(formats: list[str] | None) -> list[str]:
     return list(dict.fromkeys(chosen))
 
 
-SET_HELP = "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 --set leader.velocity=[1,0]."
+SET_HELP = (
+    "Override a config key, KEY=VALUE with a dotted key and a TOML value (repeatable), e.g. --set gains.c1_alpha=7 "
+    "--set leader.velocity=[1,0]."
+)
 
 
-@app.command()
+def set_help() -> str:
+    """The ``--set`` help: :data:`SET_HELP` plus every key with a fixed set of values.
+
+    The keys and their values come from :func:`flockform.scenario.config.choice_fields`,
+    so the help lists what the config accepts.
+
+    Returns
+    -------
+    str
+    """
+    from ..scenario.config import choice_fields
+
+    keys = "; ".join(f"{key} = {' | '.join(map(str, values))}" for key, values in choice_fields().items())
+    return f"{SET_HELP} Keys with a fixed set of values: {keys}."
+
+
+class ChoiceHelpCommand(typer.core.TyperCommand):
+    """A command whose ``--set`` help lists the fixed-choice keys.
+
+    The list needs the config models (pydantic, NumPy), so it is built when
+    the command's help is shown, not when the CLI starts.
+    """
+
+    def format_help(self, ctx, formatter):  # noqa: D102 - click's hook
+        for param in self.params:
+            if param.name == "set_":
+                param.help = set_help()
+        return super().format_help(ctx, formatter)
+
+
+@app.command(cls=ChoiceHelpCommand)
 def run(
     ctx: typer.Context,
     scenario: str = typer.Argument(..., help="Built-in scenario name (see `flockform scenarios`) or path to a TOML file."),
@@ -218,7 +271,7 @@ def scenarios() -> None:
         typer.echo(f"{name:<{width}}  {description}")
 
 
-@app.command()
+@app.command(cls=ChoiceHelpCommand)
 def config(
     scenario: str = typer.Argument(..., help="Built-in scenario name or path to a TOML file."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
@@ -262,7 +315,7 @@ def animate_cmd(
         typer.echo(str(p))
 
 
-@app.command("plot-functions")
+@app.command("plot-functions", cls=ChoiceHelpCommand)
 def plot_functions(
     out: Path = typer.Option(Path("runs/functions"), "--out", "-o", help="Folder for fig1_action and fig2_leader (PNG and PDF)."),
     scenario: Optional[str] = typer.Option(None, "--scenario", help="Take the shape parameters (and d_L) from this scenario (default: the paper's values)."),

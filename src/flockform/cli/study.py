@@ -20,7 +20,13 @@ app.add_typer(study_app, name="study")
 
 
 def parse_seed_range(text: str) -> list[int]:
-    """``"0:1000"`` (start inclusive, end exclusive) or ``"3,5,9"`` into a list of seeds >= 0."""
+    """``"0:1000"`` (start inclusive, end exclusive) or ``"3,5,9"`` into a list of seeds >= 0.
+
+    Parameters
+    ----------
+    text : str
+        ``A:B`` (A included, B excluded) or a comma-separated list of seeds.
+    """
     try:
         if ":" in text:
             lo, hi = (int(v) for v in text.split(":"))

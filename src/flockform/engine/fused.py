@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
+from ..errors import InputError
 from ..formation import Formation
 from ..law import LawOptions
 from ..leader import Reference
@@ -244,6 +245,11 @@ def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     """Frame index of each step ``0..n_steps`` (−1 if not kept), shape ``(n_steps + 1,)``.
 
     Every ``record_every``-th step and the last are kept, as in :func:`flockform.engine.simulate`.
+
+    Parameters
+    ----------
+    n_steps : int
+    record_every : int
     """
     keep = (np.arange(n_steps + 1) % record_every == 0)
     keep[-1] = True
@@ -271,7 +277,7 @@ def simulate_fused(
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
     Equal, to round-off, to ``flockform.engine.simulate`` with the default
-    terms, no failures and no supervisors (``tests/test_fast.py``).
+    terms, no failures and no supervisors (``tests/engine/test_fused.py``).
 
     Parameters
     ----------
@@ -322,7 +328,7 @@ def simulate_fused(
     check_run_arguments(initial, params, leader, t_final, dt, integrator, record_every)
     B, N, D = initial.q.shape
     if not np.all(initial.alive):
-        raise ValueError("simulate_fused has no failures: every agent of initial.alive must be True")
+        raise InputError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = resolve_formation(formation, params, B, N)
     if pair_search not in PAIR_SEARCHES:
         raise ValueError(f"pair_search must be one of {PAIR_SEARCHES}; got {pair_search!r}")
@@ -342,9 +348,9 @@ def simulate_fused(
     rec_p = np.empty((T, B, N, D))
     coeffs = member_coefficients(params, formation.spacing, formation.d_L, law)
     if (closest_pair_after is None) != (closest_pair_out is None):
-        raise ValueError("closest_pair_after and closest_pair_out go together: give both or neither")
+        raise InputError("closest_pair_after and closest_pair_out go together: give both or neither")
     if closest_pair_out is not None and closest_pair_out.shape != (B,):
-        raise ValueError(f"closest_pair_out must have shape ({B},); got {closest_pair_out.shape}")
+        raise InputError(f"closest_pair_out must have shape ({B},); got {closest_pair_out.shape}")
     pair_from = -1 if closest_pair_after is None else int(np.ceil(closest_pair_after / dt - 1e-9))
     min_pair = np.empty(B)
     div_step = np.full(B, -1, dtype=np.int64)

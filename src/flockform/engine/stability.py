@@ -48,6 +48,7 @@ import math
 import numpy as np
 
 from ..potentials import sigma_norm_scalar, sigmoid_offset
+from ..errors import InputError
 
 __all__ = ["euler_dt_limit", "leader_mode", "leader_dt_limit", "stability_warning", "step_matrix", "spectral_radius", "largest_stable_dt"]
 
@@ -70,11 +71,11 @@ def euler_dt_limit(damping: float, stiffness: float, integrator: str = "euler") 
     """
     c, k = float(damping), float(stiffness)
     if not (c > 0 and k >= 0 and math.isfinite(c) and math.isfinite(k)):
-        raise ValueError(f"damping must be > 0 and stiffness >= 0, both finite; got c={damping!r}, k={stiffness!r}")
+        raise InputError(f"damping must be > 0 and stiffness >= 0, both finite; got c={damping!r}, k={stiffness!r}")
     if integrator == "semi-implicit":
         return 2.0 / c if k == 0 else min(2.0 / c, (math.sqrt(c * c + 4.0 * k) - c) / k)
     if integrator != "euler":
-        raise ValueError(f"integrator must be 'euler' or 'semi-implicit'; got {integrator!r}")
+        raise InputError(f"integrator must be 'euler' or 'semi-implicit'; got {integrator!r}")
     if k == 0:
         return 2.0 / c
     if c * c >= 4.0 * k:
@@ -90,6 +91,16 @@ def leader_mode(c1_gamma: float, c2_gamma: float, a_L: float, b_L: float, eps_L:
     since ``φ_L(0) = 0`` its slope at ``d_L`` is
     ``k = c1γ φ_L'(0) (dz/dr)²`` with
     ``φ_L'(0) = ½ (a_L + b_L) a_σL / d_αL · (1 + c_L²)^(−3/2)`` (σ1' of OS06).
+
+    Parameters
+    ----------
+    c1_gamma : float
+    c2_gamma : float
+    a_L : float
+    b_L : float
+    eps_L : float
+    a_sigma_L : float
+    d_L : float
 
     Returns
     -------
@@ -108,6 +119,10 @@ def leader_dt_limit(cfg) -> float:
 
     Multi-circle scenarios (``[rings]``) use another leader action; for them
     only the damping of the mode counts (k = 0, limit ``2 / c2γ``).
+
+    Parameters
+    ----------
+    cfg
     """
     g, s = cfg.gains, cfg.shape
     c, k = leader_mode(g.c1_gamma, g.c2_gamma, s.a_L, s.b_L, s.eps_L, s.a_sigma_L, s.d_L)
@@ -117,7 +132,12 @@ def leader_dt_limit(cfg) -> float:
 
 
 def stability_warning(cfg) -> str | None:
-    """A one-line warning when ``simulation.dt`` exceeds :func:`leader_dt_limit`, else None."""
+    """A one-line warning when ``simulation.dt`` exceeds :func:`leader_dt_limit`, else None.
+
+    Parameters
+    ----------
+    cfg
+    """
     limit = leader_dt_limit(cfg)
     dt = cfg.simulation.dt
     if dt < limit:
@@ -153,11 +173,17 @@ def step_matrix(jac_q: np.ndarray, jac_p: np.ndarray, dt: float, integrator: str
         return np.block([[eye, dt * eye], [dt * jac_q, vel]])
     if integrator == "semi-implicit":
         return np.block([[eye + dt * dt * jac_q, dt * vel], [dt * jac_q, vel]])
-    raise ValueError(f"integrator must be 'euler' or 'semi-implicit'; got {integrator!r}")
+    raise InputError(f"integrator must be 'euler' or 'semi-implicit'; got {integrator!r}")
 
 
 def spectral_radius(matrix: np.ndarray) -> float:
-    """Largest eigenvalue modulus of a square matrix."""
+    """Largest eigenvalue modulus of a square matrix.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (M, M)
+        A square matrix.
+    """
     return float(np.max(np.abs(np.linalg.eigvals(matrix))))
 
 

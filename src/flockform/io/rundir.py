@@ -46,7 +46,7 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: runs are not locked
     fcntl = None
 
-from ..errors import RunDirBusyError, RunDirError
+from ..errors import InputError, RunDirBusyError, RunDirError
 from ..scenario.config import ConfigError, ScenarioConfig, load_config, parse_config
 from ..trajectory import Trajectory
 from ..version import __version__
@@ -136,7 +136,12 @@ def drop_none(value: Any) -> Any:
 
 
 def config_to_toml(cfg: ScenarioConfig) -> str:
-    """The configuration as TOML text (``None`` values, which TOML lacks, are left out)."""
+    """The configuration as TOML text (``None`` values, which TOML lacks, are left out).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    """
     return tomli_w.dumps(drop_none(cfg.model_dump(mode="json")))
 
 
@@ -164,7 +169,14 @@ def git_provenance() -> dict[str, Any] | None:
 
 
 def run_metadata(seeds: Sequence[int], argv: Sequence[str] | None = None, start: str | None = None) -> dict[str, Any]:
-    """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit."""
+    """The provenance record of ``meta.json``: version, seeds, command line, start time, git commit.
+
+    Parameters
+    ----------
+    seeds : Sequence[int]
+    argv : Sequence[str], optional
+    start : str, optional
+    """
     import numpy as np
 
     git = git_provenance()
@@ -219,9 +231,15 @@ def _read_json(path: Path) -> Any:
 
 
 def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str, Any]:
-    """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several."""
+    """The ``metrics.json`` object: one seed's metrics flat, or ``{"seeds", "members"}`` for several.
+
+    Parameters
+    ----------
+    metrics : Sequence[dict]
+    seeds : Sequence[int]
+    """
     if len(metrics) != len(seeds):
-        raise ValueError(f"metrics must have one entry per seed; got {len(metrics)} for {len(seeds)} seeds")
+        raise InputError(f"metrics must have one entry per seed; got {len(metrics)} for {len(seeds)} seeds")
     if len(metrics) == 1:
         return dict(metrics[0])
     return {"seeds": [int(s) for s in seeds], "members": [dict(m) for m in metrics]}
@@ -230,6 +248,10 @@ def metrics_document(metrics: Sequence[dict], seeds: Sequence[int]) -> dict[str,
 @contextmanager
 def run_lock(out: str | Path) -> Iterator[Path]:
     """Create ``out`` and hold an exclusive lock on it while the block runs.
+
+    Parameters
+    ----------
+    out : str | Path
 
     Raises
     ------
@@ -281,6 +303,13 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
     """Create ``out``, clear a previous run's leftovers, write ``config.toml`` and a ``running`` ``meta.json``.
 
     Call it inside :func:`run_lock`. Returns the metadata.
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    seeds : Sequence[int]
+    argv : Sequence[str], optional
     """
     out = ensure_dir(out, "--out")
     _remove_leftovers(out)
@@ -291,7 +320,16 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
 
 
 def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict]) -> None:
-    """Write ``trajectory.nc`` and ``metrics.json`` into ``out``."""
+    """Write ``trajectory.nc`` and ``metrics.json`` into ``out``.
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    traj : Trajectory
+    seeds : Sequence[int]
+    metrics : Sequence[dict]
+    """
     out = Path(out)
     attrs = {"flockform_version": __version__, "scenario": cfg.name, "config_toml": config_to_toml(cfg)}
     save_trajectory(out / RUN_FILES["trajectory"], traj, seeds, attrs)
@@ -303,16 +341,33 @@ def complete_run(out: str | Path, meta: dict[str, Any], files: Sequence[str | Pa
 
     ``status`` is ``"complete"`` or ``"diverged"`` (a member's state blew up; see
     :attr:`flockform.trajectory.Trajectory.diverged`).
+
+    Parameters
+    ----------
+    out : str | Path
+    meta : dict[str, Any]
+    files : Sequence[str | Path], optional
+    status : str, optional
     """
     if status not in FINISHED_STATUSES:
-        raise ValueError(f"status must be one of {FINISHED_STATUSES}; got {status!r}")
+        raise InputError(f"status must be one of {FINISHED_STATUSES}; got {status!r}")
     meta = {**meta, "end_utc": _utc_now(), "status": status, "files": _relative(out, files)}
     _write_json(Path(out) / RUN_FILES["meta"], meta)
     return meta
 
 
 def write_run(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict], argv: Sequence[str] | None = None) -> Path:
-    """Write a complete run directory without figures (the library form of ``flockform run --no-figures``)."""
+    """Write a complete run directory without figures (the library form of ``flockform run --no-figures``).
+
+    Parameters
+    ----------
+    out : str | Path
+    cfg : ScenarioConfig
+    traj : Trajectory
+    seeds : Sequence[int]
+    metrics : Sequence[dict]
+    argv : Sequence[str], optional
+    """
     with run_lock(out):
         meta = begin_run(out, cfg, seeds, argv)
         save_results(out, cfg, traj, seeds, metrics)
@@ -416,7 +471,14 @@ def load_run(path: str | Path) -> Run:
 
 
 def record_files(out: str | Path, meta: dict[str, Any], files: Sequence[str | Path]) -> dict[str, Any]:
-    """Add ``files`` (paths under ``out``) to the ``files`` list of ``meta.json``, keeping the rest."""
+    """Add ``files`` (paths under ``out``) to the ``files`` list of ``meta.json``, keeping the rest.
+
+    Parameters
+    ----------
+    out : str | Path
+    meta : dict[str, Any]
+    files : Sequence[str | Path]
+    """
     meta = {**meta, "files": sorted(set(meta.get("files", [])) | set(_relative(out, files)))}
     _write_json(Path(out) / RUN_FILES["meta"], meta)
     return meta

@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = [
     "AdjacencyRule",
@@ -37,15 +38,16 @@ __all__ = [
     "summarize",
 ]
 
-AdjacencyRule = Literal["shortest", "angular"]
+#: The adjacency rules of :func:`adjacent_distances`: the one list of them.
 ADJACENCY_RULES: tuple[str, ...] = ("shortest", "angular")
+AdjacencyRule = Literal[ADJACENCY_RULES]
 
 
 def _check_qa(q: np.ndarray, alive: np.ndarray) -> None:
     if q.ndim < 2 or q.shape[-1] not in (2, 3):
-        raise ValueError(f"q must have shape (..., N, D) with D in {{2, 3}}; got {q.shape}")
+        raise InputError(f"q must have shape (..., N, D) with D in {{2, 3}}; got {q.shape}")
     if alive.shape != q.shape[:-1]:
-        raise ValueError(f"alive must have shape {q.shape[:-1]}; got {alive.shape}")
+        raise InputError(f"alive must have shape {q.shape[:-1]}; got {alive.shape}")
 
 
 def leader_distances(q: np.ndarray, q_r: np.ndarray, alive: np.ndarray | None = None) -> np.ndarray:
@@ -215,9 +217,9 @@ def adjacent_distances(q: np.ndarray, alive: np.ndarray | None = None, rule: Adj
         return _shortest(q, alive)
     if rule == "angular":
         if q_r is None:
-            raise ValueError("the angular adjacency rule needs the leader position q_r")
+            raise InputError("the angular adjacency rule needs the leader position q_r")
         return _angular(q, q_r, alive)
-    raise ValueError(f"rule must be one of {ADJACENCY_RULES}; got {rule!r}")
+    raise InputError(f"rule must be one of {ADJACENCY_RULES}; got {rule!r}")
 
 
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None) -> np.ndarray:
@@ -227,10 +229,10 @@ def _window_mask(t: np.ndarray, window: tuple[float, float] | None) -> np.ndarra
         return mask
     lo, hi = window
     if not lo <= hi:
-        raise ValueError(f"time window must satisfy start <= end; got {window!r}")
+        raise InputError(f"time window must satisfy start <= end; got {window!r}")
     mask = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if not mask.any():
-        raise ValueError(f"time window {window!r} contains no recorded frame (t in [{t[0]}, {t[-1]}])")
+        raise InputError(f"time window {window!r} contains no recorded frame (t in [{t[0]}, {t[-1]}])")
     return mask
 
 
@@ -270,6 +272,13 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
 def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np.ndarray, np.ndarray]:
     """RMSE over the alive agents of both distance errors, per frame.
 
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    rule : {"shortest", "angular"}, optional
+        How adjacent distances are chosen (:func:`adjacent_distances`).
+
     Returns
     -------
     leader_rmse, spacing_rmse : ndarray, shape (T, B)
@@ -296,6 +305,8 @@ def closest_pair_per_frame(q: np.ndarray, alive: np.ndarray, chunk_bytes: int = 
     ----------
     q : ndarray, shape (T, B, N, D)
     alive : ndarray of bool, shape (T, B, N)
+    chunk_bytes : int, optional
+        Memory budget of one chunk of frames.
 
     Returns
     -------
@@ -339,7 +350,17 @@ def _closest_pair_tree(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
 
 
 def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
-    """Smallest distance between two alive agents over all frames, shape (B,); see :func:`closest_pair_per_frame`."""
+    """Smallest distance between two alive agents over all frames, shape (B,); see :func:`closest_pair_per_frame`.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+
+    Returns
+    -------
+    ndarray, shape (B,)
+    """
     return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 
@@ -348,9 +369,22 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
 
     Formed means every alive agent is within ``radius_tol`` (relative) of d_L
     and every angular gap is within ``spacing_tol`` (relative) of d(t).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    radius_tol : float, optional
+        Relative tolerance on every agent–leader distance, in (0, 1).
+    spacing_tol : float, optional
+        Relative tolerance on every angular gap, in (0, 1).
+
+    Returns
+    -------
+    ndarray of bool, shape (T, B)
     """
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
-        raise ValueError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
+        raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
     dl = leader_distances(traj.q, q_r, traj.alive)
     adj = adjacent_distances(traj.q, traj.alive, "angular", q_r)
@@ -361,7 +395,21 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
 
 
 def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarray:
-    """First frame time ``>= after`` at which the formation is formed; NaN if never. Shape (B,)."""
+    """First frame time ``>= after`` at which the formation is formed; NaN if never. Shape (B,).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    after : float, optional
+        Earliest time counted, s.
+    **tolerances
+        ``radius_tol`` and ``spacing_tol`` of :func:`formed_mask`.
+
+    Returns
+    -------
+    ndarray, shape (B,)
+    """
     formed = formed_mask(traj, **tolerances) & (traj.t >= after - 1e-9)[:, None]
     first = np.argmax(formed, axis=0)
     return np.where(formed.any(axis=0), traj.t[first], np.nan)
@@ -396,15 +444,20 @@ class SettleTolerances:
         for name in ("radius_tol", "spacing_tol", "speed_tol"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0 < v < 1):
-                raise ValueError(f"{name} must be in (0, 1); got {v!r}")
+                raise InputError(f"{name} must be in (0, 1); got {v!r}")
         if not (np.isfinite(self.hold_s) and self.hold_s >= 0):
-            raise ValueError(f"hold_s must be finite and >= 0; got {self.hold_s!r}")
+            raise InputError(f"hold_s must be finite and >= 0; got {self.hold_s!r}")
 
 
 def relative_speed_max(traj: Trajectory) -> np.ndarray:
     """Largest speed of an alive agent relative to the leader, ``max_i ‖p_i − p_r‖``, shape (T, B).
 
     NaN where no agent is alive.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
     """
     rel = np.linalg.norm(traj.p - traj.leader_p[:, None, None, :], axis=-1)
     rel = np.where(traj.alive, rel, -np.inf)
@@ -434,7 +487,7 @@ def hold_mask(ok: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
     ok = np.asarray(ok, dtype=bool)
     t = np.asarray(t, dtype=float)
     if ok.shape[:1] != t.shape:
-        raise ValueError(f"ok must have a leading time axis of length {t.shape[0]}; got {ok.shape}")
+        raise InputError(f"ok must have a leading time axis of length {t.shape[0]}; got {ok.shape}")
     start = _run_start(ok, t)
     return ok & (t.reshape((-1,) + (1,) * (ok.ndim - 1)) - start >= hold_s - 1e-9)
 
@@ -477,6 +530,13 @@ def settled_mask(traj: Trajectory, tol: SettleTolerances = SettleTolerances()) -
     the polygon is formed (:func:`formed_mask` with ``tol.radius_tol`` and
     ``tol.spacing_tol``) *and* every alive agent's speed relative to the
     leader is at most ``tol.speed_tol · d_L`` per second.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    tol : SettleTolerances, optional
+        Tolerances of the settled metric (default: :class:`SettleTolerances` ()).
     """
     ok = formed_mask(traj, tol.radius_tol, tol.spacing_tol)
     speed = relative_speed_max(traj)
@@ -491,6 +551,13 @@ def time_to_settle(traj: Trajectory, tol: SettleTolerances = SettleTolerances())
     speed conditions of :func:`settled_mask` hold, provided that run lasts at
     least ``tol.hold_s`` (so it is NaN exactly when the run is not settled at
     its final frame).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    tol : SettleTolerances, optional
+        Tolerances of the settled metric (default: :class:`SettleTolerances` ()).
     """
     ok = formed_mask(traj, tol.radius_tol, tol.spacing_tol)
     ok &= relative_speed_max(traj) <= tol.speed_tol * traj.d_L
@@ -534,6 +601,15 @@ def summarize(traj: Trajectory, rule: AdjacencyRule = "shortest", tol: SettleTol
     time from which it stays settled (:func:`time_to_settle`); the relative
     maximum errors are ``max_i |‖q_i − q_r‖ − d_L| / d_L`` and
     ``max_i |d_i − d| / d`` (angular adjacency) at the final frame.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    rule : {"shortest", "angular"}, optional
+        Adjacency rule of the eq. 15 fitness (:func:`fitness_eq15`).
+    tol : SettleTolerances, optional
+        Tolerances of ``settled`` and ``time_to_settle_s`` (default: :class:`SettleTolerances` ()).
 
     Returns
     -------

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..rings import RingPlan
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = ["assign_rings", "ring_counts", "ring_adjacent_distances", "RingFrames", "ring_frames", "relative_speed", "held_from", "ring_metrics"]
 
@@ -48,7 +49,13 @@ def assign_rings(dist: np.ndarray, alive: np.ndarray, radii: np.ndarray) -> np.n
 
 
 def ring_counts(ring: np.ndarray, n_rings: int) -> np.ndarray:
-    """Agents on each ring, shape ``ring.shape[:-1] + (n_rings,)``."""
+    """Agents on each ring, shape ``ring.shape[:-1] + (n_rings,)``.
+
+    Parameters
+    ----------
+    ring : np.ndarray
+    n_rings : int
+    """
     return np.stack([(ring == i).sum(axis=-1) for i in range(n_rings)], axis=-1)
 
 
@@ -108,7 +115,7 @@ class RingFrames:
 
     def __init__(self, traj: Trajectory, plan: RingPlan) -> None:
         if traj.q.shape[-1] != 2:
-            raise ValueError(f"ring metrics need planar trajectories (D = 2); got D = {traj.q.shape[-1]}")
+            raise InputError(f"ring metrics need planar trajectories (D = 2); got D = {traj.q.shape[-1]}")
         q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (2,))
         rel = traj.q - q_r[..., None, :]
         self.dist = np.where(traj.alive, np.linalg.norm(rel, axis=-1), np.nan)
@@ -146,7 +153,13 @@ class RingFrames:
 
 
 def relative_speed(traj: Trajectory) -> np.ndarray:
-    """Speed of every alive agent relative to the leader, ``‖p_i − p_r‖``, shape (T, B, N) (NaN for failed agents)."""
+    """Speed of every alive agent relative to the leader, ``‖p_i − p_r‖``, shape (T, B, N) (NaN for failed agents).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+    """
     rel = traj.p - traj.leader_p[:, None, None, :]
     return np.where(traj.alive, np.linalg.norm(rel, axis=-1), np.nan)
 
@@ -174,7 +187,13 @@ def held_from(t: np.ndarray, mask: np.ndarray, window_s: float) -> list[float | 
 
 
 def ring_frames(traj: Trajectory, plan: RingPlan) -> RingFrames:
-    """:class:`RingFrames` of ``traj`` against ``plan``."""
+    """:class:`RingFrames` of ``traj`` against ``plan``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    plan : RingPlan
+    """
     return RingFrames(traj, plan)
 
 
@@ -251,6 +270,18 @@ def ring_metrics(
     min_adjacent_distance_ratio_after_settle : float or None
         Smallest per-ring adjacent distance over the frames with
         ``t >= time_to_settle_s``, divided by d (None when not settled).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    plan : RingPlan
+    radius_tol : float, optional
+    spacing_tol : float, optional
+    settled_after_s : float, optional
+    speed_tol : float, optional
+        Relative speed threshold of ``settled``: speed relative to the leader at most ``speed_tol · d`` per second.
+    hold_s : float, optional
+        Hold window of ``settled``, s.
     """
     fr = ring_frames(traj, plan)
     d = plan.spacing

@@ -8,7 +8,7 @@ A run directory holds:
     generation and written atomically (temp file in the same folder,
     ``fsync``, ``os.replace``). Resuming restores the generator state with the
     rest, so the resumed run draws the same numbers as an uninterrupted one
-    and ends with the same result (``tests/test_optimize_run.py``).
+    and ends with the same result (``tests/optimize/test_run.py``).
 ``result.json``
     ``best_fitness``, ``best_params`` (name → value), ``algorithm``,
     ``scenario``, ``seed``, ``iterations_done``, the fitness rule, the kernel,
@@ -43,6 +43,7 @@ from ..io.rundir import drop_none
 from ..scenario.builtin import resolve_config
 from .algorithms import ALGORITHMS, make_algorithm
 from .problem import KERNELS, FormationProblem
+from ..errors import InputError
 
 __all__ = ["RunSpec", "make_spec", "run_optimization", "load_checkpoint", "atomic_write", "atomic_write_csv", "CHECKPOINT", "RESULT"]
 
@@ -79,13 +80,13 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}; got {self.algorithm!r}")
+            raise InputError(f"algorithm must be one of {ALGORITHMS}; got {self.algorithm!r}")
         if self.kernel not in KERNELS:
-            raise ValueError(f"kernel must be one of {KERNELS}; got {self.kernel!r}")
+            raise InputError(f"kernel must be one of {KERNELS}; got {self.kernel!r}")
         if int(self.seed) != self.seed or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+            raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
         if parse_config(self.config).optimize is None:
-            raise ValueError("the scenario has no [optimize] table")
+            raise InputError("the scenario has no [optimize] table")
 
     @property
     def scenario(self):
@@ -108,6 +109,17 @@ def make_spec(
 
     ``population`` and ``iterations`` override the scenario's ``[optimize]``
     values; ``overrides`` are further dotted keys (``"agents.n": 8``).
+
+    Parameters
+    ----------
+    algorithm : str
+    scenario : str | Path
+    seed : int, optional
+    population : int, optional
+    iterations : int, optional
+    overrides : dict[str, Any], optional
+    kernel : str, optional
+    label : str, optional
     """
     extra = dict(overrides or {})
     if population is not None:
@@ -116,7 +128,7 @@ def make_spec(
         extra["optimize.iterations"] = int(iterations)
     cfg = resolve_config(scenario, extra)
     if cfg.optimize is None:
-        raise ValueError(f"scenario {cfg.name!r} has no [optimize] table; built-in ones are optimize-1 … optimize-4")
+        raise InputError(f"scenario {cfg.name!r} has no [optimize] table; built-in ones are optimize-1 … optimize-4")
     return RunSpec(algorithm, cfg.model_dump(mode="json"), int(seed), kernel, label or f"{algorithm}-{cfg.name}-seed{seed}")
 
 
@@ -125,12 +137,23 @@ def atomic_write(path: Path, data: bytes) -> None:
 
     Temp file in the same folder, fsync, ``os.replace``; the temp file is removed
     if the write fails.
+
+    Parameters
+    ----------
+    path : Path
+    data : bytes
     """
     atomic_write_bytes(path, data)
 
 
 def atomic_write_csv(path: Path, rows: list[dict]) -> None:
-    """Write dict rows (keys of the first row as the header) as CSV, atomically."""
+    """Write dict rows (keys of the first row as the header) as CSV, atomically.
+
+    Parameters
+    ----------
+    path : Path
+    rows : list[dict]
+    """
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
     writer.writeheader()
@@ -169,17 +192,22 @@ def _dumps(obj: Any) -> bytes:
 
 
 def load_checkpoint(run_dir: str | Path) -> dict:
-    """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``."""
+    """The checkpoint of ``run_dir``: ``spec``, ``algorithm``, ``history``, ``version``.
+
+    Parameters
+    ----------
+    run_dir : str | Path
+    """
     path = Path(run_dir) / CHECKPOINT
     if not path.is_file():
-        raise ValueError(f"--resume: no checkpoint {path}")
+        raise InputError(f"--resume: no checkpoint {path}")
     try:
         with open(path, "rb") as fh:
             state = pickle.load(fh)
     except Exception as err:  # noqa: BLE001 - unpickling a damaged file can raise almost any exception
-        raise ValueError(f"--resume: {path} is not a readable checkpoint ({type(err).__name__}: {err})") from None
+        raise InputError(f"--resume: {path} is not a readable checkpoint ({type(err).__name__}: {err})") from None
     if not isinstance(state, dict) or "spec" not in state:
-        raise ValueError(f"--resume: {path} is not a flockform optimisation checkpoint")
+        raise InputError(f"--resume: {path} is not a flockform optimisation checkpoint")
     return state
 
 
@@ -215,13 +243,13 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
     if resume:
         state = load_checkpoint(out)
         if spec is not None and asdict(spec) != state["spec"]:
-            raise ValueError(f"--resume: {out} holds a different run ({state['spec']['label']})")
+            raise InputError(f"--resume: {out} holds a different run ({state['spec']['label']})")
         spec = RunSpec(**state["spec"])
     else:
         if spec is None:
-            raise ValueError("a RunSpec is needed unless resuming")
+            raise InputError("a RunSpec is needed unless resuming")
         if (out / CHECKPOINT).exists():
-            raise ValueError(f"{out} already holds a run; pass --resume {out} to continue it or choose another --out")
+            raise InputError(f"{out} already holds a run; pass --resume {out} to continue it or choose another --out")
         out.mkdir(parents=True, exist_ok=True)
         state = _fresh(spec)
     algorithm, history = state["algorithm"], state["history"]

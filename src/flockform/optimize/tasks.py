@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .run import CHECKPOINT, Progress, RunSpec, run_optimization
+from ..errors import InputError
 
 __all__ = ["check_distribution", "run_task", "run_tasks"]
 
@@ -23,6 +24,14 @@ def run_task(spec: RunSpec, run_dir: str, resume: bool = False, progress: Progre
 
     ``kernel_threads`` caps the threads of the compiled kernel in this
     process, so that several tasks sharing a machine do not oversubscribe it.
+
+    Parameters
+    ----------
+    spec : RunSpec
+    run_dir : str
+    resume : bool, optional
+    progress : Progress, optional
+    kernel_threads : int, optional
     """
     if kernel_threads is not None:
         import numba
@@ -37,13 +46,20 @@ def _threads_per_task(n_tasks_at_once: int) -> int:
 
 
 def check_distribution(jobs: int = 1, workers: int | None = None, scheduler: str | None = None) -> None:
-    """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid."""
+    """Raise ``ValueError`` naming the option when ``jobs``/``workers``/``scheduler`` of :func:`run_tasks` are invalid.
+
+    Parameters
+    ----------
+    jobs : int, optional
+    workers : int, optional
+    scheduler : str, optional
+    """
     if workers is not None and scheduler is not None:
-        raise ValueError("give --workers or --scheduler, not both")
+        raise InputError("give --workers or --scheduler, not both")
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1; got {workers}")
+        raise InputError(f"--workers must be >= 1; got {workers}")
     if jobs == 0 or jobs < -1:
-        raise ValueError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
+        raise InputError(f"--jobs must be >= 1 or -1 (all cores); got {jobs}")
 
 
 def connect_scheduler(address: str, timeout_s: float = 10.0):
@@ -51,12 +67,12 @@ def connect_scheduler(address: str, timeout_s: float = 10.0):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+        raise InputError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
     try:
         return Client(address, timeout=timeout_s)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ValueError(f"--scheduler {address}: cannot reach a Dask scheduler within {timeout_s:g} s ({reason})") from None
+        raise InputError(f"--scheduler {address}: cannot reach a Dask scheduler within {timeout_s:g} s ({reason})") from None
 
 
 def run_tasks(
@@ -73,6 +89,12 @@ def run_tasks(
 
     Parameters
     ----------
+    specs : sequence of RunSpec
+        The runs to do.
+    out_root : str or Path
+        Each run writes its folder under it.
+    resume : bool, optional
+        Continue runs from their checkpoints.
     jobs : int
         Local processes through joblib; 1 (default) runs in this process.
     workers : int, optional
@@ -112,7 +134,7 @@ def _run_dask(specs, dirs, resume, workers, scheduler, on_done) -> list[dict]:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ValueError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
+        raise InputError("--workers/--scheduler need Dask: pip install 'flockform[dask]'") from None
     cluster, threads = None, None
     if scheduler is not None:
         client = connect_scheduler(scheduler)

@@ -31,6 +31,7 @@ from .formation import plot_final_formation, plot_trajectories
 from .functions import write_function_figures
 from .registry import FIGURES, FigureSpec, register_figure
 from .scene import SCENE_LAYERS, Layer, Scene, draw_scene, register_layer
+from ..errors import InputError
 
 __all__ = [
     "FigureSpec",
@@ -66,7 +67,17 @@ WHOLE_SWARM_FIGURES = ("spacing", "rmse")
 def figure_sample(n_agents: int, max_agents: int | None = None) -> np.ndarray | None:
     """Indices of the agents drawn in a figure: None (all) up to ``max_agents``, else ``max_agents`` evenly spaced ones.
 
-    ``max_agents`` defaults to :data:`FIGURE_MAX_AGENTS`.
+    Parameters
+    ----------
+    n_agents : int
+        N, the agents of the run.
+    max_agents : int, optional
+        Most agents a figure draws; default :data:`FIGURE_MAX_AGENTS`.
+
+    Returns
+    -------
+    ndarray of int64, shape (max_agents,), or None
+        Sorted agent indices, or None when every agent is drawn.
     """
     max_agents = FIGURE_MAX_AGENTS if max_agents is None else int(max_agents)
     if n_agents <= max_agents:
@@ -92,6 +103,15 @@ def write_figures(
     :data:`WHOLE_SWARM_FIGURES` draws an evenly spaced sample of the agents
     and says so in its title.
 
+    Parameters
+    ----------
+    out : str | Path
+    traj : Trajectory
+    config : ScenarioConfig, optional
+    seeds : Sequence[int], optional
+    formats : Sequence[str], optional
+    names : Sequence[str], optional
+
     Returns
     -------
     list of Path
@@ -99,11 +119,11 @@ def write_figures(
     """
     seeds = list(range(traj.batch_size)) if seeds is None else list(seeds)
     if len(seeds) != traj.batch_size:
-        raise ValueError(f"seeds must have one entry per member (B={traj.batch_size}); got {len(seeds)}")
+        raise InputError(f"seeds must have one entry per member (B={traj.batch_size}); got {len(seeds)}")
     chosen = list(FIGURES) if names is None else list(names)
     unknown = [n for n in chosen if n not in FIGURES]
     if unknown:
-        raise ValueError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
+        raise InputError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
     chosen = [n for n in chosen if FIGURES[n].applies is None or FIGURES[n].applies(config)]
     out = Path(out)
     paths: list[Path] = []

@@ -73,6 +73,13 @@ def scene_box(scene: Scene, pad: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     within one span of the box centre grows the box to its foot point (the point of the
     wall nearest the centre), so that it shows; walls are then clipped to the box and
     never stretch the axes.
+
+    Parameters
+    ----------
+    scene : Scene
+        The run shown (config and trajectory).
+    pad : float
+        Margin as a fraction of the box's span on each side (default 0.05).
     """
     traj, cfg = scene.traj, scene.config
     pts = [traj.q[:, 0, :, :2].reshape(-1, 2), traj.leader_q[:, :2]]
@@ -111,6 +118,9 @@ def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None =
         ax.add_patch(Circle(tuple(c[:2]), float(r), label="obstacles" if k == 0 else None, **_OBSTACLE_STYLE))
         if d_prime is not None:
             ax.add_patch(Circle(tuple(c[:2]), float(r + d_prime), fill=False, linestyle=":", color="0.35", label="β range d′" if k == 0 else None))
+    for _, items in field.extra:
+        for item in items:
+            item.draw(ax, t)
     if box is None:
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         box = (np.array([x0, y0]), np.array([x1, y1]))
@@ -125,13 +135,26 @@ def _draw_field(ax: Axes, cfg: ScenarioConfig, t: float, d_prime: float | None =
 
 
 def draw_obstacles(ax: Axes, scene: Scene, k: int) -> None:
-    """Scene layer: the obstacles at frame ``k`` (nothing for runs without obstacles)."""
+    """Scene layer: the obstacles at frame ``k`` (nothing for runs without obstacles).
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    k : int
+    """
     if _has_obstacles(scene.config):
         _draw_field(ax, scene.config, float(scene.traj.t[k]), box=scene_box(scene))
 
 
 def plot_clearance(ax: Axes, scene: Scene) -> None:
-    """Smallest clearance of an alive agent to each obstacle surface over time; below 0 is a collision."""
+    """Smallest clearance of an alive agent to each obstacle surface over time; below 0 is a collision.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj, cfg = scene.traj, scene.config
     clear = obstacle_clearance(cfg, traj)[:, 0]
     for k, name in enumerate(ObstacleField.from_config(cfg.obstacles).names):
@@ -150,7 +173,13 @@ def plot_clearance(ax: Axes, scene: Scene) -> None:
 
 
 def plot_radius_events(ax: Axes, scene: Scene) -> None:
-    """Desired d_L(t), the measured mean agent–leader distance, and the size-scaling events."""
+    """Desired d_L(t), the measured mean agent–leader distance, and the size-scaling events.
+
+    Parameters
+    ----------
+    ax : Axes
+    scene : Scene
+    """
     traj = scene.traj
     ax.plot(traj.t, formation_radius(traj)[:, 0], color="tab:blue", linewidth=1.0, label="mean ‖q_i − q_r‖")
     ax.step(traj.t, traj.d_L[:, 0], where="post", label="desired $d_L$", **DESIRED_STYLE)
@@ -167,7 +196,14 @@ def plot_radius_events(ax: Axes, scene: Scene) -> None:
 
 
 def plot_layout(ax: Axes, cfg: ScenarioConfig, rings: int = 6) -> None:
-    """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread."""
+    """A scenario's layout from its config: obstacles with their nominal β range, leader path, start spread.
+
+    Parameters
+    ----------
+    ax : Axes
+    cfg : ScenarioConfig
+    rings : int, optional
+    """
     from ..scenario.runner import build_leader
 
     d_prime = cfg.obstacles.d_prime_at(polygon_spacing(cfg.agents.n, cfg.shape.d_L))

@@ -10,6 +10,7 @@ from matplotlib.axes import Axes
 from .distances import plot_leader_distances, plot_rmse, plot_spacing
 from .formation import plot_final_formation, plot_trajectories
 from .scene import Scene
+from ..errors import InputError
 
 if TYPE_CHECKING:
     from ..scenario.config import ScenarioConfig
@@ -46,7 +47,15 @@ def register_figure(
     size: tuple[float, float] = (6.4, 4.8),
     applies: Callable[[ScenarioConfig | None], bool] | None = None,
 ) -> None:
-    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`)."""
+    """Add (or replace) figure ``name`` in :data:`FIGURES` (see :class:`FigureSpec`).
+
+    Parameters
+    ----------
+    name : str
+    draw : Callable[[Axes, Scene], None]
+    size : tuple[float, float], optional
+    applies : Callable[[ScenarioConfig], bool], optional
+    """
     if not name or "/" in name:
-        raise ValueError(f"figure name must be a non-empty file stem; got {name!r}")
+        raise InputError(f"figure name must be a non-empty file stem; got {name!r}")
     FIGURES[name] = FigureSpec(draw, size, applies)

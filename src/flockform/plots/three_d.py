@@ -28,8 +28,20 @@ def _is_3d(cfg: ScenarioConfig | None) -> bool:
 
 
 def circle_points(centre: np.ndarray, radius: float, normal: np.ndarray, n: int = 97) -> np.ndarray:
-    """``n`` points of the circle of ``radius`` around ``centre`` in the plane with ``normal``, shape (n, 3)."""
-    from ..scenario.features.plane import plane_rotation
+    """``n`` points of the circle of ``radius`` around ``centre`` in the plane with ``normal``, shape (n, 3).
+
+    Parameters
+    ----------
+    centre : ndarray, shape (3,)
+        Centre of the circle.
+    radius : float
+        Its radius, >= 0.
+    normal : ndarray, shape (3,)
+        Normal of its plane (any non-zero length).
+    n : int
+        Number of points (default 97; the first equals the last).
+    """
+    from ..scenario.features.formation import plane_rotation
 
     R = plane_rotation(normal)  # rows e1, e2, n
     a = np.linspace(0.0, 2 * np.pi, n)
@@ -64,7 +76,15 @@ def _walls(ax: Axes, cfg: ScenarioConfig | None, a: int, b: int) -> None:
 
 
 def plot_trajectories_3d(ax: Axes, scene: Scene) -> None:
-    """3-D paths (top left) and the x–y, x–z, y–z projections; replaces ``ax`` by a 2 × 2 grid."""
+    """3-D paths (top left) and the x–y, x–z, y–z projections; replaces ``ax`` by a 2 × 2 grid.
+
+    Parameters
+    ----------
+    ax : Axes
+        The axes to replace; its figure receives the 2 × 2 grid.
+    scene : Scene
+        A 3-D run (``agents.dim = 3``), trajectory of shape (T, B, N, 3).
+    """
     fig = ax.figure
     fig.delaxes(ax)
     traj, cfg = scene.traj, scene.config

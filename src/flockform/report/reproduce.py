@@ -29,6 +29,7 @@ from .html import ExperimentOutcome, render_report
 from .model import Budget, ExperimentResult
 from .runs import report_progress
 from .registry import experiment_names, get_experiment
+from ..errors import InputError
 
 __all__ = ["QUICK", "FULL", "ReproduceSummary", "reproduce"]
 
@@ -128,6 +129,10 @@ def reproduce(
 ) -> ReproduceSummary:
     """Run the paper's experiments and write ``report.html``, ``results.json`` and the figures.
 
+    After each experiment the report and ``results.json`` are rewritten with the
+    experiments done so far, the others listed as *not run yet*, so an interrupted
+    run leaves a readable partial report.
+
     Parameters
     ----------
     out : str or Path
@@ -142,11 +147,6 @@ def reproduce(
         Command line recorded in the report.
     log : callable
         Receives one progress line per experiment and law.
-    laws : sequence of str, optional
-        The ``model.law`` values to run every experiment under (default: every
-        law of :data:`flockform.law.LAWS`, the paper's first); the report shows
-        held / not held per law beside the paper's claims, and the figures of
-        the first law. An empty sequence runs each scenario with its own law.
     docs_url : str, optional
         Published docs URL for the readings' links (see :func:`~flockform.report.html.render_report`).
     resume : bool
@@ -156,10 +156,11 @@ def reproduce(
         ``progress(name, k, n)`` is called as experiment ``k`` of ``n`` starts and may return
         a ``step(done, total)`` callback, which the experiment's simulations report to
         (see :func:`flockform.report.runs.run_for_report`).
-
-    After each experiment the report and ``results.json`` are rewritten with the
-    experiments done so far, the others listed as *not run yet*, so an interrupted
-    run leaves a readable partial report.
+    laws : sequence of str, optional
+        The ``model.law`` values to run every experiment under (default: every
+        law of :data:`flockform.law.LAWS`, the paper's first); the report shows
+        held / not held per law beside the paper's claims, and the figures of
+        the first law. An empty sequence runs each scenario with its own law.
 
     Returns
     -------
@@ -171,7 +172,7 @@ def reproduce(
     laws = tuple(LAWS) if laws is None else tuple(laws)
     unknown = [law for law in laws if law not in LAWS]
     if unknown:
-        raise ValueError(f"laws: unknown law {unknown[0]!r}; choose from {', '.join(LAWS)}")
+        raise InputError(f"laws: unknown law {unknown[0]!r}; choose from {', '.join(LAWS)}")
     chosen = budget if budget is not None else (QUICK if quick else FULL)
     out = Path(out)
     started = datetime.now(timezone.utc)

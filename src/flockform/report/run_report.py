@@ -27,6 +27,7 @@ import numpy as np
 
 from ..version import __version__
 from ..scenario.config import ScenarioConfig
+from ..errors import InputError
 from ..geometry import polygon_spacing
 from ..io.atomic import atomic_write_bytes
 from ..io.rundir import Run, config_to_toml, dumps_finite, load_run
@@ -81,6 +82,11 @@ def _label(run: Run, seed: int) -> str:
 def comparison_rows(runs: Sequence[Run]) -> tuple[tuple[str, ...], list[tuple[str, ...]]]:
     """The comparison table: columns and one row per (run, seed).
 
+    Parameters
+    ----------
+    runs : sequence of Run
+        Loaded run directories (:func:`flockform.load_run`).
+
     Returns
     -------
     columns : tuple of str
@@ -125,7 +131,17 @@ def _walls(cfg: ScenarioConfig) -> list[dict[str, float]]:
 
 
 def run_viewer_payload(run: Run, b: int, max_frames: int = 300) -> dict[str, Any]:
-    """The viewer data of member ``b`` of a run: obstacles, walls and ring circles from its config."""
+    """The viewer data of member ``b`` of a run: obstacles, walls and ring circles from its config.
+
+    Parameters
+    ----------
+    run : Run
+        A loaded run directory.
+    b : int
+        Batch member, ``0 <= b < B``.
+    max_frames : int
+        At most this many frames are kept (default 300).
+    """
     cfg = run.config
     circles = None
     if cfg.rings is not None:
@@ -271,7 +287,7 @@ def render_run_report(runs: Sequence[Run], command: str = "", max_frames: int = 
         Seeds per run that get figures and a viewer (the tables list every seed).
     """
     if not runs:
-        raise ValueError("at least one run is needed")
+        raise InputError("at least one run is needed")
     n_members = sum(len(r.seeds) for r in runs)
     meta = {"flockform": __version__, "generated": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "runs": ", ".join(r.path.name for r in runs)}
@@ -302,6 +318,19 @@ def render_run_report(runs: Sequence[Run], command: str = "", max_frames: int = 
 
 def write_run_report(run_dirs: Sequence[str | Path], out: str | Path, command: str = "", max_frames: int = 300, max_members: int = 4) -> RunReportSummary:
     """Read run directories and write their report to ``out`` (atomically).
+
+    Parameters
+    ----------
+    run_dirs : sequence of str or Path
+        Run directories written by ``flockform run``, at least one.
+    out : str or Path
+        The HTML file to write.
+    command : str
+        Command line recorded in the report.
+    max_frames : int
+        Frames per viewer at most (default 300).
+    max_members : int
+        Batch members per run shown in viewers at most (default 4).
 
     Raises
     ------

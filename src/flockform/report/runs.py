@@ -18,7 +18,13 @@ _PROGRESS: ContextVar[Callable[[int, int], None] | None] = ContextVar("flockform
 
 @contextmanager
 def report_progress(step: Callable[[int, int], None] | None) -> Iterator[None]:
-    """Within the block, :func:`run_for_report` reports its simulation steps to ``step``."""
+    """Within the block, :func:`run_for_report` reports its simulation steps to ``step``.
+
+    Parameters
+    ----------
+    step : callable or None
+        ``step(done, total)`` receives the simulation steps done and due; ``None`` reports nothing.
+    """
     token = _PROGRESS.set(step)
     try:
         yield
@@ -50,5 +56,10 @@ def run_for_report(name: str, budget: Budget, overrides: dict[str, Any] | None =
 
 
 def run_record(result: ScenarioResult) -> dict[str, Any]:
-    """Provenance of a scenario run for ``results.json``: config, seeds and metrics."""
+    """Provenance of a scenario run for ``results.json``: config, seeds and metrics.
+
+    Parameters
+    ----------
+    result : ScenarioResult
+    """
     return {"config": result.config.model_dump(mode="json"), "seeds": result.seeds, "metrics": result.metrics}

@@ -23,7 +23,7 @@ A scenario file has these tables (every key optional unless noted)::
                    rule, trigger_range, ramp_s
     [rings]        multi-circle formation (flockform.scenario.features.rings_config)
     [formation]    plane_normal, plane_c1, plane_c2 (3-D: the formation's plane,
-                   flockform.scenario.features.plane)
+                   flockform.scenario.features.formation)
     [optimize]     free, bounds, population, iterations, fitness_window, adjacency,
                    starts, heldout, heldout_seed, penalty (flockform.optimize.settings)
 
@@ -40,21 +40,24 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
-from ..errors import ConfigError
+from ..engine.checks import INTEGRATORS
+from ..choices import OneOf
+from ..errors import ConfigError, InputError
 from ..law import ModelConfig
-from ..obstacles import ObstaclesConfig
-from ..optimize.settings import OptimizeConfig
+from ..leader import SPLINE_BCS
 from ..params import ControllerParams, Gains, ShapeParams
-from ..supervisors.scaling import ScalingConfig
-from .features.plane_config import FormationConfig
-from .features.rings_config import RingsConfig, apply_robust_rings
+from ..supervisors.failures import FailureMode
+from ..terms.backends import BACKENDS
+from .features import EXTENSIONS
+from .features.rings_config import apply_robust_rings
 from .initial import InitialConfig
 from ..robust import apply_law_defaults
+from .starts import START_KINDS
 from .validation import describe_field, field_info_at, model_at, raw_problems
 
 __all__ = [
@@ -62,12 +65,14 @@ __all__ = [
     "AgentsConfig",
     "LeaderConfig",
     "FailuresConfig",
+    "CoreConfig",
     "ScenarioConfig",
     "ConfigError",
     "load_config",
     "read_toml",
     "parse_config",
     "format_validation_error",
+    "choice_fields",
     "apply_overrides",
 ]
 
@@ -81,9 +86,9 @@ class SimulationConfig(BaseModel):
 
     t_final: float = Field(120.0, gt=0, le=1e5, description="simulated time in s, 0 < t_final <= 1e5")
     dt: float = Field(0.1, gt=0, le=1.0, description="sampling time in s, 0 < dt <= 1")
-    integrator: Literal["euler", "semi-implicit"] = "euler"
+    integrator: Literal[INTEGRATORS] = Field("euler", description=f"time integration of eq. 3: {' | '.join(INTEGRATORS)}")
     record_every: int = Field(1, ge=1, description="keep every k-th step, k >= 1")
-    backend: Literal["auto", "dense", "kdtree", "numba"] = "auto"
+    backend: Literal[BACKENDS] = Field("auto", description=f"how the α term is evaluated: {' | '.join(BACKENDS)}")
 
 
 class AgentsConfig(BaseModel):
@@ -93,7 +98,7 @@ class AgentsConfig(BaseModel):
 
     n: int = Field(8, ge=3, le=100_000, description="number of agents, 3 <= n")
     dim: Literal[2, 3] = 2
-    init: Literal["normal", "box", "annulus", "lattice"] = "normal"
+    init: Literal[START_KINDS] = "normal"
     init_std: float = Field(10.0, gt=0, description="std of each initial coordinate, > 0 (initial.kind = 'uniform': the box [−√3 σ, √3 σ]^D has this std)")
     init_center: list[float] | None = Field(None, min_length=2, max_length=3, description="centre of the start (agents.dim entries; default the origin)")
     init_half_width: float = Field(10.0, gt=0, allow_inf_nan=False, description="half width of the box start, > 0")
@@ -105,12 +110,12 @@ class AgentsConfig(BaseModel):
     def _start_ranges(self) -> "AgentsConfig":
         inner, outer = self.init_radii
         if not (math.isfinite(outer) and 0 <= inner < outer):
-            raise ValueError(f"agents.init_radii must satisfy 0 <= inner < outer < inf; got {list(self.init_radii)}")
+            raise InputError(f"agents.init_radii must satisfy 0 <= inner < outer < inf; got {list(self.init_radii)}")
         if self.init_center is not None:
             if len(self.init_center) != self.dim:
-                raise ValueError(f"agents.init_center must have agents.dim={self.dim} entries; got {len(self.init_center)}")
+                raise InputError(f"agents.init_center must have agents.dim={self.dim} entries; got {len(self.init_center)}")
             if not all(math.isfinite(v) for v in self.init_center):
-                raise ValueError(f"agents.init_center must hold finite numbers; got {self.init_center}")
+                raise InputError(f"agents.init_center must hold finite numbers; got {self.init_center}")
         return self
 
 
@@ -128,7 +133,7 @@ class LeaderConfig(BaseModel):
     radius: float = Field(20.0, gt=0, allow_inf_nan=False, description="radius of the circle path, > 0")
     amplitude: float = Field(20.0, gt=0, allow_inf_nan=False, description="sideways amplitude (sinusoid) or half width (figure-eight), > 0")
     period: float = Field(120.0, gt=0, allow_inf_nan=False, description="period of the circle, sinusoid or figure-eight in s, > 0")
-    bc: Literal["clamped", "natural"] = "clamped"
+    bc: Literal[SPLINE_BCS] = "clamped"
     file: str | None = Field(None, description="CSV file of the csv path: columns t, x, y[, z]")
     interpolation: Literal["spline", "linear"] = "spline"
 
@@ -138,7 +143,7 @@ class LeaderConfig(BaseModel):
         """``kind = "csv"``: read ``file`` into ``times`` and ``points`` (once; the resolved config keeps them)."""
         if isinstance(data, dict) and data.get("kind") == "csv" and not data.get("times"):
             if not data.get("file"):
-                raise ValueError("leader.file must name a CSV file (columns t, x, y[, z]) for kind='csv'")
+                raise InputError("leader.file must name a CSV file (columns t, x, y[, z]) for kind='csv'")
             from ..leader_csv import read_path_csv
 
             times, points = read_path_csv(data["file"])
@@ -150,17 +155,17 @@ class LeaderConfig(BaseModel):
         values = {"origin": self.origin or [], "velocity": self.velocity, "times": self.times, "points": [x for p in self.points for x in p]}
         for name, vals in values.items():
             if not all(math.isfinite(v) for v in vals):
-                raise ValueError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
+                raise InputError(f"leader.{name} must hold finite numbers; got {getattr(self, name)}")
         if self.kind in ("stationary-then-constant", "sinusoid") and self.origin is not None and len(self.velocity) != len(self.origin):
-            raise ValueError("leader.velocity must have the length of leader.origin")
+            raise InputError("leader.velocity must have the length of leader.origin")
         if self.kind == "sinusoid" and math.hypot(*self.velocity[:2]) <= 0:
-            raise ValueError("leader.velocity must have a non-zero x–y part for kind='sinusoid' (the drift of the path)")
+            raise InputError("leader.velocity must have a non-zero x–y part for kind='sinusoid' (the drift of the path)")
         if self.kind in ("waypoints", "spline", "csv"):
             need = 1 if self.kind == "waypoints" else 2
             if len(self.times) < need or len(self.times) != len(self.points):
-                raise ValueError(f"leader.times and leader.points must have equal length >= {need} for kind={self.kind!r}")
+                raise InputError(f"leader.times and leader.points must have equal length >= {need} for kind={self.kind!r}")
             if any(b <= a for a, b in zip(self.times, self.times[1:])):
-                raise ValueError("leader.times must be strictly increasing")
+                raise InputError("leader.times must be strictly increasing")
         return self
 
     @property
@@ -182,26 +187,26 @@ class FailuresConfig(BaseModel):
     window: tuple[float, float] = (0.0, 100.0)
     min_separation: float = Field(0.0, ge=0, description="minimum time between random failures in s, >= 0")
     detection_delay: float = Field(0.0, ge=0, description="seconds from failure to detection, >= 0")
-    mode: Literal["removed", "frozen"] = "removed"
+    mode: FailureMode = "removed"
     events: list[tuple[float, int]] = Field(default_factory=list, description="explicit (time_s, agent) failures")
 
     @model_validator(mode="after")
     def _one_kind(self) -> "FailuresConfig":
         if self.count and self.events:
-            raise ValueError("failures: give either count (random) or events (listed), not both")
+            raise InputError("failures: give either count (random) or events (listed), not both")
         lo, hi = self.window
         if not (0 <= lo < hi and math.isfinite(hi)):
-            raise ValueError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
+            raise InputError(f"failures.window must satisfy 0 <= start < end < inf; got {self.window}")
         for time, _ in self.events:
             if not (math.isfinite(time) and time >= 0):
-                raise ValueError(f"failures.events times must be finite and >= 0; got {time}")
+                raise InputError(f"failures.events times must be finite and >= 0; got {time}")
         agents = [agent for _, agent in self.events]
         twice = sorted({a for a in agents if agents.count(a) > 1})
         if twice:
-            raise ValueError(f"failures.events: each agent may fail once; agent(s) {twice} are listed more than once")
+            raise InputError(f"failures.events: each agent may fail once; agent(s) {twice} are listed more than once")
         needed = max(self.count - 1, 0) * self.min_separation
         if needed > hi - lo:
-            raise ValueError(
+            raise InputError(
                 f"failures.min_separation = {self.min_separation} s is too large: {self.count} failures need "
                 f"(count - 1) * min_separation = {needed} s but failures.window = [{lo}, {hi}] spans {hi - lo} s "
                 f"(allowed: min_separation <= {(hi - lo) / max(self.count - 1, 1):g})"
@@ -209,8 +214,8 @@ class FailuresConfig(BaseModel):
         return self
 
 
-class ScenarioConfig(BaseModel):
-    """A whole scenario, fully resolved (every default filled in)."""
+class CoreConfig(BaseModel):
+    """The tables every scenario has; :class:`ScenarioConfig` adds the features' optional tables."""
 
     model_config = _STRICT
 
@@ -225,11 +230,6 @@ class ScenarioConfig(BaseModel):
     shape: ShapeParams = Field(default_factory=ShapeParams)
     leader: LeaderConfig = Field(default_factory=LeaderConfig)
     failures: FailuresConfig = Field(default_factory=FailuresConfig)
-    obstacles: ObstaclesConfig | None = None
-    scaling: ScalingConfig | None = None
-    rings: RingsConfig | None = None
-    formation: FormationConfig | None = None
-    optimize: OptimizeConfig | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -237,66 +237,103 @@ class ScenarioConfig(BaseModel):
         """Reject non-finite numbers anywhere, then, under ``model.law = "robust"`` (the default) without ``[rings]``, fill the robust gains (flockform.robust)."""
         problems = raw_problems(data, cls)
         if problems:
-            raise ValueError("; ".join(problems))
+            raise InputError("; ".join(problems))
         if isinstance(data, dict) and data.get("rings") is not None:
             return data
         return apply_law_defaults(data, default_n=int(AgentsConfig.model_fields["n"].default))
 
     @model_validator(mode="after")
-    def _cross_checks(self) -> "ScenarioConfig":
+    def _cross_checks(self) -> "CoreConfig":
         dim = self.agents.dim
         sim = self.simulation
         if round(sim.t_final / sim.dt) < 1:
-            raise ValueError(
+            raise InputError(
                 f"simulation.dt = {sim.dt} is larger than simulation.t_final = {sim.t_final}: the run would take "
                 f"{round(sim.t_final / sim.dt)} steps (allowed: dt <= t_final, at least one step)"
             )
         if self.leader.origin is not None and len(self.leader.origin) != dim:
-            raise ValueError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
+            raise InputError(f"leader.origin must have agents.dim={dim} entries; got {len(self.leader.origin)}")
         if self.leader.kind in ("stationary-then-constant", "sinusoid") and len(self.leader.velocity) != dim:
-            raise ValueError(f"leader.velocity must have agents.dim={dim} entries; got {len(self.leader.velocity)}")
+            raise InputError(f"leader.velocity must have agents.dim={dim} entries; got {len(self.leader.velocity)}")
         if self.leader.kind in ("waypoints", "spline", "csv"):
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
-                    raise ValueError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
+                    raise InputError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
         if self.failures.count > self.agents.n - 3:
-            raise ValueError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
+            raise InputError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
         for _, agent in self.failures.events:
             if not 0 <= agent < self.agents.n:
-                raise ValueError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
-        if self.formation is not None:
-            if dim != 3:
-                raise ValueError(f"formation.plane_normal needs agents.dim = 3; got agents.dim = {dim}")
-            if self.rings is not None:
-                raise ValueError("formation (a plane) cannot be combined with rings yet: drop the [formation] or the [rings] table")
+                raise InputError(f"failures.events agent index must be in [0, {self.agents.n - 1}]; got {agent}")
         if len(self.failures.events) > self.agents.n - 3:
-            raise ValueError(
+            raise InputError(
                 f"failures.events lists {len(self.failures.events)} failures; at most agents.n - 3 = {self.agents.n - 3} "
                 f"may fail (Assumption 3 keeps >= 3 agents)"
             )
-        if self.scaling is not None and self.obstacles is None:
-            raise ValueError("scaling: a [scaling] table needs an [obstacles] table (the radius reacts to obstacles)")
-        if self.obstacles is not None and self.obstacles.dim != dim:
-            raise ValueError(f"obstacles: the obstacles are {self.obstacles.dim}-D but agents.dim = {dim} (allowed: obstacles of dimension agents.dim)")
         for key in ("positions", "velocities"):
             given = getattr(self.initial, key)
             if given is not None and np.shape(given)[-2:] != (self.agents.n, dim):
-                raise ValueError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
-        if self.rings is not None:
-            if self.rings.init == "annulus" and self.initial.kind != "normal":
-                raise ValueError("initial.kind and rings.init = 'annulus' both set the start: keep one")
-            self.rings.check(self.agents.n, dim, self.shape.d_L, self.shape.kappa)
-            if self.obstacles is not None or self.scaling is not None:
-                raise ValueError(
-                    "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
-                    "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
-                )
+                raise InputError(f"initial.{key} must have N = agents.n = {self.agents.n} rows of D = agents.dim = {dim} coordinates; got shape {np.shape(given)}")
+        for table, ext in EXTENSIONS.items():
+            if getattr(self, table, None) is not None:
+                ext.check(self)
         return self
 
     @property
     def controller_params(self) -> ControllerParams:
         """The gains and shape parameters as one :class:`ControllerParams`."""
         return ControllerParams(gains=self.gains, shape=self.shape)
+
+
+#: A whole scenario, fully resolved (every default filled in): the core tables
+#: of :class:`CoreConfig` and one optional table per feature of
+#: :data:`flockform.scenario.features.EXTENSIONS`, named by its ``table`` and
+#: validated by its ``model``.
+ScenarioConfig = create_model(
+    "ScenarioConfig",
+    __base__=CoreConfig,
+    __module__=__name__,
+    **{table: (ext.model | None, None) for table, ext in EXTENSIONS.items()},
+)
+ScenarioConfig.__doc__ = "A whole scenario, fully resolved: the core tables and each feature's optional table (None when absent)."
+
+
+def choice_fields(model: type[BaseModel] | None = None, prefix: str = "") -> dict[str, tuple]:
+    """Every config key whose value is one of a fixed list, with that list.
+
+    The lists come from the models' ``Literal`` annotations, which in turn
+    come from the one definition of each list (e.g.
+    :data:`flockform.terms.backends.BACKENDS`); the CLI help and
+    docs/cli.md are derived from this.
+
+    Parameters
+    ----------
+    model : pydantic model class, optional
+        Default: :class:`ScenarioConfig`.
+    prefix : str
+        Dotted prefix of the keys (used by the recursion).
+
+    Returns
+    -------
+    dict
+        Dotted key -> tuple of allowed values, in field order.
+
+    Examples
+    --------
+    >>> choice_fields()["simulation.integrator"]
+    ('euler', 'semi-implicit')
+    """
+    out: dict[str, tuple] = {}
+    for name, info in (model or ScenarioConfig).model_fields.items():
+        key = f"{prefix}{name}"
+        for marker in info.metadata:
+            if isinstance(marker, OneOf):
+                out[key] = marker.names()
+        for ann in (info.annotation, *get_args(info.annotation)):
+            if get_origin(ann) is Literal:
+                out[key] = get_args(ann)
+            elif isinstance(ann, type) and issubclass(ann, BaseModel):
+                out |= choice_fields(ann, f"{key}.")
+    return out
 
 
 def _model_at(loc: tuple) -> tuple[type[BaseModel] | None, Any]:
@@ -312,6 +349,11 @@ def format_validation_error(err: ValidationError, source: str = "config") -> str
 
     An unknown key lists the keys allowed in its table; a bad value repeats
     the value given and the field's description (which states its range).
+
+    Parameters
+    ----------
+    err : ValidationError
+    source : str, optional
     """
     lines = []
     for e in err.errors():
@@ -334,6 +376,12 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
 
     With ``model.law = "robust"`` and a ``[rings]`` table, the robust ring
     settings are applied first (:func:`flockform.scenario.features.rings_config.apply_robust_rings`).
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+    source : str, optional
+        Name of the source in error messages.
     """
     try:
         return ScenarioConfig.model_validate(apply_robust_rings(data))
@@ -342,7 +390,12 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """The raw table of a TOML file, raising :class:`ConfigError` naming the file."""
+    """The raw table of a TOML file, raising :class:`ConfigError` naming the file.
+
+    Parameters
+    ----------
+    path : str | Path
+    """
     path = Path(path)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
@@ -357,12 +410,23 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_config(path: str | Path) -> ScenarioConfig:
-    """Read and validate a scenario TOML file."""
+    """Read and validate a scenario TOML file.
+
+    Parameters
+    ----------
+    path : str | Path
+    """
     return parse_config(read_toml(path), source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """Return a copy of ``data`` with dotted keys (``"gains.c1_alpha"``) set to values."""
+    """Return a copy of ``data`` with dotted keys (``"gains.c1_alpha"``) set to values.
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+    overrides : dict[str, Any]
+    """
     out = _deepcopy(data)
     for key, value in overrides.items():
         parts = key.split(".")

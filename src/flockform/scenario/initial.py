@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..state import State
+from ..errors import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import ScenarioConfig
@@ -53,17 +54,17 @@ class InitialConfig(BaseModel):
     @model_validator(mode="after")
     def _keys_of_kind(self) -> "InitialConfig":
         if self.kind not in INITIAL_KINDS:
-            raise ValueError(f"initial.kind must be one of {', '.join(repr(k) for k in INITIAL_KINDS)}; got {self.kind!r}")
+            raise InputError(f"initial.kind must be one of {', '.join(repr(k) for k in INITIAL_KINDS)}; got {self.kind!r}")
         file_keys = {"path": self.path, "velocities_path": self.velocities_path}
         inline_keys = {"positions": self.positions, "velocities": self.velocities}
         own = {"file": file_keys, "inline": inline_keys}.get(self.kind, {})
         stray = [k for k, v in (file_keys | inline_keys).items() if v is not None and k not in own]
         if stray:
-            raise ValueError(f"initial.{stray[0]} does not apply to initial.kind = {self.kind!r}")
+            raise InputError(f"initial.{stray[0]} does not apply to initial.kind = {self.kind!r}")
         if self.kind == "file" and self.path is None:
-            raise ValueError("initial.path is required for initial.kind = 'file'")
+            raise InputError("initial.path is required for initial.kind = 'file'")
         if self.kind == "inline" and self.positions is None:
-            raise ValueError("initial.positions is required for initial.kind = 'inline'")
+            raise InputError("initial.positions is required for initial.kind = 'inline'")
         for key in ("positions", "velocities"):
             if getattr(self, key) is not None:
                 _as_start(getattr(self, key), f"initial.{key}")
@@ -75,16 +76,22 @@ def _as_start(values, name: str) -> np.ndarray:
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a rectangular array of numbers, shape (N, D) or (M, N, D)") from None
+        raise InputError(f"{name} must be a rectangular array of numbers, shape (N, D) or (M, N, D)") from None
     if arr.ndim not in (2, 3):
-        raise ValueError(f"{name} must have shape (N, D) or (M, N, D); got shape {arr.shape}")
+        raise InputError(f"{name} must have shape (N, D) or (M, N, D); got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must hold finite numbers")
+        raise InputError(f"{name} must hold finite numbers")
     return arr
 
 
 def read_array(path: str | Path, name: str) -> np.ndarray:
-    """Read a start array from a .npy or .csv file; ValueError naming the key and the file."""
+    """Read a start array from a .npy or .csv file; ValueError naming the key and the file.
+
+    Parameters
+    ----------
+    path : str | Path
+    name : str
+    """
     path = Path(path)
     try:
         if path.suffix == ".npy":
@@ -92,30 +99,35 @@ def read_array(path: str | Path, name: str) -> np.ndarray:
         elif path.suffix == ".csv":
             arr = np.loadtxt(path, delimiter=",", ndmin=2)
         else:
-            raise ValueError(f"{name}: {path} must be a .npy or .csv file")
+            raise InputError(f"{name}: {path} must be a .npy or .csv file")
     except FileNotFoundError:
-        raise ValueError(f"{name}: {path}: no such file") from None
+        raise InputError(f"{name}: {path}: no such file") from None
     except (OSError, ValueError) as err:
         if str(err).startswith(name):
             raise
-        raise ValueError(f"{name}: {path}: cannot read an array: {err}") from None
+        raise InputError(f"{name}: {path}: cannot read an array: {err}") from None
     return _as_start(arr, f"{name} ({path})")
 
 
 def _rows_for_seeds(arr: np.ndarray, seeds: Sequence[int], n: int, dim: int, name: str) -> np.ndarray:
     """Shape (len(seeds), N, D): the one start for every seed, or row s for seed s."""
     if arr.shape[-2:] != (n, dim):
-        raise ValueError(f"{name} must have N = agents.n = {n} rows of D = agents.dim = {dim} coordinates; got shape {arr.shape}")
+        raise InputError(f"{name} must have N = agents.n = {n} rows of D = agents.dim = {dim} coordinates; got shape {arr.shape}")
     if arr.ndim == 2:
         return np.broadcast_to(arr, (len(seeds), n, dim)).copy()
     too_big = [s for s in seeds if s >= arr.shape[0]]
     if too_big:
-        raise ValueError(f"{name} holds starts for seeds 0..{arr.shape[0] - 1}; seed {too_big[0]} has none")
+        raise InputError(f"{name} holds starts for seeds 0..{arr.shape[0] - 1}; seed {too_big[0]} has none")
     return arr[list(seeds)].copy()
 
 
 def member_rngs(seeds: Sequence[int]) -> list[tuple[np.random.Generator, np.random.Generator]]:
-    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed)."""
+    """Independent (initial-state, failure) generators per seed: children of SeedSequence(seed).
+
+    Parameters
+    ----------
+    seeds : Sequence[int]
+    """
     out = []
     for s in seeds:
         init_ss, fail_ss = np.random.SeedSequence(int(s)).spawn(2)
@@ -175,6 +187,11 @@ INITIAL_KINDS: dict[str, Callable[["ScenarioConfig", Sequence[int]], State]] = {
 
 def build_initial_state(cfg: "ScenarioConfig", seeds: Sequence[int]) -> State:
     """The initial state of every seed, shape (len(seeds), N, D), by ``cfg.initial.kind``.
+
+    Parameters
+    ----------
+    cfg : "ScenarioConfig"
+    seeds : Sequence[int]
 
     Raises
     ------

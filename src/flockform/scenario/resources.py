@@ -36,7 +36,14 @@ def _gib(n: float) -> str:
 
 
 def dense_step_bytes(batch: int, n: int, dim: int) -> int:
-    """Working memory of one dense-backend step, ``8 · B · N² · (D + 8)`` bytes."""
+    """Working memory of one dense-backend step, ``8 · B · N² · (D + 8)`` bytes.
+
+    Parameters
+    ----------
+    batch : int
+    n : int
+    dim : int
+    """
     return 8 * int(batch) * int(n) ** 2 * (int(dim) + 8)
 
 
@@ -47,6 +54,20 @@ def metrics_bytes(batch: int, n: int, dim: int) -> int:
     :data:`flockform.metrics.formation.TREE_MIN_N` agents; from there on the
     pair metrics use a k-d tree per frame (the tree, the k-nearest-neighbour
     arrays, the pairs within the bound δ): about ``8 · B · N · (D + 40)`` bytes.
+
+    Parameters
+    ----------
+    batch : int
+        B, the batch members.
+    n : int
+        N, the agents.
+    dim : int
+        D, the space dimension.
+
+    Returns
+    -------
+    int
+        Bytes.
     """
     from ..metrics.formation import TREE_MIN_N
 
@@ -56,7 +77,15 @@ def metrics_bytes(batch: int, n: int, dim: int) -> int:
 
 
 def trajectory_bytes(frames: int, batch: int, n: int, dim: int) -> int:
-    """Memory of a recorded trajectory, ``T · B · (N · (16 D + 1) + 24)`` bytes."""
+    """Memory of a recorded trajectory, ``T · B · (N · (16 D + 1) + 24)`` bytes.
+
+    Parameters
+    ----------
+    frames : int
+    batch : int
+    n : int
+    dim : int
+    """
     return int(frames) * int(batch) * (int(n) * (16 * int(dim) + 1) + 24)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .config import LeaderConfig, ScenarioConfig
 from ..engine.reference import simulate
-from ..errors import ConfigError
+from ..errors import ConfigError, InputError
 from ..supervisors.failures import FailureSchedule, random_failure_times
 from ..formation import Formation
 from .initial import build_initial_state, member_rngs
@@ -25,6 +25,7 @@ from .resources import MEMORY_BUDGET_BYTES, check_resources
 from ..state import State
 from ..terms.backends import default_terms
 from ..trajectory import Trajectory
+from ..errors import InputError
 
 __all__ = ["ScenarioWarning", "PreparedRun", "prepare_scenario", "ScenarioResult", "build_leader", "initial_state", "failure_schedule", "run_scenario", "reformation_report"]
 
@@ -38,6 +39,18 @@ def build_leader(cfg: LeaderConfig, dim: int | None = None) -> Reference:
 
     ``dim`` (``agents.dim``) places a leader without ``origin`` at the origin of
     D-space; by default it is read from ``origin``, the points or ``velocity``.
+
+    Parameters
+    ----------
+    cfg : LeaderConfig
+        The ``[leader]`` table.
+    dim : int, optional
+        ``agents.dim``; default: the length of ``origin``, else of ``velocity``.
+
+    Returns
+    -------
+    Reference
+        Of dimension ``dim`` (the points' dimension for the path kinds).
     """
     if cfg.kind in ("waypoints", "spline", "csv"):
         times, points = np.array(cfg.times), np.array(cfg.points)
@@ -67,6 +80,17 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
     differently from :meth:`flockform.State.random_normal` (which spawns one
     child per batch member from a single seed).
 
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    seeds : sequence of int
+        One seed per batch member, length B.
+
+    Returns
+    -------
+    State
+        Shape (B, N, D) with N = ``agents.n``, D = ``agents.dim``.
+
     Raises
     ------
     ConfigError
@@ -79,7 +103,19 @@ def initial_state(cfg: ScenarioConfig, seeds: Sequence[int]) -> State:
 
 
 def failure_schedule(cfg: ScenarioConfig, seeds: Sequence[int]) -> FailureSchedule:
-    """The failure schedule of every seed (random draws or the listed events)."""
+    """The failure schedule of every seed (random draws or the listed events).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    seeds : sequence of int
+        One seed per batch member, length B.
+
+    Returns
+    -------
+    FailureSchedule
+        Failure times of shape (B, N).
+    """
     f = cfg.failures
     n = cfg.agents.n
     timing = cfg.model.options.failure_timing
@@ -123,6 +159,15 @@ def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = Set
     whether it settles in that phase: formed and at rest relative to the
     leader (speed <= ``tol.speed_tol · d_L`` per second) at every frame of a
     ``tol.hold_s`` window that lies inside the phase.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    b : int, optional
+        Batch member (default 0).
+    tol : SettleTolerances, optional
+        Tolerances of each phase's ``settled`` (default:
+        :class:`~flockform.metrics.formation.SettleTolerances` ()).
 
     Returns
     -------
@@ -212,10 +257,17 @@ def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
 
     Raises :class:`~flockform.errors.ConfigError` where an extension rejects
     the configuration (e.g. a start inside an obstacle).
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        The validated scenario.
+    seeds : sequence of int
+        One seed per batch member, >= 0, at least one.
     """
     seeds = [int(s) for s in seeds]
     if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+        raise InputError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
     B = len(seeds)
     params = BatchParams.from_params(cfg.controller_params, batch=B)
     state = initial_state(cfg, seeds)
@@ -223,6 +275,7 @@ def prepare_scenario(cfg: ScenarioConfig, seeds: Sequence[int]) -> PreparedRun:
         terms=list(default_terms(cfg.simulation.backend, cfg.model.options, batch=B, n_agents=cfg.agents.n)),
         supervisors=[],
         formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+        leader=build_leader(cfg.leader, cfg.agents.dim),
     )
     active = [ext for ext in EXTENSIONS.values() if ext.applies(cfg)]
     for ext in active:
@@ -265,7 +318,8 @@ def run_scenario(
     cfg = resolve_config(scenario, overrides)
     seeds = [cfg.seed] if seeds is None else [int(s) for s in seeds]
     if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+        raise InputError(f"seeds must be a non-empty list of integers >= 0; got {seeds}")
+    B = len(seeds)
     if memory_budget is not None:
         check_resources(cfg, len(seeds), memory_budget)
     prepared = prepare_scenario(cfg, seeds)

@@ -25,7 +25,9 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-__all__ = ["STARTS", "draw_start", "normal_start", "box_start", "annulus_start", "lattice_start"]
+from ..errors import InputError
+
+__all__ = ["STARTS", "START_KINDS", "draw_start", "normal_start", "box_start", "annulus_start", "lattice_start"]
 
 
 class _Agents(Protocol):
@@ -45,12 +47,28 @@ def _center(agents: _Agents) -> np.ndarray:
 
 
 def normal_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
-    """``N(c, init_std²)`` per coordinate, shape (N, D)."""
+    """``N(c, init_std²)`` per coordinate, shape (N, D).
+
+    Parameters
+    ----------
+    agents : AgentsConfig
+        The ``[agents]`` table: ``n``, ``dim`` and the start's keys (``init_center`` c, ``init_std``, ...).
+    rng : numpy.random.Generator
+        The batch member's generator.
+    """
     return _center(agents) + rng.normal(0.0, agents.init_std, size=(agents.n, agents.dim))
 
 
 def box_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
-    """Uniform in the cube ``c ± init_half_width``, shape (N, D)."""
+    """Uniform in the cube ``c ± init_half_width``, shape (N, D).
+
+    Parameters
+    ----------
+    agents : AgentsConfig
+        The ``[agents]`` table: ``n``, ``dim`` and the start's keys (``init_center`` c, ``init_std``, ...).
+    rng : numpy.random.Generator
+        The batch member's generator.
+    """
     w = agents.init_half_width
     return _center(agents) + rng.uniform(-w, w, size=(agents.n, agents.dim))
 
@@ -61,6 +79,13 @@ def annulus_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
     The radius is drawn by inverting the shell's volume fraction,
     ``r = (U(inner^D, outer^D))^(1/D)``, and the direction uniformly on the
     circle (sphere) as a normalised Gaussian vector.
+
+    Parameters
+    ----------
+    agents : AgentsConfig
+        The ``[agents]`` table: ``n``, ``dim`` and the start's keys (``init_center`` c, ``init_std``, ...).
+    rng : numpy.random.Generator
+        The batch member's generator.
     """
     inner, outer = agents.init_radii
     D = agents.dim
@@ -75,6 +100,13 @@ def lattice_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
 
     ``k = ceil(N^(1/D))`` points per side; the first N points in row-major order,
     re-centred on ``c`` by their mean.
+
+    Parameters
+    ----------
+    agents : AgentsConfig
+        The ``[agents]`` table: ``n``, ``dim`` and the start's keys (``init_center`` c, ``init_std``, ...).
+    rng : numpy.random.Generator
+        The batch member's generator.
     """
     n, D = agents.n, agents.dim
     k = math.ceil(round(n ** (1.0 / D), 9))
@@ -92,11 +124,22 @@ STARTS: dict[str, Callable[[_Agents, np.random.Generator], np.ndarray]] = {
     "lattice": lattice_start,
 }
 
+#: The values of ``agents.init``, in registry order.
+START_KINDS: tuple[str, ...] = tuple(STARTS)
+
 
 def draw_start(agents: _Agents, rng: np.random.Generator) -> np.ndarray:
-    """One batch member's initial positions, shape (N, D), by ``agents.init``."""
+    """One batch member's initial positions, shape (N, D), by ``agents.init``.
+
+    Parameters
+    ----------
+    agents : AgentsConfig
+        The ``[agents]`` table: ``n``, ``dim`` and the start's keys (``init_center`` c, ``init_std``, ...).
+    rng : numpy.random.Generator
+        The batch member's generator.
+    """
     try:
         draw = STARTS[agents.init]
     except KeyError:
-        raise ValueError(f"agents.init must be one of {sorted(STARTS)}; got {agents.init!r}") from None
+        raise InputError(f"agents.init must be one of {sorted(STARTS)}; got {agents.init!r}") from None
     return draw(agents, rng)

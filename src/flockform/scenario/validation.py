@@ -47,7 +47,12 @@ def _is_model(ann: Any) -> bool:
 
 
 def allowed_range(info: FieldInfo | None) -> str:
-    """The field's numeric constraints as text, e.g. ``"> 0, <= 1"`` (empty when none)."""
+    """The field's numeric constraints as text, e.g. ``"> 0, <= 1"`` (empty when none).
+
+    Parameters
+    ----------
+    info : FieldInfo
+    """
     if info is None:
         return ""
     parts = []
@@ -59,7 +64,12 @@ def allowed_range(info: FieldInfo | None) -> str:
 
 
 def describe_field(info: FieldInfo | None) -> str:
-    """``" (description; allowed: range)"`` for a field, or ``""`` when it has neither."""
+    """``" (description; allowed: range)"`` for a field, or ``""`` when it has neither.
+
+    Parameters
+    ----------
+    info : FieldInfo
+    """
     if info is None:
         return ""
     # a description that states its range ("0 < ε < 1") is not repeated
@@ -73,6 +83,11 @@ def field_info_at(model: type[BaseModel], loc: tuple) -> FieldInfo | None:
 
     A location inside a list or tuple field (``obstacles.circles.0``, ``failures.window.1``)
     gives the list field's info.
+
+    Parameters
+    ----------
+    model : type[BaseModel]
+    loc : tuple
     """
     keys = [i for i, part in enumerate(loc) if not isinstance(part, int)]
     if not keys:
@@ -93,7 +108,13 @@ def _element(ann: Any) -> Any:
 
 
 def model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
-    """The model (table) at the location ``loc`` under ``model``, looking through optional tables and lists."""
+    """The model (table) at the location ``loc`` under ``model``, looking through optional tables and lists.
+
+    Parameters
+    ----------
+    model : type[BaseModel]
+    loc : tuple
+    """
     current: Any = model
     for part in loc:
         if _is_model(current) and not isinstance(part, int):

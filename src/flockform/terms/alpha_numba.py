@@ -31,7 +31,18 @@ def _alpha_batch(q, p, sensed, coeffs):
 
 
 def chunks_for(n_agents: int) -> int:
-    """Number of agent slices a threaded cell-list kernel hands out: 8 per thread, at most one per 64 agents."""
+    """Number of agent slices a threaded cell-list kernel hands out: 8 per thread, at most one per 64 agents.
+
+    Parameters
+    ----------
+    n_agents : int
+        N, the agents of the run.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
     return max(1, min(8 * numba.get_num_threads(), n_agents // 64))
 
 

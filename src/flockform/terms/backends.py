@@ -1,17 +1,48 @@
-"""The backend table of eq. 4's α term: how it is evaluated, by name, and the automatic choice."""
+"""The backend table of eq. 4's α term: how it is evaluated, by name, and the automatic choice.
+
+:data:`ALPHA_BACKENDS` is the one table of backends; :data:`BACKENDS` (the
+table's names after ``auto``) gives the config's ``simulation.backend`` values,
+the CLI help and the docs. A new backend is one entry here (a factory of the
+α term).
+
+>>> from flockform.terms.backends import BACKENDS
+>>> BACKENDS
+('auto', 'dense', 'kdtree', 'numba')
+"""
 
 from __future__ import annotations
 
+from functools import partial
+from typing import Callable
+
+from ..errors import InputError
 from ..law import LawOptions
-from ..pairs import make_backend
+from ..pairs import PAIR_BACKENDS, make_backend
 from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
 
-__all__ = ["BACKENDS", "DENSE_MAX_N", "DENSE_MAX_PAIRS", "default_terms", "resolve_backend"]
+__all__ = ["ALPHA_BACKENDS", "BACKENDS", "DENSE_MAX_N", "DENSE_MAX_PAIRS", "default_terms", "resolve_backend"]
 
-#: Backends of the α term: ``auto`` (chosen by :func:`resolve_backend`), the pair
-#: backends of :mod:`flockform.pairs` and the compiled term of
+
+def _pair_alpha(name: str, sigmoid: str, unit_repulsion: bool) -> ControlTerm:
+    """The NumPy α term over pair backend ``name`` of :mod:`flockform.pairs`."""
+    return AlphaTerm(make_backend(name), sigmoid=sigmoid, unit_repulsion=unit_repulsion)
+
+
+def _numba_alpha(sigmoid: str, unit_repulsion: bool) -> ControlTerm:
+    """The compiled α term (imported on demand: numba's import is slow)."""
+    from .alpha_numba import NumbaAlphaTerm
+
+    return NumbaAlphaTerm(sigmoid=sigmoid, unit_repulsion=unit_repulsion)
+
+
+#: Factories of the α term, by backend name (called with the law's
+#: ``alpha_sigmoid`` and ``alpha_unit_repulsion``):
+#: the pair backends of :mod:`flockform.pairs` and the compiled term of
 #: :mod:`flockform.terms.alpha_numba`.
-BACKENDS: tuple[str, ...] = ("auto", "dense", "kdtree", "numba")
+ALPHA_BACKENDS: dict[str, Callable[[str, bool], ControlTerm]] = {name: partial(_pair_alpha, name) for name in PAIR_BACKENDS} | {"numba": _numba_alpha}
+
+#: The backend names: ``auto`` (chosen by :func:`resolve_backend`), then the table's, in table order.
+BACKENDS: tuple[str, ...] = ("auto", *ALPHA_BACKENDS)
 
 #: ``auto`` uses ``dense`` below this many agents ...
 DENSE_MAX_N = 192
@@ -40,7 +71,7 @@ def resolve_backend(backend: str, batch: int, n_agents: int) -> str:
         One of ``dense``, ``kdtree``, ``numba``.
     """
     if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+        raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
     if backend != "auto":
         return backend
     if n_agents < DENSE_MAX_N and batch * n_agents * n_agents <= DENSE_MAX_PAIRS:
@@ -74,10 +105,10 @@ def default_terms(
     """
     if backend == "auto":
         if batch is None or n_agents is None:
-            raise ValueError("backend 'auto' needs the batch size and the number of agents")
+            raise InputError("backend 'auto' needs the batch size and the number of agents")
         backend = resolve_backend(backend, batch, n_agents)
     if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+        raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
     gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid), tangential=law.c2_gamma_tangential)
     if backend == "numba":
         from .alpha_numba import NumbaAlphaTerm, NumbaGammaTerm  # imported on demand: numba's import is slow

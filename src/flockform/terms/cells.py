@@ -34,7 +34,18 @@ __all__ = ["build_cells", "neighbour_pairs", "default_max_cells", "cell_coords"]
 
 
 def default_max_cells(n: int) -> int:
-    """Largest grid :func:`build_cells` may use for ``n`` agents: ``max(64, 2 n)``."""
+    """Largest grid :func:`build_cells` may use for ``n`` agents: ``max(64, 2 n)``.
+
+    Parameters
+    ----------
+    n : int
+        N, the agents of the run.
+
+    Returns
+    -------
+    int
+        The most cells.
+    """
     return max(64, 2 * int(n))
 
 

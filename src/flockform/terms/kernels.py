@@ -22,7 +22,7 @@ a pair costs two square roots and one division, and the ramp of ρ_h is a
 polynomial (:func:`ramp_bump`) instead of a call to ``cos``. Every kernel uses numba's
 ``error_model="numpy"`` (a division by zero gives inf/NaN, as in NumPy, with no
 per-division check) and no ``fastmath``: the results equal the NumPy reference
-to round-off (``tests/test_fast.py``).
+to round-off (``tests/engine/test_fused.py``).
 """
 
 from __future__ import annotations
@@ -170,7 +170,7 @@ def ramp_bump(y):
     With ``θ = π (y − ½)`` in [−π/2, π/2], ``cos(π y) = −sin θ``, and ``sin θ``
     is its Taylor polynomial to ``θ¹⁹``, evaluated in powers of ``θ²`` (two
     independent Horner chains). The truncation error is below
-    ``(π/2)²¹ / 21! < 3e-16``; ``tests/test_cells.py`` checks the result against
+    ``(π/2)²¹ / 21! < 3e-16``; ``tests/terms/test_cells.py`` checks the result against
     ``numpy.cos`` to 1e-15.
     """
     t = math.pi * (y - 0.5)

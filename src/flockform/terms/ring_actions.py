@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import InputError
 from ..potentials import phi_L, sigma_norm_scalar
 from .control import StepContext
 
@@ -108,11 +109,11 @@ class AuthorsPiecewiseAction:
         radii = np.asarray(self.radii, dtype=float)
         cutoffs = np.asarray(self.cutoffs, dtype=float)
         if radii.ndim != 1 or radii.shape[0] < 2 or cutoffs.shape != (radii.shape[0] - 1,):
-            raise ValueError(f"need n >= 2 radii and n − 1 cut-offs; got shapes {radii.shape} and {cutoffs.shape}")
+            raise InputError(f"need n >= 2 radii and n − 1 cut-offs; got shapes {radii.shape} and {cutoffs.shape}")
         if np.any(np.diff(radii) <= 0) or np.any(cutoffs <= radii[:-1]) or np.any(cutoffs >= radii[1:]):
-            raise ValueError(f"need increasing radii and d_Li < r_Li < d_L(i+1); got radii {radii}, cut-offs {cutoffs}")
+            raise InputError(f"need increasing radii and d_Li < r_Li < d_L(i+1); got radii {radii}, cut-offs {cutoffs}")
         if self.slope not in SLOPES:
-            raise ValueError(f"slope must be one of {SLOPES}; got {self.slope!r}")
+            raise InputError(f"slope must be one of {SLOPES}; got {self.slope!r}")
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "cutoffs", cutoffs)
 
@@ -202,15 +203,15 @@ class RankedRingAction:
         radii = np.asarray(self.radii, dtype=float)
         counts = np.asarray(self.counts, dtype=int)
         if radii.ndim != 1 or radii.shape != counts.shape or radii.shape[0] < 1:
-            raise ValueError(f"radii and counts must be 1-D of the same length; got {radii.shape} and {counts.shape}")
+            raise InputError(f"radii and counts must be 1-D of the same length; got {radii.shape} and {counts.shape}")
         if np.any(np.diff(radii) <= 0) or np.any(radii <= 0) or np.any(counts < 1):
-            raise ValueError(f"radii must be > 0 and increase, counts >= 1; got {radii}, {counts}")
+            raise InputError(f"radii must be > 0 and increase, counts >= 1; got {radii}, {counts}")
         if self.slope not in SLOPES:
-            raise ValueError(f"slope must be one of {SLOPES}; got {self.slope!r}")
+            raise InputError(f"slope must be one of {SLOPES}; got {self.slope!r}")
         if self.fixed is not None:
             fixed = np.asarray(self.fixed)
             if fixed.ndim != 2 or not np.issubdtype(fixed.dtype, np.integer) or fixed.min() < 0 or fixed.max() >= radii.shape[0]:
-                raise ValueError(f"fixed must be integer ring indices 0 … {radii.shape[0] - 1} of shape (B, N)")
+                raise InputError(f"fixed must be integer ring indices 0 … {radii.shape[0] - 1} of shape (B, N)")
             object.__setattr__(self, "fixed", fixed)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "counts", counts)

@@ -71,6 +71,7 @@ import numpy as np
 
 from .control import StepContext
 from ..obstacles import ObstacleField
+from ..errors import InputError
 
 __all__ = ["SafetyFilter", "MAX_ACTIVE", "barrier_decay", "safe_acceleration"]
 
@@ -92,7 +93,7 @@ def barrier_decay(rate: float, dt: float) -> float:
         Step in s, > 0.
     """
     if not (math.isfinite(rate) and rate > 0 and math.isfinite(dt) and dt > 0):
-        raise ValueError(f"rate and dt must be finite and > 0; got {rate!r}, {dt!r}")
+        raise InputError(f"rate and dt must be finite and > 0; got {rate!r}, {dt!r}")
     return -math.expm1(-rate * dt)
 
 
@@ -166,9 +167,9 @@ class SafetyFilter:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate) and self.rate > 0):
-            raise ValueError(f"rate must be finite and > 0; got {self.rate!r}")
+            raise InputError(f"rate must be finite and > 0; got {self.rate!r}")
         if not (math.isfinite(self.margin) and self.margin > 0):
-            raise ValueError(f"margin must be finite and > 0; got {self.margin!r}")
+            raise InputError(f"margin must be finite and > 0; got {self.margin!r}")
 
     def constraints(self, z: np.ndarray, t_x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Outward normals at the anchors, the offsets and the anchors' clearances at time ``t_x``.

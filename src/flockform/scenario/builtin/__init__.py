@@ -23,7 +23,18 @@ def scenario_names() -> list[str]:
 
 
 def scenario_data(name: str) -> dict[str, Any]:
-    """The raw TOML table of built-in scenario ``name``."""
+    """The raw TOML table of built-in scenario ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A name of :func:`scenario_names`.
+
+    Returns
+    -------
+    dict
+        The TOML document, not yet validated.
+    """
     files = _files()
     if name not in files:
         raise ConfigError(f"unknown scenario {name!r}; built-in scenarios: {', '.join(sorted(files))}")
@@ -31,13 +42,38 @@ def scenario_data(name: str) -> dict[str, Any]:
 
 
 def get_config(name: str, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
-    """Validated configuration of built-in scenario ``name``, with optional dotted overrides."""
+    """Validated configuration of built-in scenario ``name``, with optional dotted overrides.
+
+    Parameters
+    ----------
+    name : str
+        A name of :func:`scenario_names`.
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+
+    Returns
+    -------
+    ScenarioConfig
+    """
     data = scenario_data(name)
     return parse_config(apply_overrides(data, overrides or {}), source=f"scenario {name}")
 
 
 def resolve_config(scenario: str | Path | ScenarioConfig, overrides: dict[str, Any] | None = None) -> ScenarioConfig:
-    """A config from a built-in name, a TOML path or a config object, with overrides."""
+    """A config from a built-in name, a TOML path or a config object, with overrides.
+
+    Parameters
+    ----------
+    scenario : str, Path or ScenarioConfig
+        A built-in name, a path to a TOML file, or a config (returned as is
+        without overrides).
+    overrides : dict, optional
+        Dotted keys to override, e.g. ``{"gains.c1_alpha": 7.0}``.
+
+    Returns
+    -------
+    ScenarioConfig
+    """
     if isinstance(scenario, ScenarioConfig):
         if not overrides:
             return scenario

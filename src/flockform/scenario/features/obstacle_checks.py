@@ -37,7 +37,13 @@ __all__ = ["layout_problems", "rest_positions", "blocked_arcs", "polygon_fits", 
 
 
 def rest_positions(cfg: ScenarioConfig) -> list[tuple[np.ndarray, str]]:
-    """Positions where the leader stands still during the run, with a description of when."""
+    """Positions where the leader stands still during the run, with a description of when.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        The scenario; its ``[leader]`` table is read.
+    """
     lead, t_final = cfg.leader, cfg.simulation.t_final
     if lead.kind == "stationary":
         return [(np.array(lead.origin, dtype=float), f"the whole run (leader at rest at {lead.origin})")]
@@ -76,6 +82,15 @@ def blocked_arcs(leader: np.ndarray, radius: float, cfg: ScenarioConfig) -> list
     inward normal. ``depth`` is how far the circle reaches into the obstacle
     (``R − |D − d_L|`` for a circle, ``d_L − h`` for a wall). A half width of
     ``π`` means the whole circle is inside.
+
+    Parameters
+    ----------
+    leader : ndarray, shape (2,)
+        The leader's rest position (centre of the circle).
+    radius : float
+        Radius of the circle, d_L.
+    cfg : ScenarioConfig
+        A scenario with an ``[obstacles]`` table.
     """
     arcs = []
     obs = cfg.obstacles
@@ -107,6 +122,15 @@ def polygon_fits(arcs: list[tuple[str, float, float, float]], n_agents: int, sam
     """Whether some rotation of the regular N-gon puts every vertex outside every arc.
 
     Rotations are tried on a grid of ``samples`` angles in ``[0, 2π/N)``.
+
+    Parameters
+    ----------
+    arcs : list of tuple
+        The blocked arcs of :func:`blocked_arcs`.
+    n_agents : int
+        N, the polygon's vertex count.
+    samples : int
+        Number of rotations tried (default 3600).
     """
     phase = np.linspace(0.0, 2 * math.pi / n_agents, samples, endpoint=False)
     vertices = phase[:, None] + 2 * math.pi * np.arange(n_agents) / n_agents  # (S, N)
@@ -127,6 +151,11 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[floa
 
 def layout_problems(cfg: ScenarioConfig) -> tuple[list[str], list[str]]:
     """Errors (the formation cannot exist) and warnings for the obstacles at rest of ``cfg``.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        A scenario with an ``[obstacles]`` table.
 
     Returns
     -------
@@ -184,6 +213,13 @@ def polygon_jacobians(cfg: ScenarioConfig, h: float = 1e-6) -> tuple[np.ndarray,
     following a leader at constant velocity). The 4·N·D perturbed states are
     evaluated as one batch.
 
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        The scenario (gains, shape, N, D, law).
+    h : float
+        Step of the central differences (default 1e-6).
+
     Returns
     -------
     jac_q, jac_p : ndarray, shape (N·D, N·D)
@@ -207,7 +243,13 @@ def polygon_jacobians(cfg: ScenarioConfig, h: float = 1e-6) -> tuple[np.ndarray,
 
 
 def step_stability_warning(cfg: ScenarioConfig) -> str | None:
-    """A warning when one integration step is unstable at the formed polygon, else None."""
+    """A warning when one integration step is unstable at the formed polygon, else None.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        The scenario (its ``simulation.dt`` and integrator are checked).
+    """
     jac_q, jac_p = polygon_jacobians(cfg)
     sim = cfg.simulation
     rho = spectral_radius(step_matrix(jac_q, jac_p, sim.dt, sim.integrator))

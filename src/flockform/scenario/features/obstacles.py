@@ -1,8 +1,8 @@
-"""Plugs obstacles (β term) and size scaling into :func:`flockform.scenario.runner.run_scenario`.
+"""The ``[obstacles]`` feature: the β term of eq. 4 and the obstacle metrics.
 
-A scenario with an ``[obstacles]`` table gets the β term of eq. 4; with a
-``[scaling]`` table (``enabled = true``) also the Sec. II-D supervisor. Its
-metrics (per batch member, merged into ``metrics.json``):
+A scenario with an ``[obstacles]`` table gets the β term of eq. 4 (the
+``[scaling]`` table, :mod:`~flockform.scenario.features.scaling`, builds on
+it). Its metrics (per batch member, merged into ``metrics.json``):
 
 * ``min_obstacle_clearance``: smallest signed distance of any alive agent to any
   obstacle surface over the recorded frames (negative means a collision);
@@ -22,14 +22,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+from pydantic import Field, create_model
 
-from ...errors import ConfigError
+from ...errors import ConfigError, InputError
 from ...metrics.formation import min_inter_agent_distance
 from ...metrics.obstacles import formation_radius, min_distance_after_forming, obstacle_clearance, scaling_events
-from ...obstacles import ObstacleField
-from ...params import BatchParams
+from ...obstacles import ObstacleField, ObstaclesConfig
+from ...shapes import SHAPE_MODELS
 from ...state import State
-from ...supervisors.scaling import ScalingSupervisor
 from ...terms.beta import BetaSettings, BetaTerm
 from ...terms.safety import SafetyFilter
 from ...trajectory import Trajectory
@@ -39,7 +39,7 @@ from .obstacle_checks import layout_problems, step_stability_warning
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["ObstacleExtension", "check_initial_clearance"]
+__all__ = ["EXTENSION", "ObstacleExtension", "check_initial_clearance", "obstacles_model"]
 
 
 def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
@@ -62,17 +62,34 @@ def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence
     )
 
 
-class ObstacleExtension(Extension):
-    """The :class:`~flockform.scenario.extension.Extension` for ``[obstacles]`` and ``[scaling]``."""
+def obstacles_model() -> type[ObstaclesConfig]:
+    """The model of the ``[obstacles]`` table: circles, walls and one list per shape of :mod:`flockform.shapes`.
 
-    def applies(self, cfg: ScenarioConfig) -> bool:
-        return cfg.obstacles is not None or cfg.scaling is not None
+    Returns
+    -------
+    type
+        :class:`~flockform.obstacles.ObstaclesConfig` itself when no shape is
+        added, else a subclass of it with the added lists.
+    """
+    if not SHAPE_MODELS:
+        return ObstaclesConfig
+    fields = {shape.table: (list[shape], Field(default_factory=list)) for shape in SHAPE_MODELS}
+    return create_model("ObstaclesConfig", __base__=ObstaclesConfig, __module__=__name__, **fields)
+
+
+class ObstacleExtension(Extension):
+    """The ``[obstacles]`` table: the β term of eq. 4 and the obstacle metrics (module docstring)."""
+
+    table = "obstacles"
+    model = obstacles_model()
+
+    def check(self, cfg: ScenarioConfig) -> None:
+        """The obstacles have the agents' dimension (see :meth:`Extension.check`)."""
+        if cfg.obstacles.dim != cfg.agents.dim:
+            raise InputError(f"obstacles: the obstacles are {cfg.obstacles.dim}-D but agents.dim = {cfg.agents.dim} (allowed: obstacles of dimension agents.dim)")
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
-        if cfg.obstacles is None:
-            raise ConfigError("scaling: a [scaling] table needs an [obstacles] table")
-        if cfg.obstacles.dim != cfg.agents.dim:
-            raise ConfigError(f"obstacles: obstacle dimension {cfg.obstacles.dim} does not match agents.dim = {cfg.agents.dim}")
+        """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
         field = ObstacleField.from_config(cfg.obstacles)
         check_initial_clearance(field, state.q, seeds)
         errors, layout_warnings = layout_problems(cfg)
@@ -86,13 +103,9 @@ class ObstacleExtension(Extension):
         parts.terms.append(BetaTerm(field, settings, velocity=cfg.model.options.beta_velocity))
         if cfg.obstacles.safety == "cbf":
             parts.filters.append(SafetyFilter(field, cfg.obstacles.safety_rate, cfg.obstacles.safety_margin))
-        if cfg.scaling is not None and cfg.scaling.enabled:
-            from ..runner import build_leader  # the runner imports the features
-
-            params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, build_leader(cfg.leader, cfg.agents.dim)))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        """Clearance, inter-agent distance, scaling events and radius per member (module docstring)."""
         clear = obstacle_clearance(cfg, traj)
         names = ObstacleField.from_config(cfg.obstacles).names
         per_obstacle = np.nanmin(clear, axis=(0, 2))
@@ -117,3 +130,6 @@ class ObstacleExtension(Extension):
             for b in range(traj.batch_size)
         ]
 
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = ObstacleExtension()

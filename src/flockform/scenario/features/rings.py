@@ -31,17 +31,29 @@ from ...terms.ring_actions import AuthorsPiecewiseAction, RankedRingAction, rank
 from ...terms.rings import PiecewiseAction, SwitchingAction
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
+from .rings_config import RingsConfig
+from ...errors import InputError
 
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
+__all__ = ["EXTENSION", "ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
 
 
 def ring_plan(cfg: ScenarioConfig) -> RingPlan:
-    """The ring plan of a scenario with a ``[rings]`` table."""
+    """The ring plan of a scenario with a ``[rings]`` table.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        Has a ``[rings]`` table; d_L1 = ``shape.d_L``, κ = ``shape.kappa``.
+
+    Returns
+    -------
+    RingPlan
+    """
     if cfg.rings is None:
-        raise ValueError("the scenario has no [rings] table")
+        raise InputError("the scenario has no [rings] table")
     return cfg.rings.plan(cfg.shape.d_L, cfg.shape.kappa)
 
 
@@ -54,6 +66,21 @@ def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None, initial: Stat
     use the cut-offs of ``rings.cutoffs``. ``rings.assignment = "initial"``
     needs the ``initial`` state: its distance ranks (leader at
     its start point) are the fixed targets.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        Has a ``[rings]`` table.
+    plan : RingPlan, optional
+        Default: :func:`ring_plan` of ``cfg``.
+    initial : State, optional
+        The initial state, shape (B, N, 2); needed for ``rings.assignment = "initial"``.
+
+    Returns
+    -------
+    PiecewiseAction or AuthorsPiecewiseAction or RankedRingAction
+        Eq. 9, its eq. 10 subclass :class:`~flockform.terms.rings.SwitchingAction`,
+        or the authors' or ranked variant.
     """
     plan = ring_plan(cfg) if plan is None else plan
     r = cfg.rings
@@ -62,7 +89,7 @@ def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None, initial: Stat
         fixed = None
         if r.assignment == "initial":
             if initial is None:
-                raise ValueError("rings.assignment = 'initial' needs the initial state")
+                raise InputError("rings.assignment = 'initial' needs the initial state")
             dist = np.linalg.norm(initial.q - np.asarray(cfg.leader.start_point(cfg.agents.dim), dtype=float), axis=-1)
             fixed = rank_rings(dist, initial.alive, plan.counts)
         return RankedRingAction(plan.radii, plan.counts, slope=r.slope, fixed=fixed)
@@ -83,6 +110,19 @@ def ring_basins(plan: RingPlan, cutoffs: np.ndarray | None = None, last_outer: f
     replaces the plan's eq. 12 cut-offs, e.g. by the authors' ``d_Li + d_L1``;
     ``last_outer`` replaces the last ring's outer edge (the authors' rule
     gives ``d_Ln + d_L1``).
+
+    Parameters
+    ----------
+    plan : RingPlan
+        n rings.
+    cutoffs : ndarray, shape (n − 1,), optional
+        Replaces the plan's cut-offs.
+    last_outer : float, optional
+        Replaces the last ring's outer edge.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (n,)
     """
     cut = plan.cutoffs if cutoffs is None else np.asarray(cutoffs, dtype=float)
     lo = np.concatenate([[0.0], cut])
@@ -145,9 +185,9 @@ def annulus_positions(
         ring_radius = np.repeat(plan.radii, plan.counts)
         lo, hi = np.maximum(ring_radius - half_width, 0.0), ring_radius + half_width
     else:
-        raise ValueError(f"half_width must be > 0; got {half_width!r}")
+        raise InputError(f"half_width must be > 0; got {half_width!r}")
     if radius not in ("area", "uniform"):
-        raise ValueError(f"radius must be 'area' or 'uniform'; got {radius!r}")
+        raise InputError(f"radius must be 'area' or 'uniform'; got {radius!r}")
 
     def draw(idx: np.ndarray) -> np.ndarray:
         rad = np.sqrt(rng.uniform(lo[idx] ** 2, hi[idx] ** 2)) if radius == "area" else rng.uniform(lo[idx], hi[idx])
@@ -164,17 +204,29 @@ def annulus_positions(
             break
         pos[close] = draw(np.flatnonzero(close))
     else:
-        raise ValueError(f"rings.min_distance = {min_distance}: no start found after {MAX_REDRAW_ROUNDS} redraw rounds; lower it or widen the annuli")
+        raise InputError(f"rings.min_distance = {min_distance}: no start found after {MAX_REDRAW_ROUNDS} redraw rounds; lower it or widen the annuli")
     return np.asarray(origin, dtype=float) + pos
 
 
 class RingsExtension(Extension):
     """Plugs the ``[rings]`` table into :func:`flockform.scenario.runner.run_scenario`."""
 
-    def applies(self, cfg: ScenarioConfig) -> bool:
-        return cfg.rings is not None
+    table = "rings"
+    model = RingsConfig
+
+    def check(self, cfg: ScenarioConfig) -> None:
+        """Plan the rings against ``[agents]`` and ``[shape]``; refuse obstacles and scaling (see :meth:`Extension.check`)."""
+        if cfg.rings.init == "annulus" and cfg.initial.kind != "normal":
+            raise InputError("initial.kind and rings.init = 'annulus' both set the start: keep one")
+        cfg.rings.check(cfg.agents.n, cfg.agents.dim, cfg.shape.d_L, cfg.shape.kappa)
+        if cfg.obstacles is not None or cfg.scaling is not None:
+            raise InputError(
+                "rings cannot be combined with obstacles or scaling yet: the obstacle checks and the "
+                "scaling rule assume a single circle (drop the [obstacles]/[scaling] table or the [rings] table)"
+            )
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        """Install the ring action, fix d, add the switch supervisor and the annulus start (module docstring)."""
         plan = ring_plan(cfg)
         if cfg.rings.init == "annulus":
             width = cfg.rings.annulus_half_width
@@ -191,7 +243,7 @@ class RingsExtension(Extension):
             parts.initial = State.at_rest(np.stack(starts))
         action = ring_action(cfg, plan, state if parts.initial is None else parts.initial)
         if not any(isinstance(term, GammaTerm) for term in parts.terms):
-            raise ValueError("the rings extension needs a γ term to replace; none found")
+            raise InputError("the rings extension needs a γ term to replace; none found")
         parts.terms = [GammaTerm(action=action) if isinstance(term, GammaTerm) else term for term in parts.terms]
         B = len(seeds)
         parts.formation = Formation(d_L=np.full(B, plan.radii[0]), n_agents=np.full(B, plan.total), fixed_spacing=np.full(B, plan.spacing))
@@ -199,6 +251,10 @@ class RingsExtension(Extension):
             parts.supervisors.append(RingSwitchSupervisor(action, B))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        """The ring metrics of :func:`flockform.metrics.rings.ring_metrics` per member."""
         r = cfg.rings
         return ring_metrics(traj, ring_plan(cfg), r.radius_tol, r.spacing_tol, r.settled_after_s, speed_tol=r.speed_tol, hold_s=r.hold_s)
 
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = RingsExtension()

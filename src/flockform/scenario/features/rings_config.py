@@ -37,6 +37,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ...rings import RingPlan, plan_rings
+from ...terms.rings import Sigmoid
+from ...errors import InputError
 
 __all__ = ["RingsConfig", "ROBUST_RINGS", "apply_robust_rings", "robust_ring_overrides"]
 
@@ -51,7 +53,13 @@ ROBUST_RINGS: dict[str, dict[str, Any]] = {
 
 
 def robust_ring_overrides(a_L: float = 3.0) -> dict[str, Any]:
-    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets)."""
+    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets).
+
+    Parameters
+    ----------
+    a_L : float
+        ``shape.a_L`` (default 3).
+    """
     out = {f"{table}.{key}": value for table, values in ROBUST_RINGS.items() for key, value in values.items()}
     out["shape.b_L"] = 2.0 * float(a_L)
     return out
@@ -65,6 +73,11 @@ def apply_robust_rings(data: dict[str, Any]) -> dict[str, Any]:
     ``--set model.law=robust`` gets the robust mode, not a mix). ``shape.b_L``
     becomes ``2 · shape.a_L`` (a_L's default 3 when the table has none).
     Returns a new dict; ``data`` is not changed.
+
+    Parameters
+    ----------
+    data : dict
+        The raw scenario table (before validation).
     """
     if not isinstance(data.get("rings"), dict) or not isinstance(data.get("model"), dict) or data["model"].get("law") != "robust":
         return data
@@ -92,7 +105,7 @@ class RingsConfig(BaseModel):
     assignment: Literal["rank", "initial"] = "rank"
     switch_steps: int = Field(110, ge=1, description="switching period ts in steps of simulation.dt, >= 1")
     h_L: float = Field(0.2, gt=0, lt=1, description="bump parameter of the ring cut-offs, 0 < h_L < 1")
-    sigmoid: Literal["phi_L", "phi"] = "phi_L"
+    sigmoid: Sigmoid = "phi_L"
     init: Literal["normal", "annulus"] = "normal"
     annulus_radius: Literal["area", "uniform"] = "area"
     min_distance: float = Field(0.0, ge=0, description="smallest distance between start positions of the annulus start in m, >= 0")
@@ -106,16 +119,16 @@ class RingsConfig(BaseModel):
     @model_validator(mode="after")
     def _one_of(self) -> "RingsConfig":
         if (self.counts is None) == (self.radii is None):
-            raise ValueError("rings: give exactly one of rings.counts or rings.radii")
+            raise InputError("rings: give exactly one of rings.counts or rings.radii")
         others = self.counts if self.counts is not None else self.radii
         if len(others) < 1:
-            raise ValueError("rings.counts / rings.radii must list at least one ring beyond the first")
+            raise InputError("rings.counts / rings.radii must list at least one ring beyond the first")
         if self.counts is not None and any(c < 2 for c in self.counts):
-            raise ValueError(f"rings.counts must all be >= 2; got {self.counts}")
+            raise InputError(f"rings.counts must all be >= 2; got {self.counts}")
         if len(self.amplitudes) != len(others):
-            raise ValueError(f"rings.amplitudes must hold n − 1 = {len(others)} values a_1 … a_(n−1); got {len(self.amplitudes)}")
+            raise InputError(f"rings.amplitudes must hold n − 1 = {len(others)} values a_1 … a_(n−1); got {len(self.amplitudes)}")
         if any(a <= 0 for a in self.amplitudes):
-            raise ValueError(f"rings.amplitudes must all be > 0; got {self.amplitudes}")
+            raise InputError(f"rings.amplitudes must all be > 0; got {self.amplitudes}")
         return self
 
     @property
@@ -142,16 +155,16 @@ class RingsConfig(BaseModel):
             :class:`~flockform.rings.RingPlanError` for an infeasible plan).
         """
         if dim != 2:
-            raise ValueError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
+            raise InputError(f"rings: multi-circle formations are planar; agents.dim must be 2, got {dim}")
         plan = self.plan(first_radius, kappa)
         cut = self.cutoff_radii(plan)
         if np.any(cut >= plan.radii[1:]):
             i = int(np.flatnonzero(cut >= plan.radii[1:])[0])
-            raise ValueError(
+            raise InputError(
                 f"rings.cutoffs = {self.cutoffs!r}: the cut-off of ring {i + 1}, {cut[i]:.4f}, does not lie inside the next ring "
                 f"(radius {plan.radii[i + 1]:.4f}); use rings.cutoffs = 'eq12' or other counts"
             )
         if plan.total != n_agents:
             counts = " + ".join(str(c) for c in plan.counts)
-            raise ValueError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")
+            raise InputError(f"agents.n = {n_agents} does not match the rings' planned total {counts} = {plan.total}")
         return plan

@@ -27,16 +27,18 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from ...errors import InputError
 from ...metrics.formation import formed_mask, summarize
 from ...state import State
 from ...terms.control import StepContext
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
+from .formation_config import FormationConfig
 
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["PlaneTerm", "plane_rotation", "in_plane_frame", "plane_formed_mask", "PlaneExtension"]
+__all__ = ["EXTENSION", "PlaneTerm", "plane_rotation", "in_plane_frame", "plane_formed_mask", "PlaneExtension"]
 
 #: Largest distance from the plane, relative to d_L, of a formed agent.
 PLANE_TOL = 0.02
@@ -70,6 +72,11 @@ def plane_rotation(normal: Sequence[float]) -> np.ndarray:
 
     ``e1`` is the unit vector along the part of e_x (or e_y, when n is near e_x)
     orthogonal to ``n``; ``e2 = n × e1``.
+
+    Parameters
+    ----------
+    normal : sequence of float, length 3
+        Normal of the plane, any non-zero length.
     """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
@@ -81,13 +88,26 @@ def plane_rotation(normal: Sequence[float]) -> np.ndarray:
 
 
 def in_plane_frame(traj: Trajectory, normal: Sequence[float]) -> Trajectory:
-    """``traj`` with positions and velocities in the plane's frame: x, y in the plane, z along ``n``."""
+    """``traj`` with positions and velocities in the plane's frame: x, y in the plane, z along ``n``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A 3-D trajectory, positions of shape (T, B, N, 3).
+    normal : sequence of float, length 3
+        Normal of the plane, any non-zero length.
+    """
     R = plane_rotation(normal)
     return replace(traj, q=traj.q @ R.T, p=traj.p @ R.T, leader_q=traj.leader_q @ R.T, leader_p=traj.leader_p @ R.T)
 
 
 def plane_formed_mask(rotated: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """``(formed, plane_error)`` of a trajectory in the plane's frame.
+
+    Parameters
+    ----------
+    rotated : Trajectory
+        A trajectory in the plane's frame (:func:`in_plane_frame`), shape (T, B, N, 3).
 
     Returns
     -------
@@ -105,8 +125,16 @@ def plane_formed_mask(rotated: Trajectory) -> tuple[np.ndarray, np.ndarray]:
 class PlaneExtension(Extension):
     """Adds the plane term and the plane-aware metrics to a run with a ``[formation]`` table."""
 
-    def applies(self, cfg: ScenarioConfig) -> bool:
-        return cfg.formation is not None
+    table = "formation"
+    model = FormationConfig
+
+    def check(self, cfg: ScenarioConfig) -> None:
+        """A plane needs ``agents.dim = 3`` and no ``[rings]`` table (see :meth:`Extension.check`)."""
+        dim = cfg.agents.dim
+        if dim != 3:
+            raise InputError(f"formation.plane_normal needs agents.dim = 3; got agents.dim = {dim}")
+        if cfg.rings is not None:
+            raise InputError("formation (a plane) cannot be combined with rings yet: drop the [formation] or the [rings] table")
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         f = cfg.formation
@@ -127,3 +155,7 @@ class PlaneExtension(Extension):
             }
             for b in range(traj.batch_size)
         ]
+
+
+#: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
+EXTENSION = PlaneExtension()

@@ -38,9 +38,10 @@ def _run(sup, q, steps, dt=0.1):
     state = State.at_rest(q[None])
     formation = Formation.uniform(1, D_L, N)
     events = []
+    memory = sup.start(state, formation)
     for k in range(steps):
         state = State(q=state.q, p=state.p, alive=state.alive, t=k * dt)
-        state, formation, ev = sup(k * dt, state, formation)
+        state, formation, ev, memory = sup.update(k * dt, state, formation, memory)
         events.extend(ev)
     return formation, events
 
@@ -117,9 +118,10 @@ def test_ramp_moves_d_L_linearly_and_restores_after_the_hold():
     near, away = _ring()[None], _ring()[None] + np.array([0.0, 100.0])  # the ring leaves the obstacle at 1.5 s
     formation = Formation.uniform(1, D_L, N)
     radii, kinds = [], []
+    memory = sup.start(State.at_rest(near), formation)
     for k in range(31):
         state = State.at_rest(near if k < 15 else away)
-        state, formation, ev = sup(k * 0.1, state, formation)
+        state, formation, ev, memory = sup.update(k * 0.1, state, formation, memory)
         radii.append(float(formation.d_L[0]))
         kinds += [(e["kind"], round(e["time_s"], 6), e["d_L"]) for e in ev]
     assert kinds == [("expand", 0.0, 10.0), ("restore", 2.0, 5.0)]
@@ -184,10 +186,11 @@ def _rearm_steps(rearm: str) -> list[tuple[float, str]]:
     away[0] = (11.0, 0.0)
     formation = Formation.uniform(1, D_L, N)
     out = []
+    memory = sup.start(State.at_rest(near[None]), formation)
     for k in range(40):
         t = 0.1 * k
         q = near if (k < 20 or k >= 25) else away  # away during t in [2.0, 2.5)
-        _, formation, ev = sup(t, State.at_rest(q[None]), formation)
+        _, formation, ev, memory = sup.update(t, State.at_rest(q[None]), formation, memory)
         out += [(round(e["time_s"], 1), e["kind"]) for e in ev]
     return out
 
@@ -212,8 +215,9 @@ def test_rearm_leave_waits_until_the_leaders_circle_clears_the_obstacle():
     away[0] = (11.0, 0.0)
     formation = Formation.uniform(1, D_L, N)
     kinds = []
+    memory = sup.start(State.at_rest(near[None]), formation)
     for k in range(40):
-        _, formation, ev = sup(0.1 * k, State.at_rest((near if (k < 20 or k >= 25) else away)[None]), formation)
+        _, formation, ev, memory = sup.update(0.1 * k, State.at_rest((near if (k < 20 or k >= 25) else away)[None]), formation, memory)
         kinds += [e["kind"] for e in ev]
     assert kinds == ["expand", "restore"]
 

@@ -8,7 +8,7 @@ import pytest
 from flockform.cli import main
 from flockform.formation import Formation
 from flockform.params import BatchParams, ControllerParams
-from flockform.scenario.features.plane import PlaneTerm, in_plane_frame, plane_rotation
+from flockform.scenario.features.formation import PlaneTerm, in_plane_frame, plane_rotation
 from flockform.scenario.runner import run_scenario
 from flockform.terms.control import StepContext
 

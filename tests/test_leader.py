@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from flockform.cli import main
-from flockform.leader import CirclePath, FigureEight, Sinusoid, Spline
+from flockform.leader import CirclePath, FigureEight, Sinusoid, Spline, Stationary, StationaryThenConstant, Waypoints
 from flockform.leader_csv import read_path_csv
 from flockform.scenario.builtin import get_config, resolve_config
 from flockform.scenario.runner import build_leader, run_scenario
@@ -129,3 +129,35 @@ def test_bad_leader_settings_exit_2(sets, match, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1
+
+
+LEADERS = [
+    Stationary(np.array([1.0, 2.0])),
+    StationaryThenConstant(np.array([0.0, 0.0]), np.array([0.5, -0.2]), t0=20.0),
+    StationaryThenConstant(np.array([0.0, 0.0, 1.0]), np.array([0.5, -0.2, 0.1]), t0=3.0),
+    Waypoints(np.array([0.0, 10.0, 30.0]), np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 10.0]])),
+]
+
+
+@pytest.mark.parametrize("leader", LEADERS)
+def test_leader_velocity_is_derivative_of_position(leader):
+    e = 1e-6
+    for t in np.linspace(0.05, 40, 97):
+        if any(abs(t - s) < 1e-3 for s in (3.0, 10.0, 20.0, 30.0)):
+            continue
+        fd = (leader.position(t + e) - leader.position(t - e)) / (2 * e)
+        assert np.allclose(fd, leader.velocity(t), atol=1e-6)
+        assert leader.position(t).shape == (leader.dim,)
+
+
+def test_leader_bad_input():
+    with pytest.raises(ValueError, match="origin"):
+        Stationary(np.array([1.0]))
+    with pytest.raises(ValueError, match="velocity_after"):
+        StationaryThenConstant(np.zeros(2), np.zeros(3))
+    with pytest.raises(ValueError, match="t0"):
+        StationaryThenConstant(np.zeros(2), np.zeros(2), t0=-1)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        Waypoints(np.array([0.0, 0.0]), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="points"):
+        Waypoints(np.array([0.0, 1.0]), np.zeros((3, 2)))

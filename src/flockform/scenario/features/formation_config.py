@@ -7,7 +7,7 @@
     plane_c1 = 100.0                 # position gain of the plane term
     plane_c2 = 20.0                  # velocity gain of the plane term
 
-See :mod:`flockform.scenario.features.plane`.
+See :mod:`flockform.scenario.features.formation`.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ...errors import InputError
 
 __all__ = ["FormationConfig"]
 
@@ -32,7 +34,7 @@ class FormationConfig(BaseModel):
     def _unit(self) -> "FormationConfig":
         n = self.plane_normal
         if len(n) != 3 or not all(math.isfinite(v) for v in n) or math.sqrt(sum(v * v for v in n)) <= 1e-12:
-            raise ValueError(f"formation.plane_normal must be 3 finite numbers, not all zero; got {n}")
+            raise InputError(f"formation.plane_normal must be 3 finite numbers, not all zero; got {n}")
         return self
 
     @property

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from cdp_client import Browser, find_chromium
+from .cdp_client import Browser, find_chromium
 from flockform.cli import main
 from flockform.report import Budget, experiment_names, reproduce
 
