@@ -42,7 +42,7 @@ def test_a_file_without_a_law_gets_the_robust_bundle_and_keeps_its_own_keys():
     assert cfg.model.law == "robust" and cfg.model.options == ROBUST
     assert (cfg.gains.c2_alpha, cfg.gains.c1_gamma, cfg.gains.c2_gamma, cfg.shape.b, cfg.shape.b_L) == (4.0, 6.0, 3.0, 10.0, 10.0)
     assert cfg.gains.c1_alpha == pytest.approx(robust_c1_alpha(8, 5.0, 0.1, 5.0, 10.0))
-    assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True)
+    assert ROBUST == LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True, euler_lookahead=True)
     own = parse_config({"agents": {"n": 12}, "gains": {"c2_gamma": 8.0, "c1_alpha": 7.0}, "shape": {"d_L": 4.0}})
     assert (own.gains.c2_gamma, own.gains.c1_alpha, own.gains.c1_gamma) == (8.0, 7.0, 6.0)
     big = parse_config({"agents": {"n": 40}})
@@ -90,15 +90,21 @@ def test_fused_and_numba_equal_reference_under_the_robust_law():
     leader = StationaryThenConstant(np.zeros(2), np.array([0.3, 0.1]), t0=1.0)
     for integrator in ("euler", "semi-implicit"):
         kw = dict(t_final=3.0, dt=0.1, integrator=integrator, record_every=1)
-        ref = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=True, **kw)
-        for part in ({"c2_gamma_tangential": None}, {"alpha_unit_repulsion": False}, {"leader_feedforward": False}):
+        ref = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=True, euler_lookahead=True, **kw)
+        parts = [{"c2_gamma_tangential": None}, {"alpha_unit_repulsion": False}, {"leader_feedforward": False}]
+        if integrator == "euler":
+            parts.append({"euler_lookahead": False})
+        for part in parts:
             less = replace(ROBUST, **part)
-            other = simulate(state, params, leader, terms=default_terms("dense", less), leader_feedforward=less.leader_feedforward, **kw)
+            other = simulate(
+                state, params, leader, terms=default_terms("dense", less), leader_feedforward=less.leader_feedforward, euler_lookahead=less.euler_lookahead, **kw
+            )
             assert np.abs(ref.q[-1] - other.q[-1]).max() > 1e-3, part  # each robust option changes the run
-        num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), leader_feedforward=True, **kw)
+        num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), leader_feedforward=True, euler_lookahead=True, **kw)
         closest = np.empty(B)
         got = simulate_fused(state, params, leader, law=ROBUST, closest_pair_after=1.0, closest_pair_out=closest, **kw)
-        for run in (num, got):
+        cells = simulate_fused(state, params, leader, law=ROBUST, pair_search="cells", **kw)
+        for run in (num, got, cells):
             np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=1e-10)
             np.testing.assert_allclose(run.p, ref.p, rtol=0, atol=1e-10)
         # the closest pair from t = 1 s on, from the reference's frames (every step is recorded)
@@ -201,3 +207,54 @@ def test_leader_feedforward_carries_a_formed_pair():
     assert runs["semi-implicit", True][-1] < 0.25 * runs["semi-implicit", True].max()
     # without it the pair lags the leader by more
     assert runs["euler", False].max() > 0.05 and runs["semi-implicit", False].max() > runs["semi-implicit", True].max()
+
+
+@pytest.mark.parametrize("kernel", ["reference", "fused-all", "fused-cells"])
+def test_euler_lookahead_is_semi_implicit_one_step_later(kernel):
+    # Under explicit Euler q_{k+1} = q_k + dt p_k is known before the step, so with u read at
+    # (q_{k+1}, p_k) the pair (Q_k, p_k) = (q_{k+1}, p_k) follows p' = p + dt u(Q, p), Q' = Q + dt p':
+    # the semi-implicit scheme started at Q_0 = q_0 + dt p_0, with the leader read one step later.
+    dt, v = 0.1, np.array([0.4, -0.2])
+    B, N = 2, 7
+    params = BatchParams.from_params([ControllerParams(shape=ShapeParams(b=10.0, b_L=10.0, d_L=dl)) for dl in (5.0, 3.0)])
+    start = State.random_normal(B, N, 2, std=5.0, seed=11)
+    p0 = np.random.default_rng(12).normal(size=start.q.shape)
+    euler_leader = StationaryThenConstant(np.array([1.0, 2.0]), v, t0=0.0)
+    semi_leader = StationaryThenConstant(np.array([1.0, 2.0]) + dt * v, v, t0=0.0)
+    plain = replace(ROBUST, leader_feedforward=False)
+    kw = dict(t_final=4.0, dt=dt, record_every=1)
+    la_state = State.unchecked(start.q, p0, start.alive, 0.0)
+    semi_state = State.unchecked(start.q + dt * p0, p0, start.alive, 0.0)
+    semi = simulate(semi_state, params, semi_leader, terms=default_terms("dense", plain), integrator="semi-implicit", **kw)
+    if kernel == "reference":
+        la = simulate(la_state, params, euler_leader, terms=default_terms("dense", plain), integrator="euler", euler_lookahead=True, **kw)
+    else:
+        la = simulate_fused(la_state, params, euler_leader, law=plain, integrator="euler", pair_search=kernel.split("-")[1], **kw)
+    np.testing.assert_allclose(la.q[1:], semi.q[:-1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(la.p, semi.p, rtol=0, atol=1e-9)
+    # without the look-ahead explicit Euler is another scheme
+    off = simulate(la_state, params, euler_leader, terms=default_terms("dense", plain), integrator="euler", **kw)
+    assert np.abs(off.q[1:] - semi.q[:-1]).max() > 1e-2
+
+
+def test_euler_lookahead_by_hand_and_only_under_euler():
+    # agent 0 moving towards a leader ring of radius 1, only the γ term acting (agent 1 is a
+    # bystander): the γ term is read at q + dt p under explicit Euler (hand-computed force)
+    c = ControllerParams(shape=ShapeParams(d_L=1.0))
+    params = BatchParams.from_params(c)
+    q0, p0, dt = np.array([[[2.0, 0.0], [0.0, -9.0]]]), np.array([[[-3.0, 0.0], [0.0, 0.0]]]), 0.1
+    state = State.unchecked(q0, p0, np.ones((1, 2), dtype=bool), 0.0)
+    lead = StationaryThenConstant(np.zeros(2), np.zeros(2), t0=0.0)
+    gamma = GammaTerm()
+    for integ, look in (("euler", True), ("semi-implicit", False)):
+        got = simulate(state, params, lead, terms=[gamma], integrator=integ, euler_lookahead=True, t_final=dt, dt=dt)
+        x = q0[0, 0, 0] + (dt * p0[0, 0, 0] if look else 0.0)  # where the γ term reads the agent
+        # eq. 4-5 γ term on the x axis: −c1γ φ_αL(‖x‖_σ) x / sqrt(1 + ε_L x²) − c2γ p
+        s = c.shape
+        z = (math.sqrt(1 + s.eps_L * x * x) - 1) / s.eps_L
+        dal = (math.sqrt(1 + s.eps_L * s.d_L**2) - 1) / s.eps_L
+        cl = abs(s.a_L - s.b_L) / math.sqrt(4 * s.a_L * s.b_L)
+        arg = s.a_sigma_L * (z - dal) / dal + cl
+        phi = 0.5 * ((s.a_L + s.b_L) * arg / math.sqrt(1 + arg * arg) + (s.a_L - s.b_L))
+        u = -c.gains.c1_gamma * phi * x / math.sqrt(1 + s.eps_L * x * x) - c.gains.c2_gamma * p0[0, 0, 0]
+        assert got.p[-1, 0, 0, 0] == pytest.approx(p0[0, 0, 0] + dt * u, abs=1e-12)

@@ -68,6 +68,10 @@ class LawOptions:
     #: velocity increment over the step divided by dt (a quantity the leader
     #: can broadcast), so a change of leader velocity moves the whole formation.
     leader_feedforward: bool = False
+    #: Euler look-ahead of the robust mode (docs/robust.md): under explicit
+    #: Euler every position that enters u (agents' and leader's) is the one
+    #: after the step, ``q + dt p``; ignored under semi-implicit Euler.
+    euler_lookahead: bool = False
 
 
 #: Names of the deviations, in the order of the docs (the paper-or-authors
@@ -75,7 +79,7 @@ class LawOptions:
 DEVIATIONS: tuple[str, ...] = ("alpha_sigmoid", "leader_sigmoid", "beta_velocity", "failure_timing")
 
 #: The robust mode's own options (not paper-or-authors switches).
-ROBUST_OPTIONS: tuple[str, ...] = ("c2_gamma_tangential", "alpha_unit_repulsion", "leader_feedforward")
+ROBUST_OPTIONS: tuple[str, ...] = ("c2_gamma_tangential", "alpha_unit_repulsion", "leader_feedforward", "euler_lookahead")
 
 #: The laws ``model.law`` accepts. Add a law here (one entry).
 LAWS: dict[str, LawOptions] = {
@@ -83,7 +87,7 @@ LAWS: dict[str, LawOptions] = {
     "authors": LawOptions(**{name: "authors" for name in DEVIATIONS}),
     # The mode that forms (flockform.robust, docs/robust.md): the authors' α
     # sigmoid plus the gain bundle of flockform.robust.ROBUST_VALUES.
-    "robust": LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True),
+    "robust": LawOptions(alpha_sigmoid="authors", c2_gamma_tangential=0.5, alpha_unit_repulsion=True, leader_feedforward=True, euler_lookahead=True),
 }
 
 
@@ -109,6 +113,7 @@ class ModelConfig(BaseModel):
     c2_gamma_tangential: float | None = Field(None, gt=0, le=100, description="tangential leader damping gain of the split γ damping, 0 < value <= 100 (robust law: 0.5)")
     alpha_unit_repulsion: bool | None = Field(None, description="α repulsion along the unit vector, scaled to the polygon spacing (robust law: true)")
     leader_feedforward: bool | None = Field(None, description="add the leader's velocity increment per step (robust law: true)")
+    euler_lookahead: bool | None = Field(None, description="under explicit Euler, evaluate u at the positions after the step, q + dt p (robust law: true)")
 
     @field_validator("law")
     @classmethod

@@ -57,7 +57,7 @@ def _closest_pair_sq(q, closest):
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     A member whose next state would hold a component that is non-finite or
@@ -70,13 +70,17 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
     q0, p0 : ndarray, shape (B, N, D)
     coeffs : ndarray, shape (B, N_COEFFS)
     leader_q, leader_p : ndarray, shape (K + 1, D)
-        Leader position and velocity at every step time ``k dt``.
+        Leader position (as the γ term reads it: ``q_r + look p_r``) and
+        velocity at every step time ``k dt``.
     leader_dv : ndarray, shape (K + 1, D)
         Leader velocity increment added to every agent at step k (the robust
         law's feedforward, :func:`flockform.engine.leader_velocity_increment`);
         zeros otherwise.
     dt : float
     semi_implicit : bool
+    look : float
+        The α and γ terms read the agents at ``q + look p``: dt for the robust
+        law's ``euler_lookahead`` under explicit Euler, else 0.
     slots : ndarray of int, shape (K + 1,)
         Frame index of step k, or −1 when it is not recorded.
     rec_q, rec_p : ndarray, shape (T, B, N, D), filled in place
@@ -95,6 +99,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
         q = q0[b].copy()
         p = p0[b].copy()
         u = np.empty((n, dim))
+        qa = np.empty((n, dim))
         c = coeffs[b]
         closest = np.inf
         for k in range(n_steps + 1):
@@ -108,8 +113,11 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
                 continue
             u[:] = 0.0
-            alpha_member(q, p, sensed, c, u)
-            gamma_member(q, p, leader_q[k], leader_p[k], c, u)
+            for i in range(n):
+                for d in range(dim):
+                    qa[i, d] = q[i, d] + look * p[i, d]
+            alpha_member(qa, p, sensed, c, u)
+            gamma_member(qa, p, leader_q[k], leader_p[k], c, u)
             bad = -1
             for i in range(n):
                 for d in range(dim):
@@ -143,7 +151,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks):
+def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks):
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
 
     Members run one after another; within a step, the cell list is rebuilt
@@ -156,7 +164,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
 
     Parameters
     ----------
-    q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent
+    q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent
         As in :func:`_run` (the closest pair, when tracked, tests every pair: O(N²) per step).
     max_cells : int
     n_chunks : int
@@ -169,6 +177,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     qs = np.empty((n, dim))
     ps = np.empty((n, dim))
     us = np.empty((n, dim))
+    qa = np.empty((n, dim))
     bad_agent = np.zeros(n, dtype=np.bool_)
     for b in range(n_batch):
         q = q0[b].copy()
@@ -187,10 +196,13 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
                 continue
-            ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            for a in prange(n):
+                for d in range(dim):
+                    qa[a, d] = q[a, d] + look * p[a, d]
+            ok, order, cell_s, starts, dims = build_cells(qa, sensed, c[I_R_CUT], max_cells)
             if not ok:  # non-finite positions: every pair, one thread, as the reference
                 u[:] = 0.0
-                alpha_member(q, p, sensed, c, u)
+                alpha_member(qa, p, sensed, c, u)
                 for i in range(n):
                     order[i] = i
                     for d in range(dim):
@@ -198,7 +210,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
             else:
                 for a in prange(n):
                     for d in range(dim):
-                        qs[a, d] = q[order[a], d]
+                        qs[a, d] = qa[order[a], d]
                         ps[a, d] = p[order[a], d]
                 chunk = (n + n_chunks - 1) // n_chunks
                 for t in prange(n_chunks):
@@ -211,7 +223,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                 i = order[a]
                 for d in range(dim):
                     u[i, d] = us[a, d]
-                gamma_agent(q, p, i, leader_q[k], leader_p[k], c, u)
+                gamma_agent(qa, p, i, leader_q[k], leader_p[k], c, u)
                 for d in range(dim):
                     u[i, d] += leader_dv[k, d] / dt
                 flag = False
@@ -311,7 +323,7 @@ def simulate_fused(
     law : LawOptions
         Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
         (``c2_gamma_tangential``, ``alpha_unit_repulsion``,
-        ``leader_feedforward``) apply (the kernel has no β term and no failures).
+        ``leader_feedforward``, ``euler_lookahead``) apply (the kernel has no β term and no failures).
     closest_pair_after : float, optional
         Track the smallest distance between two agents at every *step* (not
         only recorded frames) from this time on.
@@ -341,6 +353,7 @@ def simulate_fused(
     leader_dv = np.zeros_like(leader_p)
     if law.leader_feedforward:
         leader_dv = np.array([leader_velocity_increment(leader, t, dt) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    look = float(dt) if (law.euler_lookahead and integrator == "euler") else 0.0
     slots = record_slots(n_steps, int(record_every))
     kept = slots >= 0
     T = int(kept.sum())
@@ -361,11 +374,12 @@ def simulate_fused(
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),
         coeffs,
-        leader_q,
+        leader_q + look * leader_p,
         leader_p,
         leader_dv,
         float(dt),
         integrator == "semi-implicit",
+        look,
         slots,
         rec_q,
         rec_p,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -18,7 +19,33 @@ from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
 from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
 
-__all__ = ["simulate", "step"]
+__all__ = ["simulate", "step", "lookahead_context"]
+
+
+def lookahead_context(ctx: StepContext, dt: float) -> StepContext:
+    """``ctx`` with every position moved to where explicit Euler puts it after the step.
+
+    Explicit Euler (eq. 3, ``q ← q + dt p; p ← p + dt u``) moves the
+    positions with the velocities the agents already have, so each agent
+    knows its own next position, ``q_i + dt p_i``, and those of its
+    neighbours and of the leader from the states it senses. The robust law's
+    ``euler_lookahead`` evaluates eq. 4 there: the closed loop then takes the
+    step ``q' = q + dt p; p' = p + dt u(q', p)``, the semi-implicit scheme of
+    eq. 3 in the variables (q', p) (docs/robust.md, "Explicit Euler").
+
+    Parameters
+    ----------
+    ctx : StepContext
+        Positions ``q`` of shape (B, N, D) and ``q_r`` of shape (B, D).
+    dt : float
+        Step length, s.
+
+    Returns
+    -------
+    StepContext
+        With ``q + dt p`` and ``q_r + dt p_r``; everything else unchanged.
+    """
+    return replace(ctx, q=ctx.q + dt * ctx.p, q_r=ctx.q_r + dt * ctx.p_r)
 
 
 def _advance(
@@ -30,8 +57,13 @@ def _advance(
     t_next: float,
     feedforward: np.ndarray | None = None,
     filters: Sequence[AccelerationFilter] = (),
+    lookahead: bool = False,
 ) -> State:
     """Sum the terms of eq. 4 at ``ctx`` and take one step of eq. 3 to time ``t_next``.
+
+    ``lookahead`` (the robust law's ``euler_lookahead``; explicit Euler only)
+    evaluates the terms at the positions after the step, ``q + dt p`` and
+    ``q_r + dt p_r`` (:func:`lookahead_context`); the filters see ``ctx``.
 
     ``feedforward`` (shape (D,)), when given, is the leader's velocity change over
     the step (:func:`~flockform.engine.checks.leader_velocity_increment`); every
@@ -39,9 +71,10 @@ def _advance(
     ``filters`` then change the commanded u in order (e.g. the obstacle safety
     filter, :class:`~flockform.terms.safety.SafetyFilter`).
     """
-    u = terms[0](ctx)
+    term_ctx = lookahead_context(ctx, dt) if lookahead and integrator == "euler" else ctx
+    u = terms[0](term_ctx)
     for term in terms[1:]:
-        u = u + term(ctx)
+        u = u + term(term_ctx)
     alive3 = state.alive[..., None]
     if feedforward is not None:
         u = u + feedforward[None, None, :] / dt
@@ -68,6 +101,7 @@ def step(
     terms: Sequence[ControlTerm] | None = None,
     sensed: np.ndarray | None = None,
     leader_feedforward: bool = False,
+    euler_lookahead: bool = False,
 ) -> State:
     """One step of eq. 3 with the control law of eq. 4, from ``state.t`` to ``state.t + dt``.
 
@@ -95,6 +129,8 @@ def step(
         Agents the others perceive; by default the alive ones.
     leader_feedforward : bool
         The robust law's feedforward, as in :func:`simulate`.
+    euler_lookahead : bool
+        The robust law's look-ahead, as in :func:`simulate`.
 
     Returns
     -------
@@ -128,7 +164,7 @@ def step(
         formation=formation,
     )
     feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
-    return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt, feedforward)
+    return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt, feedforward, lookahead=euler_lookahead)
 
 
 def simulate(
@@ -147,6 +183,7 @@ def simulate(
     record_every: int = 1,
     progress: Callable[[int, int], None] | None = None,
     leader_feedforward: bool = False,
+    euler_lookahead: bool = False,
 ) -> Trajectory:
     """Integrate eq. 3 with the control law of eq. 4 for a batch of runs.
 
@@ -185,6 +222,10 @@ def simulate(
         The robust law's feedforward (``LawOptions.leader_feedforward``): every
         alive agent adds :func:`~flockform.engine.checks.leader_velocity_increment`
         over dt to eq. 4's u.
+    euler_lookahead : bool
+        The robust law's look-ahead (``LawOptions.euler_lookahead``): under
+        explicit Euler the terms of eq. 4 are evaluated at the positions after
+        the step (:func:`lookahead_context`); ignored under semi-implicit Euler.
 
     Returns
     -------
@@ -236,7 +277,7 @@ def simulate(
                 formation=formation,
             )
             feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
-            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward, filters)
+            new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward, filters, euler_lookahead)
             bad = diverged_agents(new.q, new.p)
             for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
                 events.append({"time_s": float((k + 1) * dt), "batch": int(b), "kind": "diverged", "agent": int(np.argmax(bad[b]))})

@@ -104,6 +104,7 @@ def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, re
             terms=default_terms(sim.backend, cfg.model.options, batch=state.q.shape[0], n_agents=state.q.shape[1]),
             record_every=record_every,
             leader_feedforward=cfg.model.options.leader_feedforward,
+            euler_lookahead=cfg.model.options.euler_lookahead,
         )
 
 

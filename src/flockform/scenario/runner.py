@@ -249,6 +249,7 @@ class PreparedRun:
             record_every=sim.record_every if record_every is None else record_every,
             progress=progress,
             leader_feedforward=cfg.model.options.leader_feedforward,
+            euler_lookahead=cfg.model.options.euler_lookahead,
         )
 
 
