@@ -200,13 +200,29 @@ def test_leader_feedforward_carries_a_formed_pair():
         for ff in (True, False):
             tr = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=ff, integrator=integrator, **kw)
             runs[integrator, ff] = np.abs(tr.q - tr.leader_q[:, None, None, :] - state.q).max(axis=(1, 2, 3))
-    # explicit Euler: exact, velocity equal to the leader's at every step
+    # both schemes: exact, each agent moves by the leader's displacement at every step
     assert runs["euler", True].max() < 1e-12
-    # semi-implicit: one step early, so at most dt |v| off, and the γ term pulls it back
-    assert runs["semi-implicit", True].max() <= 0.1 * np.linalg.norm(v) + 1e-12
-    assert runs["semi-implicit", True][-1] < 0.25 * runs["semi-implicit", True].max()
-    # without it the pair lags the leader by more
-    assert runs["euler", False].max() > 0.05 and runs["semi-implicit", False].max() > runs["semi-implicit", True].max()
+    assert runs["semi-implicit", True].max() < 1e-12
+    # without it the pair lags the leader
+    assert runs["euler", False].max() > 0.05 and runs["semi-implicit", False].max() > 0.05
+
+
+def test_leader_feedforward_reads_by_hand():
+    # leader at rest until 1 s, then 2 m/s along x; q_r(t) = 2 max(t − 1, 0) e_x
+    from flockform.engine.checks import leader_feedforward
+
+    lead = StationaryThenConstant(np.zeros(2), np.array([2.0, 0.0]), t0=1.0)
+    dt = 0.1
+    # euler: p_r(t), p_r(t + dt) − p_r(t)
+    for t, read, inc in ((0.95, 0.0, 2.0), (1.0, 2.0, 0.0), (0.5, 0.0, 0.0)):
+        r, i = leader_feedforward(lead, t, dt, "euler")
+        assert r == pytest.approx([read, 0.0]) and i == pytest.approx([inc, 0.0])
+    # semi-implicit: the displacement rate over the last step, and its change over the next
+    # t = 1.0: last step [0.9, 1.0] moved 0, next [1.0, 1.1] moves 0.2 m -> read 0, increment 2
+    # t = 1.05: last [0.95, 1.05] moved 0.1 m -> 1 m/s; next [1.05, 1.15] 0.2 m -> 2 m/s
+    for t, read, inc in ((1.0, 0.0, 2.0), (1.05, 1.0, 1.0), (1.1, 2.0, 0.0), (0.0, 0.0, 0.0)):
+        r, i = leader_feedforward(lead, t, dt, "semi-implicit")
+        assert r == pytest.approx([read, 0.0], abs=1e-9) and i == pytest.approx([inc, 0.0], abs=1e-9)
 
 
 @pytest.mark.parametrize("kernel", ["reference", "fused-all", "fused-cells"])

@@ -10,7 +10,7 @@
   numba's import is slow).
 """
 
-from .checks import DIVERGENCE_BOUND, INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
+from .checks import DIVERGENCE_BOUND, INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_feedforward, leader_velocity_increment, resolve_formation
 from .reference import simulate, step
 
-__all__ = ["DIVERGENCE_BOUND", "INTEGRATORS", "Integrator", "check_run_arguments", "diverged_agents", "leader_velocity_increment", "resolve_formation", "simulate", "step"]
+__all__ = ["DIVERGENCE_BOUND", "INTEGRATORS", "Integrator", "check_run_arguments", "diverged_agents", "leader_feedforward", "leader_velocity_increment", "resolve_formation", "simulate", "step"]

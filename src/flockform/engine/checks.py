@@ -12,7 +12,7 @@ from ..params import BatchParams
 from ..state import State
 from ..errors import InputError, InputTypeError
 
-__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment"]
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment", "leader_feedforward"]
 
 #: The integrators of eq. 3, by name: the one list of them (the config's
 #: ``simulation.integrator`` values and the docs derive from it).
@@ -127,3 +127,50 @@ def leader_velocity_increment(leader: Reference, t: float, dt: float) -> np.ndar
         Step length, s.
     """
     return np.asarray(leader.velocity(t + dt), dtype=float) - np.asarray(leader.velocity(t), dtype=float)
+
+
+def leader_feedforward(leader: Reference, t: float, dt: float, integrator: str) -> tuple[np.ndarray, np.ndarray]:
+    """The leader velocity that the γ term of eq. 4 reads, and the feedforward increment, for the step from ``t``.
+
+    The robust law's ``leader_feedforward`` makes a formation at rest relative
+    to the leader move with it exactly, under both schemes of eq. 3:
+
+    * ``euler`` (positions move with the old velocity, ``q ← q + dt p``): the
+      γ term reads ``p_r(t)`` and every agent adds
+      ``(p_r(t + dt) − p_r(t)) / dt`` (:func:`leader_velocity_increment`);
+    * ``semi-implicit`` (``p ← p + dt u; q ← q + dt p``): an agent's velocity
+      at ``t`` is the one it moved with over the step *before* ``t``, so the γ
+      term reads the leader's velocity over that step,
+      ``D(t − dt) = (q_r(t) − q_r(t − dt)) / dt`` (``p_r(0)`` at the first
+      step), and every agent adds ``(D(t) − D(t − dt)) / dt`` with
+      ``D(t) = (q_r(t + dt) − q_r(t)) / dt``, the leader's next displacement
+      (what it broadcasts, as ``p_r(t + dt)`` under Euler).
+
+    An agent whose velocity equals the leader's in this sense and on which no
+    other force acts then moves by exactly ``q_r(t + dt) − q_r(t)`` per step.
+
+    Parameters
+    ----------
+    leader : Reference
+        The virtual leader, dimension D.
+    t : float
+        Start of the step, s.
+    dt : float
+        Step length, s.
+    integrator : {"euler", "semi-implicit"}
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        The leader velocity the γ term reads, shape (D,), and the velocity
+        increment added (divided by dt) to u, shape (D,).
+    """
+    if integrator == "euler":
+        return np.asarray(leader.velocity(t), dtype=float), leader_velocity_increment(leader, t, dt)
+    q_now = np.asarray(leader.position(t), dtype=float)
+    ahead = (np.asarray(leader.position(t + dt), dtype=float) - q_now) / dt
+    if t < dt * (1.0 - 1e-9):
+        behind = np.asarray(leader.velocity(t), dtype=float)
+    else:
+        behind = (q_now - np.asarray(leader.position(t - dt), dtype=float)) / dt
+    return behind, ahead - behind

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_velocity_increment, resolve_formation
+from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_feedforward, resolve_formation
 from ..errors import InputError
 from ..formation import Formation
 from ..law import LawOptions
@@ -70,11 +70,13 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
     q0, p0 : ndarray, shape (B, N, D)
     coeffs : ndarray, shape (B, N_COEFFS)
     leader_q, leader_p : ndarray, shape (K + 1, D)
-        Leader position (as the γ term reads it: ``q_r + look p_r``) and
-        velocity at every step time ``k dt``.
+        Leader position and velocity as the γ term reads them at every step
+        time ``k dt`` (``q_r + look p_r``; the velocity of
+        :func:`flockform.engine.checks.leader_feedforward` under the robust
+        law's feedforward).
     leader_dv : ndarray, shape (K + 1, D)
         Leader velocity increment added to every agent at step k (the robust
-        law's feedforward, :func:`flockform.engine.leader_velocity_increment`);
+        law's feedforward, :func:`flockform.engine.checks.leader_feedforward`);
         zeros otherwise.
     dt : float
     semi_implicit : bool
@@ -351,8 +353,11 @@ def simulate_fused(
     leader_q = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     leader_p = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
     leader_dv = np.zeros_like(leader_p)
+    leader_p_read = leader_p
     if law.leader_feedforward:
-        leader_dv = np.array([leader_velocity_increment(leader, t, dt) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+        read = [leader_feedforward(leader, t, dt, integrator) for t in times]
+        leader_p_read = np.array([r[0] for r in read], dtype=np.float64).reshape(n_steps + 1, D)
+        leader_dv = np.array([r[1] for r in read], dtype=np.float64).reshape(n_steps + 1, D)
     look = float(dt) if (law.euler_lookahead and integrator == "euler") else 0.0
     slots = record_slots(n_steps, int(record_every))
     kept = slots >= 0
@@ -374,8 +379,8 @@ def simulate_fused(
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),
         coeffs,
-        leader_q + look * leader_p,
-        leader_p,
+        leader_q + look * leader_p_read,
+        leader_p_read,
         leader_dv,
         float(dt),
         integrator == "semi-implicit",

@@ -17,7 +17,7 @@ from ..terms.backends import default_terms
 from ..terms.control import AccelerationFilter, ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
-from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_velocity_increment, resolve_formation
+from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_feedforward as leader_tracking, resolve_formation
 
 __all__ = ["simulate", "step", "lookahead_context"]
 
@@ -66,7 +66,7 @@ def _advance(
     ``q_r + dt p_r`` (:func:`lookahead_context`); the filters see ``ctx``.
 
     ``feedforward`` (shape (D,)), when given, is the leader's velocity change over
-    the step (:func:`~flockform.engine.checks.leader_velocity_increment`); every
+    the step (:func:`~flockform.engine.checks.leader_feedforward`); every
     alive agent adds it over dt to u (the robust law's ``leader_feedforward``).
     ``filters`` then change the commanded u in order (e.g. the obstacle safety
     filter, :class:`~flockform.terms.safety.SafetyFilter`).
@@ -152,6 +152,7 @@ def step(
         raise InputError(f"dt must be > 0; got {dt!r}")
     B, _, D = state.q.shape
     t = state.t
+    p_r, feedforward = leader_tracking(leader, t, dt, integrator) if leader_feedforward else (leader.velocity(t), None)
     ctx = StepContext(
         q=state.q,
         p=state.p,
@@ -159,11 +160,10 @@ def step(
         active=state.alive,
         t=t,
         q_r=np.broadcast_to(leader.position(t), (B, D)),
-        p_r=np.broadcast_to(leader.velocity(t), (B, D)),
+        p_r=np.broadcast_to(p_r, (B, D)),
         params=params,
         formation=formation,
     )
-    feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
     return _advance(state, ctx, tuple(terms) if terms is not None else default_terms(), dt, integrator, t + dt, feedforward, lookahead=euler_lookahead)
 
 
@@ -220,8 +220,10 @@ def simulate(
         ``progress(step, n_steps)`` called after each step.
     leader_feedforward : bool
         The robust law's feedforward (``LawOptions.leader_feedforward``): every
-        alive agent adds :func:`~flockform.engine.checks.leader_velocity_increment`
-        over dt to eq. 4's u.
+        alive agent adds the increment of
+        :func:`~flockform.engine.checks.leader_feedforward` over dt to eq. 4's
+        u, and the γ term reads the leader velocity that function gives
+        (under semi-implicit Euler the leader's velocity over the last step).
     euler_lookahead : bool
         The robust law's look-ahead (``LawOptions.euler_lookahead``): under
         explicit Euler the terms of eq. 4 are evaluated at the positions after
@@ -265,6 +267,11 @@ def simulate(
                 recorder.record(t, state, q_r[0], p_r[0], formation)
             if k == n_steps:
                 break
+            if leader_feedforward:
+                p_read, feedforward = leader_tracking(leader, t, dt, integrator)
+                p_r = np.broadcast_to(p_read, (B, D))
+            else:
+                feedforward = None
             ctx = StepContext(
                 q=state.q,
                 p=state.p,
@@ -276,7 +283,6 @@ def simulate(
                 params=params,
                 formation=formation,
             )
-            feedforward = leader_velocity_increment(leader, t, dt) if leader_feedforward else None
             new = _advance(state, ctx, terms, dt, integrator, (k + 1) * dt, feedforward, filters, euler_lookahead)
             bad = diverged_agents(new.q, new.p)
             for b in np.flatnonzero(bad.any(axis=1) & ~diverged):  # once per diverging member
