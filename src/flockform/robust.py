@@ -22,7 +22,16 @@ measured and argued in docs/robust.md:
   radial and translational motion, which a moving leader excites, stay
   damped;
 * ``c2α = 4`` instead of 2.3 and ``c1γ = 6`` instead of 6.5 (eq. 4): more
-  consensus damping for the α modes under explicit Euler.
+  consensus damping for the α modes under explicit Euler;
+* the leader feedforward (``model.leader_feedforward``): every agent adds the
+  leader's velocity change per step, so a formation at rest relative to the
+  leader moves with it exactly under both schemes of eq. 3
+  (:func:`flockform.engine.checks.leader_feedforward`);
+* the Euler look-ahead (``model.euler_lookahead``, the rule of the
+  integrator): under explicit Euler eq. 4 is evaluated at the positions after
+  the step, ``q + dt p``, which every agent knows before the step; the closed
+  loop is then the semi-implicit scheme one step later
+  (:func:`flockform.engine.reference.lookahead_context`).
 
 Every other value is the paper's. The bundle fills only the keys a scenario
 does not set itself: ``[gains] c2_gamma = 8`` in a robust scenario wins.
