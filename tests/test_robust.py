@@ -274,3 +274,20 @@ def test_euler_lookahead_by_hand_and_only_under_euler():
         phi = 0.5 * ((s.a_L + s.b_L) * arg / math.sqrt(1 + arg * arg) + (s.a_L - s.b_L))
         u = -c.gains.c1_gamma * phi * x / math.sqrt(1 + s.eps_L * x * x) - c.gains.c2_gamma * p0[0, 0, 0]
         assert got.p[-1, 0, 0, 0] == pytest.approx(p0[0, 0, 0] + dt * u, abs=1e-12)
+
+
+def test_euler_lookahead_switch_and_its_step_limit():
+    from flockform.engine.stability import euler_dt_limit, leader_dt_limit, leader_mode
+
+    base = {"agents": {"n": 8}, "simulation": {"integrator": "euler", "dt": 0.1, "t_final": 1.0}}
+    robust = parse_config({**base, "model": {"law": "robust"}})
+    off = parse_config({**base, "model": {"law": "robust", "euler_lookahead": False}})
+    paper = parse_config({**base, "model": {"law": "paper"}})
+    assert robust.model.options.euler_lookahead and not off.model.options.euler_lookahead
+    assert not paper.model.options.euler_lookahead and not LAWS["authors"].euler_lookahead
+    g, sh = robust.gains, robust.shape
+    c, k = leader_mode(g.c1_gamma, g.c2_gamma, sh.a_L, sh.b_L, sh.eps_L, sh.a_sigma_L, sh.d_L)
+    # with the look-ahead, explicit Euler is the semi-implicit scheme: its limit
+    assert leader_dt_limit(robust) == pytest.approx(euler_dt_limit(c, k, "semi-implicit"))
+    assert leader_dt_limit(off) == pytest.approx(euler_dt_limit(c, k, "euler"))
+    assert leader_dt_limit(robust) != pytest.approx(leader_dt_limit(off))

@@ -118,7 +118,9 @@ def leader_dt_limit(cfg) -> float:
     """The step limit of a :class:`~flockform.scenario.config.ScenarioConfig` (its gains, shape and integrator).
 
     Multi-circle scenarios (``[rings]``) use another leader action; for them
-    only the damping of the mode counts (k = 0, limit ``2 / c2γ``).
+    only the damping of the mode counts (k = 0, limit ``2 / c2γ``). Under
+    explicit Euler with the robust law's ``euler_lookahead`` the closed loop
+    is the semi-implicit scheme (docs/robust.md), so its limit applies.
 
     Parameters
     ----------
@@ -128,7 +130,11 @@ def leader_dt_limit(cfg) -> float:
     c, k = leader_mode(g.c1_gamma, g.c2_gamma, s.a_L, s.b_L, s.eps_L, s.a_sigma_L, s.d_L)
     if getattr(cfg, "rings", None) is not None:
         k = 0.0
-    return euler_dt_limit(c, k, cfg.simulation.integrator)
+    integrator = cfg.simulation.integrator
+    model = getattr(cfg, "model", None)
+    if integrator == "euler" and model is not None and model.options.euler_lookahead:
+        integrator = "semi-implicit"
+    return euler_dt_limit(c, k, integrator)
 
 
 def stability_warning(cfg) -> str | None:
