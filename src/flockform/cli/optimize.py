@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from ..io.atomic import ensure_dir
+from ..optimize import KERNELS
 from .app import BadInput, app
 
 __all__ = ["optimize"]
@@ -70,12 +71,10 @@ def optimize(
     jobs: int = typer.Option(1, "--jobs", help="with --table1/--seeds: local joblib processes (1 = in-process, -1 = all cores)"),
     workers: Optional[int] = typer.Option(None, "--workers", help="with --table1/--seeds: start a local Dask cluster of N workers"),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="with --table1/--seeds: address of an existing Dask scheduler"),
-    kernel: str = typer.Option("auto", "--kernel", help="simulation kernel: auto, numpy or fused"),
+    kernel: str = typer.Option("auto", "--kernel", help=f"simulation loop: {' | '.join(KERNELS)} (numpy = the reference engine, fused = the compiled loop, auto = fused when numba is installed)"),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="show a progress bar with the best fitness so far"),
 ) -> None:
     """Minimise eq. 15 over a scenario's free parameters; write result.json and best.toml."""
-    from ..optimize.problem import KERNELS
-
     if kernel not in KERNELS:
         raise BadInput(f"--kernel must be one of {', '.join(KERNELS)}; got {kernel!r}")
     if seed < 0:

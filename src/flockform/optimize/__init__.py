@@ -15,3 +15,11 @@ Submodules, one concept each:
 This package file imports nothing heavy, so that :mod:`flockform.scenario.config` can
 import the settings model without an import cycle.
 """
+
+__all__ = ["KERNELS"]
+
+#: Simulation loops the optimiser can run a population on: ``numpy`` is the
+#: reference engine (:mod:`flockform.engine.reference`), ``fused`` the compiled
+#: loop (:mod:`flockform.engine.fused`), ``auto`` the compiled one when numba is
+#: installed. Defined here, free of heavy imports, so that the CLI's help can list it.
+KERNELS: tuple[str, ...] = ("auto", "numpy", "fused")

@@ -20,13 +20,13 @@ from ..scenario.runner import build_leader, initial_state
 from ..state import State
 from ..terms.backends import default_terms
 from ..trajectory import Trajectory
+from . import KERNELS
 from .settings import OptimizeConfig
 from ..errors import InputError
 
 __all__ = ["Kernel", "KERNELS", "FormationProblem", "decode", "resolve_kernel", "simulate_batch"]
 
-Kernel = Literal["auto", "numpy", "fused"]
-KERNELS: tuple[str, ...] = ("auto", "numpy", "fused")
+Kernel = Literal[KERNELS]
 
 
 def resolve_kernel(kernel: str) -> str:
