@@ -267,6 +267,34 @@ def test_public_function_has_a_numpydoc_docstring_matching_its_signature(name, f
     assert documented == params, f"{name}: docstring lists {documented}, signature has {params}"
 
 
+def _public_classes():
+    """Every class in a module's ``__all__`` that the module defines."""
+    for name in MODULES:
+        module = importlib.import_module(name)
+        for attr in getattr(module, "__all__", ()):
+            obj = getattr(module, attr, None)
+            if inspect.isclass(obj) and obj.__module__ == name:
+                yield f"{name}.{attr}", obj
+
+
+def _undocumented_members(cls) -> list[str]:
+    """Public methods and properties a class defines without a docstring."""
+    out = []
+    for key, value in vars(cls).items():
+        if key.startswith("_"):
+            continue
+        func = value.fget if isinstance(value, property) else getattr(value, "__func__", value)
+        if inspect.isfunction(func) and not (func.__doc__ or "").strip():
+            out.append(key)
+    return out
+
+
+@pytest.mark.parametrize("name, cls", list(_public_classes()), ids=lambda x: x if isinstance(x, str) else "")
+def test_public_class_and_its_public_members_have_docstrings(name, cls):
+    assert inspect.getdoc(cls), f"{name} has no docstring"
+    assert _undocumented_members(cls) == [], name
+
+
 # ---------------------------------------------------------------- doctests
 
 

@@ -38,11 +38,17 @@ class Reference(Protocol):
     """A leader trajectory: ``position(t)`` and ``velocity(t)``, each of shape ``(D,)``."""
 
     @property
-    def dim(self) -> int: ...
+    def dim(self) -> int:
+        """Space dimension D of the path."""
+        ...
 
-    def position(self, t: float) -> np.ndarray: ...
+    def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
+        ...
 
-    def velocity(self, t: float) -> np.ndarray: ...
+    def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t) = dq_r/dt, shape (D,)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -56,12 +62,15 @@ class Stationary:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the path."""
         return int(self.origin.shape[0])
 
     def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
         return self.origin.copy()
 
     def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         return np.zeros_like(self.origin)
 
 
@@ -86,12 +95,15 @@ class StationaryThenConstant:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the path."""
         return int(self.origin.shape[0])
 
     def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
         return self.origin + max(t - self.t0, 0.0) * self.velocity_after
 
     def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         return self.velocity_after.copy() if t >= self.t0 else np.zeros_like(self.origin)
 
 
@@ -124,15 +136,18 @@ class Waypoints:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the path."""
         return int(self.points.shape[1])
 
     def _segment(self, t: float) -> int:
         return int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, max(len(self.times) - 2, 0)))
 
     def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
         return np.array([np.interp(t, self.times, self.points[:, k]) for k in range(self.dim)])
 
     def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         if len(self.times) == 1 or t < self.times[0] or t >= self.times[-1]:
             return np.zeros(self.dim)
         k = self._segment(t)
@@ -176,12 +191,15 @@ class Spline:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the path."""
         return int(self.points.shape[1])
 
     def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
         return np.asarray(self._spline(np.clip(t, self.times[0], self.times[-1])), dtype=float)
 
     def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         if t < self.times[0] or t > self.times[-1]:
             return np.zeros(self.dim)
         return np.asarray(self._spline(t, 1), dtype=float)
@@ -206,17 +224,20 @@ class _Preset:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the path."""
         return int(self.origin.shape[0])
 
     def _f(self, s: float) -> tuple[np.ndarray, np.ndarray]:  # (offset, derivative) in the x–y plane, shape (2,)
         raise NotImplementedError
 
     def position(self, t: float) -> np.ndarray:
+        """Leader position q_r(t), shape (D,)."""
         off, _ = self._f(max(t - self.t0, 0.0))
         e1, e2 = _plane_axes(self.dim)
         return self.origin + off[0] * e1 + off[1] * e2
 
     def velocity(self, t: float) -> np.ndarray:
+        """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         if t < self.t0:
             return np.zeros(self.dim)
         _, der = self._f(t - self.t0)

@@ -365,6 +365,7 @@ class ObstacleField:
 
     @property
     def dim(self) -> int:
+        """Space dimension D of the field (2 or 3)."""
         return int(self.normals.shape[1]) if not self.circle_paths else self.circle_paths[0].dim
 
     def centers(self, t: float) -> np.ndarray:

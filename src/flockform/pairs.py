@@ -61,6 +61,7 @@ class DensePairs:
     name = "dense"
 
     def pair_sum(self, q, p, sensed, law, params, cutoff):
+        """See :meth:`PairBackend.pair_sum`: the summed pair terms, shape (B, N, D)."""
         diff_q = q[:, None, :, :] - q[:, :, None, :]  # [b, i, j] = q_j - q_i
         sq = np.einsum("bijd,bijd->bij", diff_q, diff_q)
         c_q, c_p = law(sq, {k: v[:, None, None] for k, v in params.items()})
@@ -84,6 +85,7 @@ class KDTreePairs:
     name = "kdtree"
 
     def pair_sum(self, q, p, sensed, law, params, cutoff):
+        """See :meth:`PairBackend.pair_sum`: the summed pair terms, shape (B, N, D)."""
         from scipy.spatial import cKDTree  # imported on first use: scipy.spatial costs 0.2 s at startup
 
         B, N, D = q.shape

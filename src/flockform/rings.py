@@ -66,6 +66,7 @@ class RingPlan:
 
     @property
     def n_rings(self) -> int:
+        """Number of rings n."""
         return int(self.counts.shape[0])
 
     @property

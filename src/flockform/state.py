@@ -55,14 +55,17 @@ class State:
 
     @property
     def batch_size(self) -> int:
+        """B, the batch members."""
         return int(self.q.shape[0])
 
     @property
     def n_agents(self) -> int:
+        """N, the agent slots of each member (failed agents included)."""
         return int(self.q.shape[1])
 
     @property
     def dim(self) -> int:
+        """D, the space dimension."""
         return int(self.q.shape[2])
 
     @classmethod

@@ -50,6 +50,7 @@ class Trajectory:
 
     @property
     def batch_size(self) -> int:
+        """B, the batch members."""
         return int(self.q.shape[1])
 
     @property
@@ -134,6 +135,7 @@ class Recorder:
         self._frames: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents")}
 
     def record(self, t, state, q_r, p_r, formation) -> None:
+        """Append one frame: time, agent state, leader state and the formation in force."""
         f = self._frames
         f["t"].append(np.float64(t))
         f["q"].append(state.q.copy())
@@ -146,5 +148,6 @@ class Recorder:
         f["n_agents"].append(formation.n_agents.copy())
 
     def build(self, params: BatchParams, dt: float, stride: int, events: list[dict]) -> Trajectory:
+        """The recorded frames as a :class:`Trajectory` (arrays stacked on a leading time axis T)."""
         arrays = {k: np.stack(v) for k, v in self._frames.items()}
         return Trajectory(**arrays, params=params, dt=dt, stride=stride, events=events)

@@ -589,6 +589,7 @@ class FormationSummary:
     min_inter_agent_distance: float
 
     def to_dict(self) -> dict:
+        """The summary as a plain dict (the keys of metrics.json)."""
         return dict(vars(self))
 
 

@@ -46,9 +46,13 @@ class StatefulSupervisor(Protocol):
     Neither changes the supervisor object or the memory passed in.
     """
 
-    def start(self, state: State, formation: Formation) -> Any: ...
+    def start(self, state: State, formation: Formation) -> Any:
+        """The memory before the first step, from the initial state and formation."""
+        ...
 
-    def update(self, t: float, state: State, formation: Formation, memory: Any) -> tuple[State, Formation, list[dict], Any]: ...
+    def update(self, t: float, state: State, formation: Formation, memory: Any) -> tuple[State, Formation, list[dict], Any]:
+        """One step's decision at time ``t``: the new state, formation, events and memory."""
+        ...
 
 
 def start_supervisors(supervisors: Sequence[Supervisor | StatefulSupervisor], state: State, formation: Formation) -> tuple[Any, ...]:

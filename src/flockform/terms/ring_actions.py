@@ -119,6 +119,7 @@ class AuthorsPiecewiseAction:
 
     @property
     def n_rings(self) -> int:
+        """Number of rings n."""
         return int(self.radii.shape[0])
 
     def __call__(self, z: np.ndarray, t: float, ctx: StepContext) -> np.ndarray:

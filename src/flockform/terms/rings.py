@@ -299,6 +299,7 @@ class PiecewiseAction:
 
     @property
     def n_rings(self) -> int:
+        """Number of rings n."""
         return int(self.radii.shape[0])
 
     def _arguments(self, ctx: StepContext) -> dict:

@@ -137,10 +137,12 @@ class PlaneExtension(Extension):
             raise InputError("formation (a plane) cannot be combined with rings yet: drop the [formation] or the [rings] table")
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
+        """Add the plane term (an added term, not the paper's) to the run."""
         f = cfg.formation
         parts.terms.append(PlaneTerm(np.array(f.unit_normal), f.plane_c1, f.plane_c2))
 
     def metrics(self, cfg: ScenarioConfig, traj: Trajectory) -> list[dict]:
+        """Plane-aware formation metrics, one dict per batch member."""
         rotated = in_plane_frame(traj, cfg.formation.unit_normal)
         formed, err = plane_formed_mask(rotated)
         flat = summarize(rotated)

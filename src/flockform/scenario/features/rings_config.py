@@ -133,6 +133,7 @@ class RingsConfig(BaseModel):
 
     @property
     def n_rings(self) -> int:
+        """Number of rings n."""
         return 1 + len(self.counts if self.counts is not None else self.radii)
 
     def plan(self, first_radius: float, kappa: float) -> RingPlan:
