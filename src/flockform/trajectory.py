@@ -78,11 +78,11 @@ class Trajectory:
         """Whether each member diverged (see :attr:`divergence`), shape (B,)."""
         return ~np.isnan(self.divergence[0])
 
-    def member(self, b: int) -> "Trajectory":
-        """The trajectory of batch member ``b`` alone (a batch of one)."""
-        if not 0 <= b < self.batch_size:
-            raise InputError(f"b must be in [0, {self.batch_size - 1}]; got {b}")
-        sl = slice(b, b + 1)
+    def member(self, index: int) -> "Trajectory":
+        """The trajectory of batch member ``index`` alone (a batch of one)."""
+        if not 0 <= index < self.batch_size:
+            raise InputError(f"member index must be in [0, {self.batch_size - 1}]; got {index}")
+        sl = slice(index, index + 1)
         params = BatchParams(**{k: v[sl] for k, v in vars(self.params).items()})
         return Trajectory(
             t=self.t,
@@ -97,7 +97,7 @@ class Trajectory:
             params=params,
             dt=self.dt,
             stride=self.stride,
-            events=[{**e, "batch": 0} for e in self.events if e.get("batch") == b],
+            events=[{**e, "batch": 0} for e in self.events if e.get("batch") == index],
         )
 
 

@@ -76,14 +76,14 @@ def min_distance_after_forming(traj: Trajectory) -> list[float | None]:
     return [None if np.isnan(t0) else float(dist[traj.t >= t0 - 1e-9, b].min()) for b, t0 in enumerate(formed_at)]
 
 
-def scaling_events(traj: Trajectory, b: int) -> list[dict]:
-    """Scaling events of batch member ``b``: ``[{time_s, kind, d_L}]`` in time order.
+def scaling_events(traj: Trajectory, member: int) -> list[dict]:
+    """Scaling events of batch member ``member``: ``[{time_s, kind, d_L}]`` in time order.
 
     Parameters
     ----------
     traj : Trajectory
-    b : int
-        Batch member.
+    member : int
+        Batch member index.
 
     Returns
     -------
@@ -92,5 +92,5 @@ def scaling_events(traj: Trajectory, b: int) -> list[dict]:
     return [
         {"time_s": float(e["time_s"]), "kind": e["kind"], "d_L": float(e["d_L"])}
         for e in traj.events
-        if e.get("batch") == b and e.get("kind") in SCALING_KINDS
+        if e.get("batch") == member and e.get("kind") in SCALING_KINDS
     ]

@@ -130,15 +130,15 @@ def _walls(cfg: ScenarioConfig) -> list[dict[str, float]]:
     return out
 
 
-def run_viewer_payload(run: Run, b: int, max_frames: int = 300) -> dict[str, Any]:
-    """The viewer data of member ``b`` of a run: obstacles, walls and ring circles from its config.
+def run_viewer_payload(run: Run, member: int, max_frames: int = 300) -> dict[str, Any]:
+    """The viewer data of member ``member`` of a run: obstacles, walls and ring circles from its config.
 
     Parameters
     ----------
     run : Run
         A loaded run directory.
-    b : int
-        Batch member, ``0 <= b < B``.
+    member : int
+        Batch member index, ``0 <= member < B``.
     max_frames : int
         At most this many frames are kept (default 300).
     """
@@ -149,7 +149,7 @@ def run_viewer_payload(run: Run, b: int, max_frames: int = 300) -> dict[str, Any
 
         circles = ring_plan(cfg).radii.tolist()
     normal = cfg.formation.unit_normal if cfg.formation is not None else None
-    payload = viewer_payload(run.trajectory, b, max_frames=max_frames, circles=circles, obstacles=_static_circles(cfg),
+    payload = viewer_payload(run.trajectory, member, max_frames=max_frames, circles=circles, obstacles=_static_circles(cfg),
                              follow=cfg.rings is not None, normal=normal)
     walls = _walls(cfg)
     if walls:
@@ -163,12 +163,12 @@ def _png(fig) -> str:
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _run_figures(run: Run, b: int) -> list[tuple[str, str]]:
-    """``(name, base64 PNG)`` of every figure ``flockform run`` draws for member ``b``."""
+def _run_figures(run: Run, member: int) -> list[tuple[str, str]]:
+    """``(name, base64 PNG)`` of every figure ``flockform run`` draws for member ``member``."""
     from ..plots import FIGURES, Scene
     from ..plots.base import new_figure
 
-    scene = Scene.of(run.trajectory, run.config, member=b, seed=run.seeds[b])
+    scene = Scene.of(run.trajectory, run.config, member=member, seed=run.seeds[member])
     out = []
     for name, spec in FIGURES.items():
         if spec.applies is not None and not spec.applies(run.config):

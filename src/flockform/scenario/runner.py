@@ -150,7 +150,7 @@ class ScenarioResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = SettleTolerances()) -> list[dict]:
+def reformation_report(traj: Trajectory, member: int = 0, tol: SettleTolerances = SettleTolerances()) -> list[dict]:
     """Whether the polygon re-forms after each change of N (Assumption 3).
 
     For the initial formation and after each failure detection, reports the
@@ -163,8 +163,8 @@ def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = Set
     Parameters
     ----------
     traj : Trajectory
-    b : int, optional
-        Batch member (default 0).
+    member : int, optional
+        Batch member index (default 0).
     tol : SettleTolerances, optional
         Tolerances of each phase's ``settled`` (default:
         :class:`~flockform.metrics.formation.SettleTolerances` ()).
@@ -177,9 +177,9 @@ def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = Set
         ``time_to_settle_s`` (times from the phase start; the settle time is
         the start of the first held window).
     """
-    n = traj.n_agents[:, b]
-    formed = formed_mask(traj, tol.radius_tol, tol.spacing_tol)[:, b]
-    still = formed & (relative_speed_max(traj)[:, b] <= tol.speed_tol * traj.d_L[:, b])
+    n = traj.n_agents[:, member]
+    formed = formed_mask(traj, tol.radius_tol, tol.spacing_tol)[:, member]
+    still = formed & (relative_speed_max(traj)[:, member] <= tol.speed_tol * traj.d_L[:, member])
     change = np.flatnonzero(np.diff(n) != 0) + 1
     starts = np.concatenate([[0], change])
     ends = np.concatenate([change, [len(n)]])
@@ -194,7 +194,7 @@ def reformation_report(traj: Trajectory, b: int = 0, tol: SettleTolerances = Set
         out.append(
             {
                 "n_agents": int(n[s]),
-                "spacing": float(traj.spacing[s, b]),
+                "spacing": float(traj.spacing[s, member]),
                 "start_s": float(traj.t[s]),
                 "end_s": float(traj.t[e - 1]),
                 "formed": bool(hit.size),
