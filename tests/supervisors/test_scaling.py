@@ -11,7 +11,15 @@ from flockform.leader import Stationary
 from flockform.obstacles import ObstacleField
 from flockform.params import BatchParams, ControllerParams
 from flockform.scenario.runner import run_scenario
-from flockform.supervisors.scaling import ScalingConfig, ScalingSupervisor, neighbour_clusters, scaling_choice, single_obstacle
+from flockform.supervisors.scaling import (
+    AuthorsScalingSupervisor,
+    ScalingConfig,
+    ScalingSupervisor,
+    large_obstacles,
+    neighbour_clusters,
+    scaling_choice,
+    single_obstacle,
+)
 from flockform.state import State
 
 N = 12
@@ -239,3 +247,148 @@ def test_report_claim_returns_after_the_hold_and_stays():
     claim = lambda ms: next(c for c in _scaling_claims(ms, 5.0, 20.0) if c.text.startswith("After 20 seconds"))
     assert claim([stays]).held
     assert not claim([stays, again]).held
+
+
+# ---------------------------------------------------------------- the authors' supervisor (docs/authors.md, item 6)
+
+
+def _authors(field, batch=1, **cfg):
+    params = BatchParams.from_params(ControllerParams(), batch=batch)
+    beta = BetaSettings(nominal_spacing=np.full(batch, SPACING))
+    return AuthorsScalingSupervisor(field, beta, params, ScalingConfig(supervisor="authors", **cfg))
+
+
+def _radii(sup, positions, steps, dt=0.1):
+    """d_L each step's control sees and the events, for ``positions(k)`` of shape (B, N, 2) at step k."""
+    batch = positions(0).shape[0]
+    formation = Formation.uniform(batch, D_L, N)
+    memory = sup.start(State.at_rest(positions(0)), formation)
+    radii, events = [], []
+    for k in range(steps):
+        q = positions(k)
+        state = State(q=q, p=np.zeros_like(q), alive=np.ones(q.shape[:2], bool), t=k * dt)
+        _, formation, ev, memory = sup.update(k * dt, state, formation, memory)
+        radii.append(formation.d_L.copy())
+        events.extend(ev)
+    return np.array(radii), events
+
+
+FAR = np.array([0.0, 100.0])  # the ring moved 100 m away: no obstacle in range
+
+
+def test_authors_hold_100_steps_after_expanding_and_50_after_shrinking():
+    """A still ring at the big obstacle (member 0) and far from it (member 1), confirm_steps = 1.
+
+    Decided at step 0, the expansion acts at steps 1..100 (100 steps); the
+    restore acts at step 101, where the trigger fires again, so the next
+    expansion acts from step 102. Shrinking: steps 1..50, restore at 51, again from 52.
+    """
+    near_far = lambda k: np.stack([_ring(), _ring() + FAR])
+    radii, events = _radii(_authors(BIG, batch=2, confirm_steps=1), near_far, steps=250)
+    expected = [5.0] + [10.0] * 100 + [5.0] + [10.0] * 100 + [5.0] + [10.0] * 47
+    assert radii[:, 0].tolist() == expected
+    assert radii[:, 1].tolist() == [5.0] * 250
+    first = [(e["kind"], e["batch"], round(e["time_s"], 6), round(e["decided_s"], 6), e["d_L"]) for e in events[:3]]
+    assert first == [("expand", 0, 0.1, 0.0, 10.0), ("restore", 0, 10.1, 10.0, 5.0), ("expand", 0, 10.2, 10.1, 10.0)]
+    assert events[0]["n_in_range"] == 3  # agents 11, 0, 1 (the comment above BIG)
+
+    radii, events = _radii(_authors(GAP, confirm_steps=1), lambda k: _ring()[None], steps=150)
+    assert radii[:, 0].tolist() == [5.0] + [2.5] * 50 + [5.0] + [2.5] * 50 + [5.0] + [2.5] * 47
+    assert events[0]["n_in_range"] == 6  # agents 2-4 and 8-10
+
+    radii, _ = _radii(_authors(BIG, confirm_steps=1, expand_hold_steps=3), lambda k: _ring()[None], steps=10)
+    assert radii[:, 0].tolist() == [5.0, 10.0, 10.0, 10.0, 5.0, 10.0, 10.0, 10.0, 5.0, 10.0]
+
+
+def test_authors_decision_acts_one_step_later_than_flockforms():
+    # confirm_steps = 3: both decide at step 2; flockform's d_L changes at step 2, the authors' at step 3
+    flock, _ = _run(_supervisor(BIG, confirm_steps=3), _ring(), steps=3)
+    assert flock.d_L[0] == 10.0
+    radii, events = _radii(_authors(BIG, confirm_steps=3), lambda k: _ring()[None], steps=4)
+    assert radii[:, 0].tolist() == [5.0, 5.0, 5.0, 10.0]
+    assert (round(events[0]["time_s"], 6), round(events[0]["decided_s"], 6)) == (0.3, 0.2)
+
+
+def test_authors_decision_uses_the_state_of_its_own_step():
+    """The ring is at the big obstacle at step 5 only: the expansion decided from that state acts at step 6."""
+    only_at_5 = lambda k: (_ring() if k == 5 else _ring() + FAR)[None]
+    radii, events = _radii(_authors(BIG, confirm_steps=1), only_at_5, steps=120)
+    assert radii[:, 0].tolist() == [5.0] * 6 + [10.0] * 100 + [5.0] * 14
+    assert [(e["kind"], round(e["time_s"], 6)) for e in events] == [("expand", 0.6), ("restore", 10.6)]
+    # flockform's supervisor changes d_L in the step whose state triggered it
+    sup = _supervisor(BIG, confirm_steps=1)
+    formation, memory = Formation.uniform(1, D_L, N), None
+    seen = []
+    for k in range(7):
+        _, formation, _, memory = sup.update(k * 0.1, State.at_rest(only_at_5(k)), formation, memory)
+        seen.append(float(formation.d_L[0]))
+    assert seen == [5.0] * 5 + [10.0, 10.0]
+
+
+# A radius-4 circle (4 < d_L = 5: a side obstacle) 0.2 ahead of agent 0: agents
+# 11, 0, 1 are in r' = 1.86 (agent 1 at (4.33, 2.5) is 5.47 - 4 = 1.47 from it,
+# agent 2 at (2.5, 4.33) 7.98 - 4 = 3.98).
+ONE_SMALL = _field([(5.0 + 0.2 + 4.0, 0.0)], [4.0])
+# Two radius-5 circles (large) 0.2 beside agents 3 and 9: agents 2-4 and 8-10 in
+# range (agent 2 is 6.38 - 5 = 1.38 from the upper one, agent 1 8.83 - 5 = 3.83).
+TWO_LARGE = _field([(0.0, 5.0 + 0.2 + 5.0), (0.0, -(5.0 + 0.2 + 5.0))], [5.0, 5.0])
+
+
+def test_authors_large_obstacles_expand_and_side_obstacles_shrink():
+    ring = lambda k: _ring()[None]
+    for field, kind in ((BIG, "expand"), (GAP, "shrink"), (ONE_SMALL, "shrink"), (TWO_LARGE, "expand")):
+        _, events = _radii(_authors(field), ring, steps=5)
+        assert [e["kind"] for e in events] == [kind], field.radii
+    # flockform's 'obstacle' rule reads the two middle layouts the other way round:
+    # one obstacle in front -> expand, two beside -> shrink, whatever their size
+    for field, kind in ((ONE_SMALL, "expand"), (TWO_LARGE, "shrink")):
+        _, events = _run(_supervisor(field, rule="obstacle"), _ring(), steps=5)
+        assert [e["kind"] for e in events] == [kind]
+
+
+def test_authors_counts_the_large_and_the_side_obstacles_apart():
+    """Two agents at a large obstacle and two at a side one: 4 in range of some obstacle, but neither class reaches N/4 = 3."""
+    large = (10.3 * np.cos(np.pi / 12), 10.3 * np.sin(np.pi / 12))  # R 5 toward 15°: agents 0, 1 at 5.62 - 5 = 0.62; 11, 2 at 7.63 - 5 = 2.63
+    side = (6.3 * np.cos(13 * np.pi / 12), 6.3 * np.sin(13 * np.pi / 12))  # R 1 toward 195°: agents 6, 7 at 1.96 - 1 = 0.96; 5, 8 at 3.49
+    field = _field([large, side], [5.0, 1.0])
+    _, events = _radii(_authors(field), lambda k: _ring()[None], steps=10)
+    assert events == []
+    _, events = _run(_supervisor(field, rule="obstacle"), _ring(), steps=5)
+    assert [(e["kind"], e["n_in_range"]) for e in events] == [("shrink", 4)]
+
+
+def test_large_obstacles_are_circles_at_least_the_formation_radius():
+    field = ObstacleField(
+        tuple(Stationary(np.array([x, 0.0])) for x in (0.0, 20.0, 40.0)), np.array([5.0, 4.99, 10.0]),
+        (Stationary(np.array([0.0, -50.0])),), np.array([[0.0, 1.0]]),
+    )
+    assert large_obstacles(field, np.array([5.0, 10.0])).tolist() == [[True, False, True, False], [False, False, True, False]]
+
+
+def test_bad_authors_scaling_settings_name_the_field():
+    with pytest.raises(ValueError, match="supervisor"):
+        ScalingConfig(supervisor="matlab")
+    with pytest.raises(ValueError, match="expand_hold_steps"):
+        ScalingConfig(supervisor="authors", expand_hold_steps=0)
+    with pytest.raises(ValueError, match="shrink_hold_steps"):
+        ScalingConfig(supervisor="authors", shrink_hold_steps=0)
+    with pytest.raises(ValueError, match="scaling.ramp_s must be 0 with scaling.supervisor = 'authors'"):
+        ScalingConfig(supervisor="authors", ramp_s=1.0)
+    with pytest.raises(ValueError, match="scaling.rearm must be 'immediate'"):
+        ScalingConfig(supervisor="authors", rearm="leave")
+
+
+def test_authors_size_scaling_expands_then_shrinks_with_the_authors_holds():
+    res = run_scenario("authors-size-scaling", seeds=[0, 1])
+    assert res.config.scaling.supervisor == "authors"
+    for b, m in enumerate(res.metrics):
+        ev = m["scaling_events"]
+        kinds = [e["kind"] for e in ev]
+        assert kinds[0] == "expand" and "shrink" in kinds
+        assert "expand" not in kinds[kinds.index("shrink"):]  # the side obstacles come after the large one
+        for change, back in zip(ev[::2], ev[1::2]):
+            assert back["kind"] == "restore"
+            steps = 100 if change["kind"] == "expand" else 50
+            assert back["time_s"] - change["time_s"] == pytest.approx(steps * 0.1)
+        raw = [e for e in res.trajectory.events if e.get("batch") == b and e["kind"] in ("expand", "shrink", "restore")]
+        assert all(e["time_s"] - e["decided_s"] == pytest.approx(0.1) for e in raw)

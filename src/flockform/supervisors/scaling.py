@@ -54,6 +54,30 @@ radius:
 
 Each change is recorded as an event ``{time_s, batch, kind, d_L, n_in_range}``
 with ``kind`` one of ``"expand"``, ``"shrink"``, ``"restore"``.
+
+**The authors' supervisor** (``supervisor = "authors"``,
+:class:`AuthorsScalingSupervisor`; docs/authors.md, item 6) is the rule as the
+first author's size-scaling script runs it. It differs in three places:
+
+* **Which obstacle decides.** The obstacles are split into *large* ones, the
+  circles whose radius is at least the formation's nominal radius d_L (Sec.
+  II-D: "a circle obstacle with a radius equal to or larger than our
+  formation"), and *side* ones, every other obstacle (smaller circles, walls,
+  added shapes). Expansion counts only the agents in range of a large
+  obstacle, shrinking only those in range of a side obstacle; each count must
+  reach ``trigger_fraction · N`` for ``confirm_steps`` consecutive steps on its
+  own. No α test; ``rule`` is not read. When both fire in one step, expansion wins.
+* **Two holds, in steps.** The radius stays changed for ``expand_hold_steps``
+  steps (100) after an expansion and ``shrink_hold_steps`` (50) after a
+  shrink, then returns to nominal; ``hold_s`` is not read.
+* **One step late.** The script decides after the step's control, from the
+  state that control used, so the new d_L acts from the next step on. Here:
+  the decision taken at step n (from the state of step n) changes d_L at step
+  n + 1; a change applied at step n + 1 holds for steps n + 1 … n + H and the
+  restore acts at step n + H + 1. The trigger counts again from that step.
+
+Its events carry ``time_s`` (the step the change acts from) and
+``decided_s`` (the step it was decided at, one step earlier).
 """
 
 from __future__ import annotations
@@ -74,13 +98,33 @@ from ..state import State
 from ..terms.beta import BetaSettings, beta_interaction
 from ..terms.control import StepContext
 
-__all__ = ["ScalingConfig", "ScalingRule", "SCALING_RULES", "ScalingSupervisor", "ScalingMemory", "neighbour_clusters", "scaling_choice", "single_obstacle"]
+__all__ = [
+    "ScalingConfig",
+    "ScalingRule",
+    "SCALING_RULES",
+    "ScalingSupervisorName",
+    "SCALING_SUPERVISORS",
+    "ScalingSupervisor",
+    "ScalingMemory",
+    "AuthorsScalingSupervisor",
+    "AuthorsScalingMemory",
+    "agents_in_range",
+    "large_obstacles",
+    "neighbour_clusters",
+    "scaling_choice",
+    "single_obstacle",
+]
 
 #: The scaling choice rules: the one list of them.
 SCALING_RULES: tuple[str, ...] = ("connected", "paired", "obstacle")
 ScalingRule = Literal[SCALING_RULES]
 
+#: The size-scaling supervisors (``scaling.supervisor``): the one list of them.
+SCALING_SUPERVISORS: tuple[str, ...] = ("flockform", "authors")
+ScalingSupervisorName = Literal[SCALING_SUPERVISORS]
+
 _NOMINAL, _EXPANDED, _SHRUNK = 0, 1, 2
+_NO_CHANGE = -1
 
 
 class ScalingConfig(BaseModel):
@@ -102,11 +146,22 @@ class ScalingConfig(BaseModel):
         description="after a restore, 'immediate' checks every obstacle again at once (Sec. II-D step 3 as printed); "
         "'leave' ignores the obstacles that caused the change until no agent is in their range",
     )
+    supervisor: ScalingSupervisorName = Field(
+        "flockform",
+        description="'flockform' (rule, hold_s, ramp_s, rearm) or 'authors' (the first author's script: large obstacles expand, "
+        "side obstacles shrink, expand_hold_steps / shrink_hold_steps, acts one step after its decision)",
+    )
+    expand_hold_steps: int = Field(100, ge=1, description="supervisor = 'authors': steps at the expanded radius before it returns, >= 1")
+    shrink_hold_steps: int = Field(50, ge=1, description="supervisor = 'authors': steps at the shrunk radius before it returns, >= 1")
 
     @model_validator(mode="after")
     def _ramp_within_hold(self) -> "ScalingConfig":
         if self.ramp_s > self.hold_s:
             raise InputError(f"scaling.ramp_s must be <= scaling.hold_s = {self.hold_s}; got {self.ramp_s}")
+        if self.supervisor == "authors" and self.ramp_s != 0.0:
+            raise InputError(f"scaling.ramp_s must be 0 with scaling.supervisor = 'authors' (the authors' script jumps); got {self.ramp_s}")
+        if self.supervisor == "authors" and self.rearm != "immediate":
+            raise InputError(f"scaling.rearm must be 'immediate' with scaling.supervisor = 'authors'; got {self.rearm!r}")
         return self
 
 
@@ -181,6 +236,69 @@ def single_obstacle(in_range: np.ndarray, members: np.ndarray) -> np.ndarray:
     """
     common = np.all(in_range | ~members[:, :, None], axis=1)
     return np.any(common, axis=1)
+
+
+def agents_in_range(
+    field: ObstacleField, beta: BetaSettings, params: BatchParams, trigger_range: str, state: State, formation: Formation
+) -> np.ndarray:
+    """Agents within the trigger range of each obstacle k (module docstring, step 1).
+
+    Parameters
+    ----------
+    field : ObstacleField
+    beta : BetaSettings
+    params : BatchParams
+        Shape (B,) per parameter.
+    trigger_range : {"r_prime", "b_positive"}
+        A β-neighbour (``‖q̂_{i,k} − q_i‖ < r′``) or ``b_{i,k} > 0`` (eq. 5).
+    state : State
+        Shape (B, N, D).
+    formation : Formation
+        Fields of shape (B,).
+
+    Returns
+    -------
+    ndarray of bool, shape (B, N, K)
+    """
+    B, _, D = state.q.shape
+    ctx = StepContext(
+        q=state.q,
+        p=state.p,
+        sensed=state.alive,
+        active=state.alive,
+        t=state.t,
+        q_r=np.zeros((B, D)),
+        p_r=np.zeros((B, D)),
+        params=params,
+        formation=formation,
+    )
+    inter = beta_interaction(field, beta, ctx)
+    if trigger_range == "b_positive":
+        return inter.b > 0.0
+    return inter.neighbour
+
+
+def large_obstacles(field: ObstacleField, radius: np.ndarray) -> np.ndarray:
+    """The *large* obstacles of the authors' rule: circles whose radius is at least ``radius``.
+
+    Sec. II-D expands "when facing a circle obstacle with a radius equal to or
+    larger than our formation"; every other obstacle (a smaller circle, a wall,
+    an added shape) is a *side* obstacle.
+
+    Parameters
+    ----------
+    field : ObstacleField
+        K obstacles, circles first.
+    radius : ndarray, shape (B,)
+        The formation's nominal radius d_L per member.
+
+    Returns
+    -------
+    ndarray of bool, shape (B, K)
+    """
+    circles = field.radii[None, :] >= radius[:, None]
+    rest = np.zeros((radius.shape[0], field.n_obstacles - field.radii.shape[0]), dtype=bool)
+    return np.concatenate([circles, rest], axis=1)
 
 
 @dataclass(frozen=True)
@@ -300,22 +418,7 @@ class ScalingSupervisor:
         -------
         ndarray of bool, shape (B, N, K)
         """
-        B, _, D = state.q.shape
-        ctx = StepContext(
-            q=state.q,
-            p=state.p,
-            sensed=state.alive,
-            active=state.alive,
-            t=state.t,
-            q_r=np.zeros((B, D)),
-            p_r=np.zeros((B, D)),
-            params=self.params,
-            formation=formation,
-        )
-        inter = beta_interaction(self.field, self.beta, ctx)
-        if self.config.trigger_range == "b_positive":
-            return inter.b > 0.0
-        return inter.neighbour
+        return agents_in_range(self.field, self.beta, self.params, self.config.trigger_range, state, formation)
 
     def _circle_clear(self, t: float, formation: Formation, nominal: np.ndarray) -> np.ndarray:
         """Whether the nominal circle (d_L ``nominal``, shape (B,)) around the leader clears each obstacle by the nominal r′, shape (B, K)."""
@@ -414,3 +517,168 @@ class ScalingSupervisor:
             formation = formation.with_changes(d_L=d_L)
         events.sort(key=lambda e: e["batch"])
         return state, formation, events, ScalingMemory(mode, since, count, nominal_d, start, target, cause, disarmed)
+
+
+@dataclass(frozen=True)
+class AuthorsScalingMemory:
+    """What :class:`AuthorsScalingSupervisor` remembers between steps, per member, each of shape (B,).
+
+    Attributes
+    ----------
+    mode : ndarray of int
+        Nominal, expanded or shrunk: the radius in force at this step.
+    steps_left : ndarray of int
+        Steps still to run at the changed radius after this one (0 when nominal).
+    count_expand, count_shrink : ndarray of int
+        Consecutive steps the large-obstacle (side-obstacle) trigger has held.
+    nominal : ndarray of float
+        d_L at the first step.
+    pending : ndarray of int
+        The mode decided at the last step, which acts from this step on
+        (``-1``: no change).
+    pending_n : ndarray of int
+        Agents in range when that decision was taken (0 for a restore).
+    decided : ndarray of float
+        Time of that decision, s.
+    """
+
+    mode: np.ndarray
+    steps_left: np.ndarray
+    count_expand: np.ndarray
+    count_shrink: np.ndarray
+    nominal: np.ndarray
+    pending: np.ndarray
+    pending_n: np.ndarray
+    decided: np.ndarray
+
+    @classmethod
+    def fresh(cls, nominal: np.ndarray) -> "AuthorsScalingMemory":
+        """The memory of a run whose nominal d_L is ``nominal``, shape (B,).
+
+        Parameters
+        ----------
+        nominal : ndarray, shape (B,)
+
+        Returns
+        -------
+        AuthorsScalingMemory
+        """
+        batch = nominal.shape[0]
+        zeros = np.zeros(batch, dtype=int)
+        return cls(np.full(batch, _NOMINAL), zeros, zeros, zeros, nominal.copy(), np.full(batch, _NO_CHANGE), zeros, np.zeros(batch))
+
+
+@dataclass(frozen=True)
+class AuthorsScalingSupervisor:
+    """The size-scaling rule as the first author's script runs it (module docstring, "The authors' supervisor").
+
+    Memory: :class:`AuthorsScalingMemory`, carried by the engine; the
+    supervisor never changes. Every member is handled at once along the
+    batch axis.
+
+    Attributes
+    ----------
+    field : ObstacleField
+    beta : BetaSettings
+        The β interaction whose r′ (or d′, see ``trigger_range``) defines "in range".
+    params : BatchParams
+        ε and κ per member, shape (B,).
+    config : ScalingConfig
+        With ``supervisor = "authors"``; reads ``trigger_fraction``,
+        ``confirm_steps``, ``expand_factor``, ``shrink_factor``,
+        ``trigger_range``, ``expand_hold_steps`` and ``shrink_hold_steps``.
+    """
+
+    field: ObstacleField
+    beta: BetaSettings
+    params: BatchParams
+    config: ScalingConfig
+
+    def start(self, state: State, formation: Formation) -> AuthorsScalingMemory | None:
+        """The memory before the first step: none yet (the first step records the nominal d_L).
+
+        Parameters
+        ----------
+        state : State
+        formation : Formation
+
+        Returns
+        -------
+        None
+        """
+        return None
+
+    def update(
+        self, t: float, state: State, formation: Formation, memory: AuthorsScalingMemory | None
+    ) -> tuple[State, Formation, list[dict], AuthorsScalingMemory]:
+        """Apply the last step's decision, then decide from this step's state.
+
+        Parameters
+        ----------
+        t : float
+            Time of the step, s.
+        state : State
+            Shape (B, N, D): the state this step's control sees.
+        formation : Formation
+            Fields of shape (B,).
+        memory : AuthorsScalingMemory or None
+            The previous step's memory; None (or ``t = 0``) starts afresh with
+            the current d_L as the nominal one.
+
+        Returns
+        -------
+        state : State
+            Unchanged.
+        formation : Formation
+            With the d_L decided at the previous step.
+        events : list of dict
+            ``expand``, ``shrink`` and ``restore`` events acting from this
+            step, by member.
+        memory : AuthorsScalingMemory
+            The memory for the next step.
+        """
+        cfg = self.config
+        if t == 0.0 or memory is None:
+            memory = AuthorsScalingMemory.fresh(formation.d_L)
+        nominal_d, pending = memory.nominal, memory.pending
+
+        # 1. The decision of the previous step acts now (eq. 8 follows d_L through Formation.spacing).
+        apply = pending != _NO_CHANGE
+        factor = np.where(pending == _EXPANDED, cfg.expand_factor, np.where(pending == _SHRUNK, cfg.shrink_factor, 1.0))
+        mode = np.where(apply, pending, memory.mode)
+        hold = np.where(pending == _EXPANDED, cfg.expand_hold_steps, np.where(pending == _SHRUNK, cfg.shrink_hold_steps, 0))
+        steps_left = np.where(apply, hold, memory.steps_left)
+        events = [
+            {"time_s": float(t), "batch": int(b), "kind": ("restore", "expand", "shrink")[pending[b]],
+             "d_L": float(nominal_d[b] * factor[b]), "decided_s": float(memory.decided[b])}
+            | ({"n_in_range": int(memory.pending_n[b])} if pending[b] != _NOMINAL else {})
+            for b in np.flatnonzero(apply)
+        ]
+        if apply.any():
+            formation = formation.with_changes(d_L=np.where(apply, nominal_d * factor, formation.d_L))
+
+        # 2. This step's decision, from the state this step's control uses; it acts from the next step.
+        changed = mode != _NOMINAL
+        steps_left = np.where(changed, steps_left - 1, 0)
+        new_pending = np.where(changed & (steps_left <= 0), _NOMINAL, _NO_CHANGE)
+        new_n = np.zeros_like(memory.pending_n)
+        count_expand = np.zeros_like(memory.count_expand)
+        count_shrink = np.zeros_like(memory.count_shrink)
+        if not changed.all():
+            near = agents_in_range(self.field, self.beta, self.params, cfg.trigger_range, state, formation) & state.alive[:, :, None]
+            large = large_obstacles(self.field, nominal_d)[:, None, :]  # (B, 1, K)
+            n_large = np.any(near & large, axis=2).sum(axis=1)
+            n_side = np.any(near & ~large, axis=2).sum(axis=1)
+            quota = cfg.trigger_fraction * formation.n_agents
+            count_expand = np.where(~changed & (n_large >= quota), memory.count_expand + 1, 0)
+            count_shrink = np.where(~changed & (n_side >= quota), memory.count_shrink + 1, 0)
+            grow = count_expand >= cfg.confirm_steps
+            shrink = (count_shrink >= cfg.confirm_steps) & ~grow
+            new_pending = np.where(grow, _EXPANDED, np.where(shrink, _SHRUNK, new_pending))
+            new_n = np.where(grow, n_large, np.where(shrink, n_side, 0))
+            fired = grow | shrink
+            count_expand = np.where(fired, 0, count_expand)
+            count_shrink = np.where(fired, 0, count_shrink)
+        decided = np.where(new_pending != _NO_CHANGE, float(t), memory.decided)
+        new_memory = AuthorsScalingMemory(mode, steps_left, count_expand, count_shrink, nominal_d, new_pending, new_n, decided)
+        return state, formation, events, new_memory

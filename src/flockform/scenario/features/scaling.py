@@ -1,8 +1,11 @@
 """The ``[scaling]`` feature: the Sec. II-D size-scaling supervisor.
 
 A scenario with a ``[scaling]`` table (``enabled = true``) and an
-``[obstacles]`` table gets :class:`~flockform.supervisors.scaling.ScalingSupervisor`,
-which reads the same β interaction as the obstacle feature's β term. Its
+``[obstacles]`` table gets :class:`~flockform.supervisors.scaling.ScalingSupervisor`
+(``supervisor = "flockform"``, the default) or
+:class:`~flockform.supervisors.scaling.AuthorsScalingSupervisor`
+(``supervisor = "authors"``, docs/authors.md); both read the same β
+interaction as the obstacle feature's β term. Its
 events and the formation radius are in the obstacle feature's metrics.
 """
 
@@ -14,7 +17,7 @@ from ...errors import InputError
 from ...obstacles import ObstacleField
 from ...params import BatchParams
 from ...state import State
-from ...supervisors.scaling import ScalingConfig, ScalingSupervisor
+from ...supervisors.scaling import AuthorsScalingSupervisor, ScalingConfig, ScalingSupervisor
 from ...terms.beta import BetaSettings
 from ..extension import Extension, SimulationParts
 
@@ -42,7 +45,10 @@ class ScalingExtension(Extension):
         field = ObstacleField.from_config(cfg.obstacles)
         settings = BetaSettings.from_config(cfg.obstacles, parts.formation.spacing.copy())
         params = BatchParams.from_params(cfg.controller_params, batch=len(seeds))
-        parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, parts.leader))
+        if cfg.scaling.supervisor == "authors":
+            parts.supervisors.append(AuthorsScalingSupervisor(field, settings, params, cfg.scaling))
+        else:
+            parts.supervisors.append(ScalingSupervisor(field, settings, params, cfg.scaling, parts.leader))
 
 
 #: The extension this module registers (:data:`flockform.scenario.features.FEATURES`).
