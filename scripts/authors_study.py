@@ -18,17 +18,23 @@ Euler, dt = 0.1):
     amplitude, the largest |‖q_i − q_r‖ − d_L| over the last 20 s (median and
     maximum over seeds); also the paper's law with only the α or only the
     leader sigmoid switched to the authors'. Uses the fused kernel.
-``obstacles``, ``scaling``
-    ``authors-obstacles`` (``authors-size-scaling``) over ``--seeds`` seeds:
-    seeds whose minimum obstacle clearance stays > 0 (and, with scaling, that
-    both expand and shrink).
+``obstacles``
+    ``authors-obstacles`` over ``--seeds`` seeds: seeds whose minimum obstacle
+    clearance stays > 0.
+``scaling``
+    ``authors-size-scaling`` over ``--seeds`` seeds, for each law and each
+    size-scaling supervisor: the authors' (``scaling.supervisor = "authors"``,
+    the scenario's) and flockform's with the scenario's former settings
+    (``FLOCKFORM_SUPERVISOR``: one 10 s hold, rule ``obstacle``). Rates of
+    seeds whose minimum clearance stays > 0 and of seeds that *expand then
+    shrink* (an ``expand`` event followed, later, by a ``shrink`` event).
 
 Rates carry a 95 % Wilson interval. Usage::
 
     python scripts/authors_study.py polygon   [--seeds 1000]
     python scripts/authors_study.py chatter   [--seeds 1000]
     python scripts/authors_study.py obstacles [--seeds 1000] [--first-seed 0] [--set key=value ...]
-    python scripts/authors_study.py scaling   [--seeds 1000]
+    python scripts/authors_study.py scaling   [--seeds 1000] [--first-seed 0] [--set key=value ...]
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ from flockform.scenario.builtin import get_config
 
 LAW_NAMES = ("paper", "authors")
 DIST_TOL, SPEED_TOL = 1e-9, 1e-6
+#: flockform's supervisor with the settings authors-size-scaling used before it had the authors' one.
+FLOCKFORM_SUPERVISOR = {"scaling.supervisor": "flockform", "scaling.hold_s": 10.0, "scaling.rule": "obstacle"}
 
 
 def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -128,26 +136,48 @@ def chatter(seeds: int) -> None:
     _chatter_runs("polygon-failures", common, seeds)
 
 
-def obstacles(seeds: int, extra: dict, first: int = 0, name: str = "authors-obstacles") -> None:
-    print(f"## {name}, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
-    print("| law | min clearance > 0 | smallest clearance | formed at the end | expanded and shrank | time [s] |")
-    print("|---|---|---|---|---|---|")
+def obstacles(seeds: int, extra: dict, first: int = 0) -> None:
+    print(f"## authors-obstacles, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
+    print("| law | min clearance > 0 | smallest clearance | formed at the end | time [s] |")
+    print("|---|---|---|---|---|")
     for law in LAW_NAMES:
         t0 = time.perf_counter()
-        res = run_scenario(name, seeds=range(first, first + seeds), overrides=extra | {"model.law": law})
+        res = run_scenario("authors-obstacles", seeds=range(first, first + seeds), overrides=extra | {"model.law": law})
         clear = np.array([m["min_obstacle_clearance"] for m in res.metrics])
         formed = sum(m["formed"] for m in res.metrics)
-        both = sum({"expand", "shrink"} <= {e["kind"] for e in m["scaling_events"]} for m in res.metrics)
-        print(f"| {law} | {rate(int((clear > 0).sum()), seeds)} | {clear.min():.3f} | {formed}/{seeds} | {both}/{seeds} | "
-              f"{time.perf_counter() - t0:.0f} |")
+        print(f"| {law} | {rate(int((clear > 0).sum()), seeds)} | {clear.min():.3f} | {formed}/{seeds} | {time.perf_counter() - t0:.0f} |")
+
+
+def expand_then_shrink(events: list[dict]) -> bool:
+    """Whether an ``expand`` event comes before a ``shrink`` event."""
+    expands = [e["time_s"] for e in events if e["kind"] == "expand"]
+    return bool(expands) and any(e["kind"] == "shrink" and e["time_s"] > min(expands) for e in events)
+
+
+def scaling(seeds: int, extra: dict, first: int = 0) -> None:
+    print(f"## authors-size-scaling, seeds {first}..{first + seeds - 1}{', ' + str(extra) if extra else ''}")
+    print("| supervisor | law | min clearance > 0 | expand then shrink | smallest clearance | formed at the end | "
+          "expands, median | shrinks, median | time [s] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for supervisor, settings in (("authors", {}), ("flockform", FLOCKFORM_SUPERVISOR)):
+        for law in LAW_NAMES:
+            t0 = time.perf_counter()
+            res = run_scenario("authors-size-scaling", seeds=range(first, first + seeds), overrides=settings | extra | {"model.law": law})
+            clear = np.array([m["min_obstacle_clearance"] for m in res.metrics])
+            formed = sum(m["formed"] for m in res.metrics)
+            order = sum(expand_then_shrink(m["scaling_events"]) for m in res.metrics)
+            n_exp = [sum(e["kind"] == "expand" for e in m["scaling_events"]) for m in res.metrics]
+            n_shr = [sum(e["kind"] == "shrink" for e in m["scaling_events"]) for m in res.metrics]
+            print(f"| {supervisor} | {law} | {rate(int((clear > 0).sum()), seeds)} | {rate(order, seeds)} | {clear.min():.3f} | "
+                  f"{formed}/{seeds} | {np.median(n_exp):g} | {np.median(n_shr):g} | {time.perf_counter() - t0:.0f} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("study", choices=["polygon", "chatter", "obstacles", "scaling"])
     ap.add_argument("--seeds", type=int, default=1000, help="seeds 0..S-1 (default 1000)")
-    ap.add_argument("--first-seed", type=int, default=0, help="obstacles: first seed (tuning runs use >= 1000000)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="obstacles: a dotted override, TOML value")
+    ap.add_argument("--first-seed", type=int, default=0, help="obstacles, scaling: first seed (tuning runs use >= 1000000)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="obstacles, scaling: a dotted override, TOML value")
     args = ap.parse_args()
     extra = {k: tomllib.loads(f"v = {v}")["v"] for k, v in (s.split("=", 1) for s in args.set)}
     print(f"flockform {ff.__version__}: python scripts/authors_study.py {args.study} --seeds {args.seeds}"
@@ -159,7 +189,7 @@ def main() -> None:
     elif args.study == "obstacles":
         obstacles(args.seeds, extra, args.first_seed)
     else:
-        obstacles(args.seeds, extra, args.first_seed, name="authors-size-scaling")
+        scaling(args.seeds, extra, args.first_seed)
 
 
 if __name__ == "__main__":
