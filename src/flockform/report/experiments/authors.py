@@ -21,6 +21,9 @@ _READINGS = (
             "failure timing); model.law switches all four, each is also a setting of its own.", "docs/authors.md#deviations"),
     Reading("The authors' start positions, leader speed and failure times are not in the paper: the scenarios use a fixed "
             "start drawn once, the paper scenarios' leader speed and five listed failures.", "docs/authors.md#scenarios"),
+    Reading("authors-size-scaling runs the authors' size-scaling supervisor (scaling.supervisor = 'authors'): circles with "
+            "R >= d_L expand the ring for 100 steps, the other obstacles shrink it for 50, each change one step after its "
+            "decision.", "docs/authors.md#scaling-supervisor"),
 )
 
 
