@@ -381,7 +381,7 @@ def test_bad_authors_scaling_settings_name_the_field():
 def test_authors_size_scaling_expands_then_shrinks_with_the_authors_holds():
     res = run_scenario("authors-size-scaling", seeds=[0, 1])
     assert res.config.scaling.supervisor == "authors"
-    for b, m in enumerate(res.metrics):
+    for member, m in enumerate(res.metrics):
         ev = m["scaling_events"]
         kinds = [e["kind"] for e in ev]
         assert kinds[0] == "expand" and "shrink" in kinds
@@ -390,5 +390,5 @@ def test_authors_size_scaling_expands_then_shrinks_with_the_authors_holds():
             assert back["kind"] == "restore"
             steps = 100 if change["kind"] == "expand" else 50
             assert back["time_s"] - change["time_s"] == pytest.approx(steps * 0.1)
-        raw = [e for e in res.trajectory.events if e.get("batch") == b and e["kind"] in ("expand", "shrink", "restore")]
+        raw = [e for e in res.trajectory.events if e.get("batch") == member and e["kind"] in ("expand", "shrink", "restore")]
         assert all(e["time_s"] - e["decided_s"] == pytest.approx(0.1) for e in raw)

@@ -649,10 +649,10 @@ class AuthorsScalingSupervisor:
         hold = np.where(pending == _EXPANDED, cfg.expand_hold_steps, np.where(pending == _SHRUNK, cfg.shrink_hold_steps, 0))
         steps_left = np.where(apply, hold, memory.steps_left)
         events = [
-            {"time_s": float(t), "batch": int(b), "kind": ("restore", "expand", "shrink")[pending[b]],
-             "d_L": float(nominal_d[b] * factor[b]), "decided_s": float(memory.decided[b])}
-            | ({"n_in_range": int(memory.pending_n[b])} if pending[b] != _NOMINAL else {})
-            for b in np.flatnonzero(apply)
+            {"time_s": float(t), "batch": int(member), "kind": ("restore", "expand", "shrink")[pending[member]],
+             "d_L": float(nominal_d[member] * factor[member]), "decided_s": float(memory.decided[member])}
+            | ({"n_in_range": int(memory.pending_n[member])} if pending[member] != _NOMINAL else {})
+            for member in np.flatnonzero(apply)
         ]
         if apply.any():
             formation = formation.with_changes(d_L=np.where(apply, nominal_d * factor, formation.d_L))
