@@ -31,7 +31,7 @@ def lookahead_context(ctx: StepContext, dt: float) -> StepContext:
     neighbours and of the leader from the states it senses. The robust law's
     ``euler_lookahead`` evaluates eq. 4 there: the closed loop then takes the
     step ``q' = q + dt p; p' = p + dt u(q', p)``, the semi-implicit scheme of
-    eq. 3 in the variables (q', p) (docs/robust.md, "Explicit Euler").
+    eq. 3 in the variables (q', p) (docs/robust.md, "The method, argued", item 6).
 
     Parameters
     ----------
