@@ -41,7 +41,11 @@ from flockform.scenario.features.rings_config import robust_ring_overrides
 TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
 AUTHORS = ("multi-circle-triangle-authors", "multi-circle-pentagon-authors", "multi-circle-hexagon-authors", "authors-multi-circle-3-14-25-36")
 
-ROBUST = robust_ring_overrides()  # what model.law = "robust" sets in a [rings] scenario
+ROBUST = robust_ring_overrides()  # what model.law = "robust" sets in a [rings] scenario for semi-implicit Euler, key by key
+LAW = {"model.law": "robust"}  # the switch itself: the gains for the scenario's integrator
+EULER = {"simulation.integrator": "euler"}
+#: the Euler gains of model.law = "robust" set key by key (leads that change one of them)
+EULER_SPLIT = ROBUST | EULER | {"gains.c2_gamma": 3.0, "model.c2_gamma_tangential": 1.0}
 
 #: name -> (scenarios, overrides, what it is)
 VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
@@ -53,9 +57,16 @@ VARIANTS: dict[str, tuple[tuple[str, ...], dict, str]] = {
     "ranked-initial": (TABLE3, ROBUST | {"rings.assignment": "initial"}, "robust, but the ranks of t = 0 kept (no re-ranking)"),
     "ranked-symmetric-levels": (TABLE3, ROBUST | {"shape.b_L": 3.0}, "robust, but a_L = b_L = 3 as in Table 3's scenarios"),
     "ranked-c2g-2": (TABLE3, ROBUST | {"gains.c2_gamma": 2.0}, "robust with c2γ = 2"),
-    "robust": (TABLE3, ROBUST, "robust: ranked own-ring action, shared slope, c2γ = 1, b_L = 2 a_L = 6"),
-    "robust-uniform": (TABLE3, ROBUST | {"initial.kind": "uniform"}, "robust from a uniform start of the same std (60)"),
-    "robust-euler": (TABLE3, ROBUST | {"simulation.integrator": "euler"}, "robust with explicit Euler"),
+    "robust": (TABLE3, LAW, "model.law = robust (semi-implicit): ranked own-ring action, shared slope, c2γ = 1, b_L = 2 a_L = 6"),
+    "robust-uniform": (TABLE3, LAW | {"initial.kind": "uniform"}, "robust from a uniform start of the same std (60)"),
+    "robust-euler": (TABLE3, LAW | EULER, "model.law = robust with explicit Euler: the Euler gains (split damping 3/1, c1α capped by the α-mode bound)"),
+    "robust-euler-semi-gains": (TABLE3, LAW | EULER | {"rings.robust_gains": "semi-implicit"}, "explicit Euler with the semi-implicit robust gains (the old behaviour)"),
+    "robust-euler-c2g-3": (TABLE3, ROBUST | EULER | {"gains.c2_gamma": 3.0}, "explicit Euler, semi-implicit robust gains but isotropic c2γ = 3"),
+    "robust-euler-c2g-5": (TABLE3, ROBUST | EULER | {"gains.c2_gamma": 5.0}, "explicit Euler, semi-implicit robust gains but isotropic c2γ = 5"),
+    "robust-euler-c1a-3-c2g-3": (TABLE3, ROBUST | EULER | {"gains.c2_gamma": 3.0, "gains.c1_alpha": 3.0}, "explicit Euler, isotropic c2γ = 3 and c1α = 3"),
+    "robust-euler-split-c1a-2": (TABLE3, EULER_SPLIT | {"gains.c1_alpha": 2.0}, "explicit Euler, split damping 3/1, c1α = 2 on every geometry"),
+    "robust-euler-split-only": (TABLE3, EULER_SPLIT, "explicit Euler, split damping 3/1, Table 3's c1α"),
+    "robust-euler-margin-0.5": (TABLE3, LAW | EULER | {"rings.euler_margin": 0.5}, "model.law = robust with explicit Euler, c1α at half the α-mode bound"),
     "authors": (AUTHORS, {}, "the authors' variant as published: their action, cut-offs, start"),
     "authors-eq12-cutoffs": (AUTHORS, {"rings.cutoffs": "eq12"}, "authors' variant with eq. 12 cut-offs"),
     "authors-own-slope": (AUTHORS, {"rings.slope": "own"}, "authors' variant with a per-ring slope 1/d_Li"),

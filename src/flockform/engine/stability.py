@@ -39,6 +39,20 @@ semi-implicit scheme the −1 eigenvalue (a period-2 velocity flip) appears when
 once the α gradient stiffness adds to it; this is what makes the
 ``obstacles-moving-leader`` decagon of Table 2 (c1α = 6.6, c2γ = 11.2) flip at
 dt = 0.1 (docs/obstacles.md, "Step size").
+
+The α modes of a ring
+---------------------
+:func:`alpha_ring_mode` is the α counterpart of :func:`leader_mode` for a
+formed ring (or polygon) of spacing d whose agents interact only with their
+ring neighbours (Assumption 4, eq. 13). Linearised, each α pair at distance d
+is a spring of stiffness ``k_pair = c1α ρ_h(‖d‖_σ/‖κd‖_σ) φ'(0) d² / (1 + ε d²)``
+along the pair (eq. 4–5 with the paper's α sigmoid: φ_α(‖d‖_σ) = 0, so only the
+slope counts) and a velocity coupling of weight ``a_ij = ρ_h(‖d‖_σ/‖κd‖_σ)``.
+The Laplacian of a cycle has eigenvalues at most 4, so the stiffest α mode (next
+neighbours moving in opposite directions) has ``k ≤ 4 k_pair`` and damping
+``c ≥ c_γ + 4 c2α a_ij``, c_γ the leader damping along the ring. Under explicit
+Euler it is stable iff ``dt < c / k`` (underdamped, ``c² < 4k``). This is the
+mode that makes the robust ring mode of docs/multicircle.md chatter at dt = 0.1.
 """
 
 from __future__ import annotations
@@ -47,10 +61,10 @@ import math
 
 import numpy as np
 
-from ..potentials import sigma_norm_scalar, sigmoid_offset
+from ..potentials import rho_h, sigma_norm_scalar, sigmoid_offset
 from ..errors import InputError
 
-__all__ = ["euler_dt_limit", "leader_mode", "leader_dt_limit", "stability_warning", "step_matrix", "spectral_radius", "largest_stable_dt"]
+__all__ = ["euler_dt_limit", "leader_mode", "alpha_ring_mode", "leader_dt_limit", "stability_warning", "step_matrix", "spectral_radius", "largest_stable_dt"]
 
 
 def euler_dt_limit(damping: float, stiffness: float, integrator: str = "euler") -> float:
@@ -112,6 +126,41 @@ def leader_mode(c1_gamma: float, c2_gamma: float, a_L: float, b_L: float, eps_L:
     slope = 0.5 * (a_L + b_L) * a_sigma_L / d_alpha_L * (1.0 + c_L * c_L) ** -1.5
     dz_dr = d_L / math.sqrt(1.0 + eps_L * d_L * d_L)
     return float(c2_gamma), float(c1_gamma * slope * dz_dr * dz_dr)
+
+
+def alpha_ring_mode(c1_alpha: float, c2_alpha: float, a: float, b: float, eps: float, h: float, kappa: float, d: float, leader_damping: float) -> tuple[float, float]:
+    """Damping c and stiffness k of the stiffest α mode of a formed ring of spacing d (module docstring).
+
+    ``k = 4 c1α ρ_h(‖d‖_σ/‖κd‖_σ) φ'(0) d² / (1 + ε d²)`` with the paper's α
+    sigmoid of eq. 5, ``φ'(0) = ½ (a + b) σ1'(c) = ½ (a + b) (1 + c²)^(−3/2)``,
+    ``c = |a − b| / sqrt(4ab)``, and ``c = leader_damping + 4 c2α ρ_h(‖d‖_σ/‖κd‖_σ)``
+    (the α velocity consensus of eq. 4 weighted by the adjacency a_ij = ρ_h).
+
+    Parameters
+    ----------
+    c1_alpha, c2_alpha : float
+        α gains of eq. 4, > 0.
+    a, b, eps, h, kappa : float
+        Shape values of eq. 5 (``0 < a <= b``, ``0 < h < 1``, κ > 1).
+    d : float
+        The ring spacing (eq. 8), > 0.
+    leader_damping : float
+        Damping of the γ term along the ring (c2γ, or the tangential gain of a
+        split damping), >= 0.
+
+    Returns
+    -------
+    (float, float)
+        ``(c, k)``, both for one scalar mode ``x'' = −k x − c x'``.
+    """
+    vals = (c1_alpha, c2_alpha, a, b, eps, d, leader_damping)
+    if not all(math.isfinite(v) for v in vals) or min(c1_alpha, c2_alpha, a, b, eps, d) <= 0 or leader_damping < 0 or not 0 < h < 1 or not kappa > 1:
+        raise InputError(f"need positive finite gains, shape values and d, 0 < h < 1, κ > 1 and leader_damping >= 0; got {vals + (h, kappa)}")
+    adjacency = float(rho_h(sigma_norm_scalar(d, eps) / sigma_norm_scalar(kappa * d, eps), h))
+    c_off = float(sigmoid_offset(a, b))
+    slope = 0.5 * (a + b) * (1.0 + c_off * c_off) ** -1.5
+    k_pair = c1_alpha * adjacency * slope * d * d / (1.0 + eps * d * d)
+    return float(leader_damping + 4.0 * c2_alpha * adjacency), float(4.0 * k_pair)
 
 
 def leader_dt_limit(cfg) -> float:

@@ -375,7 +375,8 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
     """Validate a nested dict into a :class:`ScenarioConfig`, raising :class:`ConfigError`.
 
     With ``model.law = "robust"`` and a ``[rings]`` table, the robust ring
-    settings are applied first (:func:`flockform.scenario.features.rings_config.apply_robust_rings`).
+    settings are applied first (:func:`flockform.scenario.features.rings_config.apply_robust_rings`,
+    with the gains for ``simulation.integrator``).
 
     Parameters
     ----------
@@ -384,7 +385,8 @@ def parse_config(data: dict[str, Any], source: str = "config") -> ScenarioConfig
         Name of the source in error messages.
     """
     try:
-        return ScenarioConfig.model_validate(apply_robust_rings(data))
+        sim = SimulationConfig.model_fields
+        return ScenarioConfig.model_validate(apply_robust_rings(data, integrator=sim["integrator"].default, dt=sim["dt"].default))
     except ValidationError as err:
         raise ConfigError(format_validation_error(err, source)) from None
 

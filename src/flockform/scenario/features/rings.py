@@ -17,16 +17,19 @@ For a scenario with a ``[rings]`` table the extension
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from ...formation import Formation
+from ...params import BatchParams
+from ...terms.backends import default_terms
 from ...metrics.rings import ring_metrics
 from ...rings import RingPlan
 from ...state import State
 from ...supervisors.rings import RingSwitchSupervisor
-from ...terms.control import GammaTerm
+from ...terms.control import GammaTerm, StepContext
 from ...terms.ring_actions import AuthorsPiecewiseAction, RankedRingAction, rank_rings
 from ...terms.rings import PiecewiseAction, SwitchingAction
 from ...trajectory import Trajectory
@@ -37,7 +40,7 @@ from ...errors import InputError
 if TYPE_CHECKING:
     from ..config import ScenarioConfig
 
-__all__ = ["EXTENSION", "ring_plan", "ring_action", "ring_basins", "annulus_positions", "RingsExtension"]
+__all__ = ["EXTENSION", "ring_plan", "ring_action", "ring_basins", "annulus_positions", "ring_jacobians", "RingsExtension"]
 
 
 def ring_plan(cfg: ScenarioConfig) -> RingPlan:
@@ -99,6 +102,49 @@ def ring_action(cfg: ScenarioConfig, plan: RingPlan | None = None, initial: Stat
     if r.action == "piecewise":
         return PiecewiseAction(**common)
     return SwitchingAction(**common, switch_time=r.switch_steps * cfg.simulation.dt)
+
+
+def ring_jacobians(cfg: ScenarioConfig, h: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """``∂u/∂q`` and ``∂u/∂p`` of the α + γ terms of eq. 4 at the formed rings, by central differences.
+
+    The rings are the plan's: N_i agents evenly spaced on the circle of radius
+    d_Li around a leader at rest at the origin (ring i turned by 0.3 d_Li rad,
+    so that no two rings line up), every agent at rest. With the ring action of
+    ``rings.action`` (ranked: the targets are the rings the agents sit on) and
+    the γ damping of ``model`` (split when ``model.c2_gamma_tangential`` is
+    set), exactly as the runner builds them. The 4·N·D perturbed states are one
+    batch. Feed the result to :func:`flockform.engine.stability.step_matrix`.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+        A scenario with a ``[rings]`` table.
+    h : float
+        Step of the central differences (default 1e-6).
+
+    Returns
+    -------
+    jac_q, jac_p : ndarray, shape (N·D, N·D)
+        N the planned total, D = 2.
+    """
+    plan = ring_plan(cfg)
+    q0 = np.concatenate([
+        np.c_[r * np.cos(2 * math.pi * np.arange(n) / n + 0.3 * r), r * np.sin(2 * math.pi * np.arange(n) / n + 0.3 * r)]
+        for r, n in zip(plan.radii, plan.counts)
+    ])
+    n, dim = q0.shape
+    m = n * dim
+    eye = np.eye(m).reshape(m, n, dim)
+    q = np.concatenate([q0 + h * eye, q0 - h * eye, np.broadcast_to(q0, (2 * m, n, dim))])
+    p = np.concatenate([np.zeros((2 * m, n, dim)), h * eye, -h * eye])
+    B = 4 * m
+    ctx = StepContext(q=q, p=p, sensed=np.ones((B, n), dtype=bool), active=np.ones((B, n), dtype=bool), t=0.0,
+                      q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=BatchParams.from_params(cfg.controller_params, batch=B),
+                      formation=Formation(d_L=np.full(B, plan.radii[0]), n_agents=np.full(B, plan.total), fixed_spacing=np.full(B, plan.spacing)))
+    action = ring_action(cfg, plan)
+    terms = [GammaTerm(action=action, tangential=t.tangential) if isinstance(t, GammaTerm) else t for t in default_terms("dense", cfg.model.options)]
+    u = sum(term(ctx) for term in terms).reshape(B, m)
+    return ((u[:m] - u[m : 2 * m]) / (2 * h)).T, ((u[2 * m : 3 * m] - u[3 * m :]) / (2 * h)).T
 
 
 def ring_basins(plan: RingPlan, cutoffs: np.ndarray | None = None, last_outer: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -244,7 +290,7 @@ class RingsExtension(Extension):
         action = ring_action(cfg, plan, state if parts.initial is None else parts.initial)
         if not any(isinstance(term, GammaTerm) for term in parts.terms):
             raise InputError("the rings extension needs a γ term to replace; none found")
-        parts.terms = [GammaTerm(action=action) if isinstance(term, GammaTerm) else term for term in parts.terms]
+        parts.terms = [GammaTerm(action=action, tangential=term.tangential) if isinstance(term, GammaTerm) else term for term in parts.terms]
         B = len(seeds)
         parts.formation = Formation(d_L=np.full(B, plan.radii[0]), n_agents=np.full(B, plan.total), fixed_spacing=np.full(B, plan.spacing))
         if isinstance(action, SwitchingAction):

@@ -24,6 +24,9 @@
     settled_after_s = 80.0     # metrics: min adjacent distance over t >= this
     speed_tol = 0.01           # metrics (settled): largest speed relative to the leader, in d per second
     hold_s = 10.0              # metrics (settled): the tolerances hold from t_s to the end, >= hold_s
+    robust_gains = "auto"      # model.law = "robust": the gains for the integrator ("auto"), or
+                               # "semi-implicit" / "euler" whatever the integrator
+    euler_margin = 0.75        # the Euler gains: c1α makes the stiffest α ring mode k dt = margin · c
 
 This module holds the model only (it imports nothing from the rest of the
 package's scenario machinery, so :mod:`flockform.scenario.config` can import it).
@@ -36,24 +39,95 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ...engine.stability import alpha_ring_mode
+from ...geometry import polygon_spacing
+from ...params import Gains, ShapeParams
 from ...rings import RingPlan, plan_rings
 from ...terms.rings import Sigmoid
 from ...errors import InputError
 
-__all__ = ["RingsConfig", "ROBUST_RINGS", "apply_robust_rings", "robust_ring_overrides"]
+__all__ = [
+    "RingsConfig",
+    "ROBUST_GAINS",
+    "ROBUST_RINGS",
+    "ROBUST_RINGS_EULER",
+    "EULER_MARGIN",
+    "apply_robust_rings",
+    "euler_ring_c1_alpha",
+    "robust_ring_overrides",
+]
+
+#: Values of ``rings.robust_gains``: which gain set ``model.law = "robust"`` picks.
+ROBUST_GAINS = ("auto", "semi-implicit", "euler")
 
 #: What ``model.law = "robust"`` sets in a scenario with a ``[rings]`` table
 #: (docs/multicircle.md, "Ring formation from any start"): the ranked own-ring
-#: action with one shared slope, re-ranked at every step; c2γ = 1; and
-#: b_L = 2 a_L (a stronger outward push for agents inside their ring).
+#: action with one shared slope, re-ranked at every step; c2γ = 1 (isotropic:
+#: the split damping with both parts 1); b_L = 2 a_L (a stronger outward push
+#: for agents inside their ring, set by :func:`apply_robust_rings`); the paper's
+#: α term (eq. 5 sigmoid, σ-gradient repulsion) and no leader feedforward, which
+#: is what the ring study measured (the single-circle law options are not part
+#: of the ring mode).
 ROBUST_RINGS: dict[str, dict[str, Any]] = {
     "rings": {"action": "ranked", "slope": "shared", "assignment": "rank"},
     "gains": {"c2_gamma": 1.0},
+    "model": {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False, "c2_gamma_tangential": 1.0},
 }
+
+#: The explicit-Euler gains of the robust ring mode, on top of :data:`ROBUST_RINGS`
+#: (docs/multicircle.md, "Explicit Euler"): split leader damping, radial
+#: c2γ = 3 (the radial γ mode of every ring is Euler-stable at dt = 0.1),
+#: tangential 1 (as the semi-implicit set); c1α from :func:`euler_ring_c1_alpha`.
+ROBUST_RINGS_EULER: dict[str, dict[str, Any]] = {
+    "gains": {"c2_gamma": 3.0},
+    "model": {"c2_gamma_tangential": 1.0},
+}
+
+#: Fraction of the explicit-Euler bound ``k dt < c`` of the stiffest α ring
+#: mode that :func:`euler_ring_c1_alpha` uses (``k dt = EULER_MARGIN · c``).
+EULER_MARGIN = 0.75
+
+
+def euler_ring_c1_alpha(c1_alpha: float, c2_alpha: float, shape: ShapeParams, spacing: float, dt: float, tangential: float, margin: float = EULER_MARGIN) -> float:
+    """c1α of the robust ring mode under explicit Euler: the scenario's, capped by the α-mode bound.
+
+    The stiffest α mode of a formed ring (:func:`flockform.engine.stability.alpha_ring_mode`,
+    ``x'' = −k x − c x'`` with ``k ∝ c1α``) is stable under explicit Euler iff
+    ``k dt < c``. The cap makes ``k dt = margin · c``:
+    ``c1α = margin · c / (dt · k(c1α = 1))``.
+
+    Parameters
+    ----------
+    c1_alpha, c2_alpha : float
+        The scenario's α gains (eq. 4).
+    shape : ShapeParams
+        a, b, ε, h, κ of eq. 5.
+    spacing : float
+        Ring spacing d (eq. 8).
+    dt : float
+        ``simulation.dt``.
+    tangential : float
+        Leader damping along the ring (the tangential part of the split damping).
+    margin : float
+        In (0, 1).
+
+    Returns
+    -------
+    float
+        ``min(c1_alpha, cap)``.
+    """
+    if not 0 < margin < 1:
+        raise InputError(f"margin must lie in (0, 1); got {margin}")
+    c, k_unit = alpha_ring_mode(1.0, c2_alpha, shape.a, shape.b, shape.eps, shape.h, shape.kappa, spacing, tangential)
+    return float(min(c1_alpha, margin * c / (dt * k_unit)))
 
 
 def robust_ring_overrides(a_L: float = 3.0) -> dict[str, Any]:
-    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets).
+    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets for semi-implicit Euler).
+
+    Under ``model.law = "paper"`` these keys give the same law as
+    ``model.law = "robust"`` with ``rings.robust_gains = "semi-implicit"``, and
+    other keys can still be changed one by one (the leads of docs/multicircle.md).
 
     Parameters
     ----------
@@ -65,27 +139,52 @@ def robust_ring_overrides(a_L: float = 3.0) -> dict[str, Any]:
     return out
 
 
-def apply_robust_rings(data: dict[str, Any]) -> dict[str, Any]:
-    """The raw scenario table with the robust ring settings of :data:`ROBUST_RINGS` applied.
+def apply_robust_rings(data: dict[str, Any], integrator: str = "euler", dt: float = 0.1) -> dict[str, Any]:
+    """The raw scenario table with the robust ring settings applied.
 
     Applies only to a table with ``[rings]`` and ``model.law = "robust"``; the
     settings replace the scenario's own values (a paper scenario run with
-    ``--set model.law=robust`` gets the robust mode, not a mix). ``shape.b_L``
-    becomes ``2 · shape.a_L`` (a_L's default 3 when the table has none).
-    Returns a new dict; ``data`` is not changed.
+    ``--set model.law=robust`` gets the robust mode, not a mix):
+    :data:`ROBUST_RINGS`, ``shape.b_L = 2 · shape.a_L`` (a_L's default 3 when the
+    table has none) and, when ``rings.robust_gains`` is ``"euler"``, or
+    ``"auto"`` (the default) with ``simulation.integrator = "euler"``,
+    :data:`ROBUST_RINGS_EULER` with c1α from :func:`euler_ring_c1_alpha`
+    (margin ``rings.euler_margin``).
+    Returns a new dict; ``data`` is not changed. A value the validator will
+    reject (a bad shape value, for instance) leaves c1α as it is.
 
     Parameters
     ----------
     data : dict
         The raw scenario table (before validation).
+    integrator : str
+        ``simulation.integrator`` when the table does not set it (the default of
+        :class:`~flockform.scenario.config.SimulationConfig`).
+    dt : float
+        ``simulation.dt`` when the table does not set it.
     """
     if not isinstance(data.get("rings"), dict) or not isinstance(data.get("model"), dict) or data["model"].get("law") != "robust":
         return data
     out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
-    for table, values in ROBUST_RINGS.items():
-        out[table] = {**(out.get(table) or {}), **values}
+    sim = out.get("simulation") if isinstance(out.get("simulation"), dict) else {}
+    choice = out["rings"].get("robust_gains", "auto")
+    euler = choice == "euler" or (choice == "auto" and sim.get("integrator", integrator) == "euler")
+    bundles = (ROBUST_RINGS, ROBUST_RINGS_EULER) if euler else (ROBUST_RINGS,)
+    for bundle in bundles:
+        for table, values in bundle.items():
+            out[table] = {**(out.get(table) or {}), **values}
     shape = out["shape"] = dict(out.get("shape") or {})
     shape["b_L"] = 2.0 * float(shape.get("a_L", 3.0))
+    if euler:
+        try:
+            prm = ShapeParams(**shape)
+            gains = Gains(**out["gains"])
+            spacing = float(polygon_spacing(int(out["rings"].get("first_count", 3)), prm.d_L))
+            step = float(sim.get("dt", dt))
+            margin = float(out["rings"].get("euler_margin", EULER_MARGIN))
+            out["gains"]["c1_alpha"] = euler_ring_c1_alpha(gains.c1_alpha, gains.c2_alpha, prm, spacing, step, out["model"]["c2_gamma_tangential"], margin)
+        except (ValueError, TypeError, ZeroDivisionError, OverflowError):
+            pass  # the validator names the bad value
     return out
 
 
@@ -115,6 +214,8 @@ class RingsConfig(BaseModel):
     settled_after_s: float = Field(80.0, ge=0, description="metrics: start of the settled window in s, >= 0 (80 s: the paper's leader waits for the rings)")
     speed_tol: float = Field(0.01, gt=0, lt=1, description="metrics: largest speed relative to the leader of a settled formation, as a fraction of d per second, 0 < speed_tol < 1")
     hold_s: float = Field(10.0, ge=0, description="metrics: a settled formation holds from its time to settle to the end, for at least this long in s, >= 0")
+    robust_gains: Literal[ROBUST_GAINS] = Field("auto", description="model.law = 'robust': 'auto' (the gains for simulation.integrator), 'semi-implicit' or 'euler' (docs/multicircle.md)")
+    euler_margin: float = Field(EULER_MARGIN, gt=0, lt=1, description="model.law = 'robust' with the Euler gains: fraction of the Euler bound k dt < c of the stiffest α ring mode that c1α uses, 0 < value < 1")
 
     @model_validator(mode="after")
     def _one_of(self) -> "RingsConfig":
