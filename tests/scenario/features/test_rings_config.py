@@ -263,11 +263,18 @@ def test_rate_experiment_reports_every_method_and_scenario():
 def test_robust_ring_settings_replace_the_scenarios_own_and_leave_other_tables_alone():
     from flockform.scenario.features.rings_config import apply_robust_rings, robust_ring_overrides
 
-    data = {"model": {"law": "robust"}, "rings": {"action": "switching", "first_count": 3}, "gains": {"c2_gamma": 11.2, "c1_gamma": 4.3}, "shape": {"a_L": 2.0}}
+    data = {"model": {"law": "robust"}, "rings": {"action": "switching", "first_count": 3}, "gains": {"c2_gamma": 11.2, "c1_gamma": 4.3}, "shape": {"a_L": 2.0},
+            "simulation": {"integrator": "semi-implicit"}}
     out = apply_robust_rings(data)
     assert out["rings"] == {"action": "ranked", "slope": "shared", "assignment": "rank", "first_count": 3}
     assert out["gains"] == {"c2_gamma": 1.0, "c1_gamma": 4.3} and out["shape"]["b_L"] == 4.0
+    paper_alpha = {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False}
+    assert out["model"] == {"law": "robust", **paper_alpha, "c2_gamma_tangential": 1.0}
     assert data["rings"]["action"] == "switching"  # not changed in place
+    # explicit Euler, here the default integrator of a table that names none: split damping and a capped c1α
+    euler = apply_robust_rings({k: v for k, v in data.items() if k != "simulation"})
+    assert euler["gains"]["c2_gamma"] == 3.0 and euler["model"]["c2_gamma_tangential"] == 1.0
+    assert 0 < euler["gains"]["c1_alpha"] < 8.1  # below the default c1α of [gains]
     assert apply_robust_rings({"model": {"law": "paper"}, "rings": {}}) == {"model": {"law": "paper"}, "rings": {}}
     assert apply_robust_rings({"model": {"law": "robust"}}) == {"model": {"law": "robust"}}  # no rings: nothing to do
     assert robust_ring_overrides() == {"rings.action": "ranked", "rings.slope": "shared", "rings.assignment": "rank", "gains.c2_gamma": 1.0, "shape.b_L": 6.0}
@@ -287,3 +294,65 @@ def test_initial_assignment_fixes_the_ranks_of_the_start():
     with pytest.raises(ValueError, match="initial state"):
         ring_action(cfg, plan)
 
+
+
+# --- the robust ring mode under explicit Euler -------------------------------------------
+
+TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
+
+
+def _euler_radius_without_rotation(cfg):
+    """Spectral radius of one explicit-Euler step at the formed rings, the neutral rotation (eigenvalue 1) left out."""
+    from flockform.engine.stability import step_matrix
+    from flockform.scenario.features.rings import ring_jacobians
+
+    ev = np.linalg.eigvals(step_matrix(*ring_jacobians(cfg), cfg.simulation.dt, "euler"))
+    return float(np.abs(ev[np.abs(ev - 1) > 1e-7]).max())
+
+
+@pytest.mark.parametrize("name", TABLE3)
+def test_robust_euler_gains_are_stable_for_the_whole_formation_and_the_old_ones_are_not(name):
+    euler = {"model.law": "robust", "simulation.integrator": "euler"}
+    new = get_config(name, euler)
+    old = get_config(name, euler | {"rings.robust_gains": "semi-implicit"})
+    assert (new.gains.c2_gamma, new.model.c2_gamma_tangential) == (3.0, 1.0)
+    assert (old.gains.c2_gamma, old.gains.c1_alpha) == (1.0, get_config(name).gains.c1_alpha)
+    assert _euler_radius_without_rotation(new) < 0.99
+    assert _euler_radius_without_rotation(old) > 1.1
+
+
+def test_robust_euler_c1_alpha_is_three_quarters_of_the_alpha_mode_bound_by_hand():
+    # triangle: d = 8.6603, κ = 1.07, ε = 0.1, h = 0.2, a = b = 5, c2α = 2.4, tangential damping 1, dt = 0.1
+    d = 10 * math.sin(math.pi / 3)
+    x = (_sig(d) / _sig(1.07 * d) - 0.2) / 0.8
+    a_ij = 0.5 * (1 + math.cos(math.pi * x))
+    k_per_c1 = 4 * a_ij * 5.0 * d * d / (1 + 0.1 * d * d)
+    want = 0.75 * (1 + 4 * 2.4 * a_ij) / (0.1 * k_per_c1)
+    cfg = get_config("multi-circle-triangle", {"model.law": "robust", "simulation.integrator": "euler"})
+    assert cfg.gains.c1_alpha == pytest.approx(want, rel=1e-9)
+    half = get_config("multi-circle-triangle", {"model.law": "robust", "simulation.integrator": "euler", "rings.euler_margin": 0.5})
+    assert half.gains.c1_alpha == pytest.approx(want * 0.5 / 0.75, rel=1e-9)
+    # the radial γ mode of every ring (shared slope a_σL / d_αL1) is Euler-stable with c2γ = 3: dt k_i < c2γ
+    c_L = 3 / math.sqrt(72)  # |a_L − b_L| / sqrt(4 a_L b_L), a_L = 3, b_L = 6
+    slope = 0.5 * 9 / _sig(5.0) * (1 + c_L * c_L) ** -1.5
+    for r in (5.0, 15.3696, 24.9362, 35.9237):
+        assert 0.1 * 4.3 * slope * r * r / (1 + 0.1 * r * r) < 3.0
+
+
+def test_semi_implicit_robust_rings_keep_their_gains():
+    cfg = get_config("multi-circle-triangle", {"model.law": "robust"})
+    assert cfg.simulation.integrator == "semi-implicit"
+    assert (cfg.gains.c1_alpha, cfg.gains.c2_gamma, cfg.model.c2_gamma_tangential, cfg.shape.b_L) == (6.6, 1.0, 1.0, 6.0)
+    forced = get_config("multi-circle-triangle", {"model.law": "robust", "rings.robust_gains": "euler"})
+    assert forced.gains.c2_gamma == 3.0 and forced.gains.c1_alpha < 6.6
+    with pytest.raises(ConfigError, match="robust_gains"):
+        get_config("multi-circle-triangle", {"rings.robust_gains": "fast"})
+
+
+def test_an_explicit_euler_triangle_seed_settles_with_the_euler_gains_only():
+    over = {"model.law": "robust", "simulation.integrator": "euler", "simulation.t_final": 100.0, "leader.t0": 200.0, "simulation.backend": "numba"}
+    (m,) = run_scenario("multi-circle-triangle", seeds=[1_000_003], overrides=over).metrics
+    assert m["rings_settled"] and m["final_ring_counts"] == [3, 11, 18, 26]
+    assert m["min_adjacent_distance_ratio_after_settle"] >= 0.7
+    (old,) = run_scenario("multi-circle-triangle", seeds=[1_000_003], overrides=over | {"rings.robust_gains": "semi-implicit"}).metrics
+    assert not old["rings_settled"]

@@ -123,18 +123,21 @@ def euler_ring_c1_alpha(c1_alpha: float, c2_alpha: float, shape: ShapeParams, sp
 
 
 def robust_ring_overrides(a_L: float = 3.0) -> dict[str, Any]:
-    """:data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L`` (what ``model.law = "robust"`` sets for semi-implicit Euler).
+    """The ``rings``, ``gains`` and ``shape`` part of :data:`ROBUST_RINGS` as dotted overrides, with ``shape.b_L = 2 a_L``.
 
-    Under ``model.law = "paper"`` these keys give the same law as
-    ``model.law = "robust"`` with ``rings.robust_gains = "semi-implicit"``, and
-    other keys can still be changed one by one (the leads of docs/multicircle.md).
+    These are what ``model.law = "robust"`` sets for semi-implicit Euler, less
+    its ``[model]`` part, which they leave to the scenario's law. Under
+    ``model.law = "paper"`` they give the same law as ``model.law = "robust"``
+    with ``rings.robust_gains = "semi-implicit"`` (the isotropic c2γ = 1 instead of
+    the split damping with both parts 1), and other keys can still be changed
+    one by one (the leads of docs/multicircle.md).
 
     Parameters
     ----------
     a_L : float
         ``shape.a_L`` (default 3).
     """
-    out = {f"{table}.{key}": value for table, values in ROBUST_RINGS.items() for key, value in values.items()}
+    out = {f"{table}.{key}": value for table, values in ROBUST_RINGS.items() if table != "model" for key, value in values.items()}
     out["shape.b_L"] = 2.0 * float(a_L)
     return out
 
