@@ -2,9 +2,10 @@
 
 Usage: ``python scripts/ring_euler_stability.py [--simulate]``
 
-1. For each Table 3 geometry and each gain set of ``model.law = "robust"``
-   (``rings.robust_gains = "semi-implicit"``, the set tuned for semi-implicit
-   Euler, and the Euler set that ``"auto"`` picks under explicit Euler): the
+1. For each Table 3 geometry and each gain set (``SETS``: the two of
+   ``model.law = "robust"``, ``rings.robust_gains = "semi-implicit"``, tuned for
+   semi-implicit Euler, and the Euler set that ``"auto"`` picks under explicit
+   Euler, and the leads of docs/multicircle.md, "Explicit Euler"): the
    spectral radius of one step of each integrator at dt = 0.1, linearised at the
    formed rings (``flockform.scenario.features.rings.ring_jacobians``; the
    neutral rotation of the rings about the leader, eigenvalue 1, left out), the
@@ -12,8 +13,8 @@ Usage: ``python scripts/ring_euler_stability.py [--simulate]``
    stiffest α ring mode (``flockform.engine.stability.alpha_ring_mode``), and
    the least stable mode: its continuous-time eigenvalue, its radial share and
    the ring that carries it.
-2. With ``--simulate``: explicit Euler, tuning seeds 1 000 000 … 1 000 019, both
-   gain sets: the settled count, and the largest and median agent speed
+2. With ``--simulate``: explicit Euler, tuning seeds 1 000 000 … 1 000 019, the
+   two gain sets of ``model.law = "robust"``: the settled count, and the largest and median agent speed
    relative to the leader over the last 20 s (a settled ring: below
    ``rings.speed_tol · d`` = 0.05–0.087 m/s).
 """
@@ -29,10 +30,24 @@ from flockform import run_scenario
 from flockform.engine.stability import alpha_ring_mode, euler_dt_limit, largest_stable_dt, step_matrix
 from flockform.scenario.builtin import get_config
 from flockform.scenario.features.rings import ring_jacobians, ring_plan
+from flockform.scenario.features.rings_config import robust_ring_overrides
 
 TABLE3 = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
-SETS = {"semi-implicit gains": {"rings.robust_gains": "semi-implicit"}, "Euler gains": {}}
-EULER = {"model.law": "robust", "simulation.integrator": "euler"}
+LAW_EULER = {"model.law": "robust", "simulation.integrator": "euler"}
+#: the leads of docs/multicircle.md ("Explicit Euler") set key by key on the scenario's (paper) law
+KEYS = robust_ring_overrides() | {"simulation.integrator": "euler"}
+SPLIT = KEYS | {"gains.c2_gamma": 3.0, "model.c2_gamma_tangential": 1.0}
+SETS = {
+    "semi-implicit gains": LAW_EULER | {"rings.robust_gains": "semi-implicit"},
+    "Euler gains": LAW_EULER,
+    "Euler gains, margin 0.5": LAW_EULER | {"rings.euler_margin": 0.5},
+    "isotropic c2γ = 3": KEYS | {"gains.c2_gamma": 3.0},
+    "isotropic c2γ = 5": KEYS | {"gains.c2_gamma": 5.0},
+    "isotropic c2γ = 3, c1α = 3": KEYS | {"gains.c2_gamma": 3.0, "gains.c1_alpha": 3.0},
+    "split 3/1, Table 3 c1α": SPLIT,
+    "split 3/1, c1α = 2": SPLIT | {"gains.c1_alpha": 2.0},
+}
+SIMULATED = ("semi-implicit gains", "Euler gains")
 
 
 def _radius(jq: np.ndarray, jp: np.ndarray, integrator: str) -> float:
@@ -63,11 +78,12 @@ def linear_table() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name in TABLE3:
         for label, extra in SETS.items():
-            cfg = get_config(name, EULER | extra)
+            cfg = get_config(name, extra)
             jq, jp = ring_jacobians(cfg)
             g, s = cfg.gains, cfg.shape
-            c, k = alpha_ring_mode(g.c1_alpha, g.c2_alpha, s.a, s.b, s.eps, s.h, s.kappa, ring_plan(cfg).spacing, cfg.model.c2_gamma_tangential)
-            print(f"| {name} | {label} | {g.c1_alpha:.3f} | {g.c2_gamma:g} / {cfg.model.c2_gamma_tangential:g} | {_radius(jq, jp, 'euler'):.4f} | "
+            tangential = g.c2_gamma if cfg.model.c2_gamma_tangential is None else cfg.model.c2_gamma_tangential
+            c, k = alpha_ring_mode(g.c1_alpha, g.c2_alpha, s.a, s.b, s.eps, s.h, s.kappa, ring_plan(cfg).spacing, tangential)
+            print(f"| {name} | {label} | {g.c1_alpha:.3f} | {g.c2_gamma:g} / {tangential:g} | {_radius(jq, jp, 'euler'):.4f} | "
                   f"{_radius(jq, jp, 'semi-implicit'):.4f} | {largest_stable_dt(jq, jp, 'euler', dt_max=0.3):.4f} | {euler_dt_limit(c, k):.4f} | "
                   f"{_worst_mode(cfg, jq, jp)} |", flush=True)
 
@@ -77,8 +93,8 @@ def simulate() -> None:
     print("\n| scenario | gains | settled (tuning seeds) | max / median speed rel. to leader, t > 180 s [m/s] |")
     print("| --- | --- | --- | --- |")
     for name in TABLE3:
-        for label, extra in SETS.items():
-            res = run_scenario(name, seeds=seeds, overrides={"simulation.backend": "numba"} | EULER | extra)
+        for label in SIMULATED:
+            res = run_scenario(name, seeds=seeds, overrides={"simulation.backend": "numba"} | SETS[label])
             tr = res.trajectory
             speed = np.linalg.norm(tr.p - tr.leader_p[:, None, None, :], axis=-1).max(axis=-1)[tr.t > 180.0]  # (T', B)
             settled = sum(bool(m["rings_settled"]) for m in res.metrics)
