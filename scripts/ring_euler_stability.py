@@ -27,7 +27,8 @@ import sys
 import numpy as np
 
 from flockform import run_scenario
-from flockform.engine.stability import alpha_ring_mode, euler_dt_limit, largest_stable_dt, step_matrix
+from flockform.engine.stability import alpha_ring_mode, euler_dt_limit, largest_stable_dt, leader_mode, step_matrix
+from flockform.potentials import sigma_norm_scalar
 from flockform.scenario.builtin import get_config
 from flockform.scenario.features.rings import ring_jacobians, ring_plan
 from flockform.scenario.features.rings_config import robust_ring_overrides
@@ -88,6 +89,22 @@ def linear_table() -> None:
                   f"{_worst_mode(cfg, jq, jp)} |", flush=True)
 
 
+def gamma_table() -> None:
+    """The radial γ mode of each ring alone (``leader_mode`` with the shared slope a_σL / d_αL1) and its Euler limit per c2γ."""
+    print("\n| scenario | ring | d_Li | radial γ stiffness k_i [s⁻²] | Euler limit, c2γ = 1 | Euler limit, c2γ = 3 |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name in TABLE3:
+        cfg = get_config(name, SETS["Euler gains"])
+        g, s = cfg.gains, cfg.shape
+        radii = ring_plan(cfg).radii
+        d_a1 = float(sigma_norm_scalar(radii[0], s.eps_L))
+        for i, r in enumerate(radii):
+            # leader_mode's slope is a_σL / d_αL at its d_L: scale a_σL so that it is a_σL / d_αL1 at d_Li
+            shared = s.a_sigma_L * float(sigma_norm_scalar(r, s.eps_L)) / d_a1
+            _, k = leader_mode(g.c1_gamma, 1.0, s.a_L, s.b_L, s.eps_L, shared, float(r))
+            print(f"| {name} | {i + 1} | {r:.4f} | {k:.2f} | {euler_dt_limit(1.0, k):.4f} | {euler_dt_limit(3.0, k):.4f} |")
+
+
 def simulate() -> None:
     seeds = list(range(1_000_000, 1_000_020))
     print("\n| scenario | gains | settled (tuning seeds) | max / median speed rel. to leader, t > 180 s [m/s] |")
@@ -103,5 +120,6 @@ def simulate() -> None:
 
 if __name__ == "__main__":
     linear_table()
+    gamma_table()
     if "--simulate" in sys.argv[1:]:
         simulate()
