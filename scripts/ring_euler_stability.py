@@ -57,7 +57,7 @@ def _radius(jq: np.ndarray, jp: np.ndarray, integrator: str) -> float:
 
 
 def _worst_mode(cfg, jq: np.ndarray, jp: np.ndarray) -> str:
-    """The continuous-time mode λ whose Euler factor |1 + dt λ| is largest, with its radial share and ring."""
+    """The continuous-time mode λ whose Euler factor ``abs(1 + dt λ)`` is largest, with its radial share and ring."""
     m = jq.shape[0]
     lam, vec = np.linalg.eig(np.block([[np.zeros((m, m)), np.eye(m)], [jq, jp]]))
     keep = np.abs(lam) > 1e-7
@@ -71,7 +71,7 @@ def _worst_mode(cfg, jq: np.ndarray, jp: np.ndarray) -> str:
     ring = np.repeat(np.arange(plan.counts.shape[0]), plan.counts)
     energy = (np.abs(v) ** 2).sum(axis=1)
     main = int(np.argmax([energy[ring == i].sum() for i in range(plan.counts.shape[0])]))
-    return f"{lam[k].real:+.2f}{lam[k].imag:+.2f}i, |1+dt·λ| = {abs(1 + 0.1 * lam[k]):.3f}, radial share {share:.2f}, ring {main + 1}"
+    return f"λ = {lam[k].real:+.2f}{lam[k].imag:+.2f}i s⁻¹ (Euler factor {abs(1 + 0.1 * lam[k]):.3f}), radial share {share:.2f}, ring {main + 1}"
 
 
 def linear_table() -> None:
