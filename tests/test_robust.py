@@ -291,3 +291,19 @@ def test_euler_lookahead_switch_and_its_step_limit():
     assert leader_dt_limit(robust) == pytest.approx(euler_dt_limit(c, k, "semi-implicit"))
     assert leader_dt_limit(off) == pytest.approx(euler_dt_limit(c, k, "euler"))
     assert leader_dt_limit(robust) != pytest.approx(leader_dt_limit(off))
+
+
+def test_the_ring_mode_keeps_its_own_euler_treatment():
+    # model.law = "robust" with [rings] is the ring mode (its own Euler gains), without the look-ahead
+    import tomllib
+    from pathlib import Path
+
+    import flockform.scenario as scenario_pkg
+
+    path = Path(scenario_pkg.__file__).parent / "builtin" / "multi-circle-triangle.toml"
+    data = tomllib.loads(path.read_text())
+    data["model"] = {"law": "robust"}
+    data["simulation"] = {**data["simulation"], "integrator": "euler"}
+    cfg = parse_config(data)
+    assert cfg.model.options.euler_lookahead is False
+    assert parse_config({"agents": {"n": 9}, "model": {"law": "robust"}, "simulation": {"integrator": "euler"}}).model.options.euler_lookahead is True

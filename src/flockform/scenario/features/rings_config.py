@@ -65,13 +65,14 @@ ROBUST_GAINS = ("auto", "semi-implicit", "euler")
 #: action with one shared slope, re-ranked at every step; c2γ = 1 (isotropic:
 #: the split damping with both parts 1); b_L = 2 a_L (a stronger outward push
 #: for agents inside their ring, set by :func:`apply_robust_rings`); the paper's
-#: α term (eq. 5 sigmoid, σ-gradient repulsion) and no leader feedforward, which
-#: is what the ring study measured (the single-circle law options are not part
-#: of the ring mode).
+#: α term (eq. 5 sigmoid, σ-gradient repulsion), no leader feedforward and no
+#: Euler look-ahead, which is what the ring study measured (the single-circle
+#: law options are not part of the ring mode; its explicit-Euler gains are
+#: :data:`ROBUST_RINGS_EULER`).
 ROBUST_RINGS: dict[str, dict[str, Any]] = {
     "rings": {"action": "ranked", "slope": "shared", "assignment": "rank"},
     "gains": {"c2_gamma": 1.0},
-    "model": {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False, "c2_gamma_tangential": 1.0},
+    "model": {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False, "euler_lookahead": False, "c2_gamma_tangential": 1.0},
 }
 
 #: The explicit-Euler gains of the robust ring mode, on top of :data:`ROBUST_RINGS`
