@@ -268,7 +268,7 @@ def test_robust_ring_settings_replace_the_scenarios_own_and_leave_other_tables_a
     out = apply_robust_rings(data)
     assert out["rings"] == {"action": "ranked", "slope": "shared", "assignment": "rank", "first_count": 3}
     assert out["gains"] == {"c2_gamma": 1.0, "c1_gamma": 4.3} and out["shape"]["b_L"] == 4.0
-    paper_alpha = {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False}
+    paper_alpha = {"alpha_sigmoid": "paper", "alpha_unit_repulsion": False, "leader_feedforward": False, "euler_lookahead": False}
     assert out["model"] == {"law": "robust", **paper_alpha, "c2_gamma_tangential": 1.0}
     assert data["rings"]["action"] == "switching"  # not changed in place
     # explicit Euler, here the default integrator of a table that names none: split damping and a capped c1α
