@@ -142,3 +142,48 @@ def test_problem_needs_an_optimize_table_and_no_failures():
         FormationProblem(small(obstacles=get_config("obstacles-stationary-leader").model_dump(mode="json")["obstacles"]))
     with pytest.raises(ValueError, match="kernel must be one of"):
         FormationProblem(small(), kernel="cuda")
+
+
+#: Run in a fresh process: counts the compiled signatures of every numba kernel
+#: after the warm-up and after a timed-path evaluation, per kernel.
+_WARM_UP_PROBE = """
+import json, sys
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from flockform import jitcache
+from flockform.optimize.problem import FormationProblem
+from flockform.scenario.builtin import get_config
+import flockform.engine.fused, flockform.terms.cells, flockform.terms.kernels, flockform.terms.alpha_numba
+
+modules = [flockform.engine.fused, flockform.terms.cells, flockform.terms.kernels, flockform.terms.alpha_numba]
+def signatures():
+    return sorted(f"{m.__name__}.{n}:{s}" for m in modules for n, d in vars(m).items() if isinstance(d, CPUDispatcher) for s in d.signatures)
+out = {"before": signatures()}
+cfg = get_config("optimize-4", {"agents.n": 6, "simulation.t_final": 3.0, "optimize.population": 5, "optimize.starts": 2, "simulation.backend": "numba"})
+for kernel in ("fused", "numpy"):
+    problem = FormationProblem(cfg, kernel=kernel)
+    problem.warm_up()
+    out[kernel + "_warm"] = signatures()
+    rng = np.random.default_rng(0)
+    X = problem.xl + (problem.xu - problem.xl) * rng.random((5, problem.n_var))
+    problem.fitness(X)
+    out[kernel + "_evaluated"] = signatures()
+print(json.dumps(out))
+"""
+
+
+def test_warm_up_compiles_every_kernel_the_evaluations_call():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _WARM_UP_PROBE], capture_output=True, text=True, timeout=600, env=os.environ.copy())
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["before"] == []
+    assert len(out["fused_warm"]) > 0
+    # the timed generations compile nothing the warm-up did not
+    assert out["fused_evaluated"] == out["fused_warm"]
+    assert len(out["numpy_warm"]) > len(out["fused_evaluated"])  # the numba backend's own kernels
+    assert out["numpy_evaluated"] == out["numpy_warm"]

@@ -48,7 +48,8 @@ def _cli(*args: str) -> list[str]:
 
 def _comparable(run_dir: Path) -> dict:
     result = json.loads((run_dir / "result.json").read_text())
-    result.pop("elapsed_s")
+    for timing in ("elapsed_s", "compile_s", "worker"):  # wall-clock and process, not results
+        result.pop(timing)
     return result | {"convergence": (run_dir / "convergence.csv").read_text(), "best_toml": (run_dir / "best.toml").read_text()}
 
 

@@ -61,3 +61,48 @@ def test_bad_distribution_arguments(tmp_path):
         run_tasks(specs, tmp_path, workers=0)
     with pytest.raises(ValueError, match="--jobs"):
         run_tasks(specs, tmp_path, jobs=0)
+
+
+def _result(algorithm: str, scenario: int, elapsed: float, compile_s: float | None, worker: str | None) -> dict:
+    r = {
+        "algorithm": algorithm, "scenario": f"optimize-{scenario}", "n_parameters": 4, "best_fitness": 0.5,
+        "heldout": {"success_rate": 1.0, "fitness_median": 0.5}, "population": 5, "iterations_done": 2, "iterations": 2,
+        "seed": 0, "elapsed_s": elapsed, "kernel": "fused", "fitness_rule": "final", "integrator": "euler",
+        "tuning_seeds": [0], "history": [1.0, 0.5],
+    }
+    if compile_s is not None:
+        r |= {"compile_s": compile_s, "worker": worker}
+    return r
+
+
+def test_compile_time_is_its_own_column_and_summed_per_worker(tmp_path):
+    results = [
+        _result("gwo", 1, 10.0, 31.25, "host:11"),
+        _result("gwo", 2, 12.0, 0.05, "host:11"),
+        _result("gwo", 3, 9.0, 28.5, "host:12"),
+        _result("gwo", 4, 8.0, 0.25, "host:12"),
+    ]
+    md = write_table1(results, tmp_path)["markdown"].read_text()
+    rows = [line for line in md.splitlines() if line.startswith("| GWO |")]
+    # Time then Compile, the last two cells of each row
+    assert [row.split("|")[-3:-1] for row in rows] == [[" 10.0 ", " 31.2 "], [" 12.0 ", " 0.1 "], [" 9.0 ", " 28.5 "], [" 8.0 ", " 0.2 "]]
+    assert "| Time (s) | Compile (s) |" in md
+    # per worker: 31.25 + 0.05 = 31.3, 28.5 + 0.25 = 28.75 (rounds to 28.8), total 60.05
+    assert "Compile per worker: host:11 31.3 s, host:12 28.8 s; total 60.0 s." in md
+    with (tmp_path / "table1.csv").open(newline="") as fh:
+        csv_rows = list(csv.DictReader(fh))
+    assert [float(r["compile_s"]) for r in csv_rows] == [31.25, 0.05, 28.5, 0.25]
+    assert [float(r["elapsed_s"]) for r in csv_rows] == [10.0, 12.0, 9.0, 8.0]
+
+
+def test_results_written_before_compile_was_recorded_show_a_dash(tmp_path):
+    md = write_table1([_result("pso", 1, 10.0, None, None)], tmp_path)["markdown"].read_text()
+    assert md.splitlines()[[i for i, line in enumerate(md.splitlines()) if line.startswith("| PSO |")][0]].endswith("| 10.0 | – |")
+    assert "Compile per worker" not in md
+
+
+def test_every_task_records_its_compile_time_and_worker(tmp_path):
+    specs = table1_specs(population=5, iterations=1, overrides=TINY, kernel="fused")[:2]
+    results = run_tasks(specs, tmp_path)
+    assert all(r["compile_s"] >= 0 and r["worker"].rsplit(":", 1)[1].isdigit() for r in results)
+    assert results[0]["worker"] == results[1]["worker"]  # one process ran both

@@ -7,6 +7,7 @@ scores every member with eq. 15 (:func:`flockform.metrics.formation.fitness_eq15
 
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 import numpy as np
@@ -151,6 +152,33 @@ class FormationProblem(Problem):
     def n_steps(self) -> int:
         """Steps per simulation, ``round(t_final / dt)``."""
         return int(round(self.cfg.simulation.t_final / self.cfg.simulation.dt))
+
+    def warm_up(self) -> float:
+        """Compile the kernels this problem's evaluations call, and return the seconds it took.
+
+        Simulates the scenario's own parameters on the tuning starts, as one
+        batch of the population's size (``population × starts`` members, so
+        that a size-dependent backend choice is the evaluations' own), for two
+        steps with the evaluations' kernel. numba compiles a kernel once per
+        process and argument types, so the generations timed after this call
+        no longer include the JIT compile, which :func:`flockform.optimize.run.run_optimization`
+        records as ``compile_s`` instead of charging it to the first generation.
+
+        Returns
+        -------
+        float
+            Wall-clock seconds of the warm-up (the compile, or loading the
+            kernels from the on-disk cache, plus two steps).
+        """
+        t0 = time.perf_counter()
+        sim = self.cfg.simulation
+        short = self.cfg.model_copy(update={"simulation": sim.model_copy(update={"t_final": 2 * sim.dt})})
+        P = self.cfg.optimize.population
+        params = BatchParams.from_params([self.cfg.controller_params] * (P * self._starts.batch_size))
+        state = State.at_rest(np.tile(self._starts.q, (P, 1, 1)))
+        record_every = 1 if self.cfg.optimize.fitness_window is not None else 2
+        simulate_batch(state, params, short, record_every=record_every, kernel=self.kernel)
+        return time.perf_counter() - t0
 
     def decode(self, X: np.ndarray) -> list[ControllerParams]:
         """Rows of ``X`` (shape (P, n_var)) as parameter objects; see :func:`decode`."""

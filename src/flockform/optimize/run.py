@@ -12,7 +12,10 @@ A run directory holds:
 ``result.json``
     ``best_fitness``, ``best_params`` (name → value), ``algorithm``,
     ``scenario``, ``seed``, ``iterations_done``, the fitness rule, the kernel,
-    the held-out success rate, the full configuration and the version.
+    the held-out success rate, the full configuration and the version;
+    ``elapsed_s`` (the optimiser's generations), ``compile_s`` (the kernel
+    warm-up before them, :meth:`~flockform.optimize.problem.FormationProblem.warm_up`)
+    and ``worker`` (``host:pid`` of the process that finished the run).
 ``convergence.csv``
     best fitness so far after every generation.
 ``best.toml``
@@ -25,7 +28,9 @@ import csv
 import importlib
 import io
 import json
+import os
 import pickle
+import socket
 import sys
 import time
 import types
@@ -216,7 +221,7 @@ def _fresh(spec: RunSpec) -> dict:
     problem = FormationProblem(cfg, kernel=spec.kernel)
     algorithm = make_algorithm(spec.algorithm, cfg.optimize.population, cfg.optimize.iterations)
     algorithm.setup(problem, termination=("n_gen", cfg.optimize.iterations), seed=spec.seed, verbose=False)
-    return {"spec": asdict(spec), "algorithm": algorithm, "history": [], "elapsed_s": 0.0, "version": __version__}
+    return {"spec": asdict(spec), "algorithm": algorithm, "history": [], "elapsed_s": 0.0, "compile_s": 0.0, "version": __version__}
 
 
 def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool = False, progress: Progress | None = None) -> dict:
@@ -254,6 +259,9 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
         state = _fresh(spec)
     algorithm, history = state["algorithm"], state["history"]
     total = spec.scenario.optimize.iterations
+    if algorithm.has_next():
+        # The JIT compile (once per process) is timed apart from the generations.
+        state["compile_s"] = state.get("compile_s", 0.0) + algorithm.problem.warm_up()
     while algorithm.has_next():
         t0 = time.perf_counter()
         algorithm.next()
@@ -262,10 +270,10 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
         atomic_write(out / CHECKPOINT, _dumps(state))
         if progress is not None:
             progress(len(history), total, history[-1])
-    return _finalise(spec, algorithm, history, state["elapsed_s"], out)
+    return _finalise(spec, algorithm, history, state["elapsed_s"], state.get("compile_s", 0.0), out)
 
 
-def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, out: Path) -> dict:
+def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, compile_s: float, out: Path) -> dict:
     problem: FormationProblem = algorithm.problem
     cfg = spec.scenario
     x_best = np.asarray(algorithm.opt[0].X, dtype=float)
@@ -287,6 +295,8 @@ def _finalise(spec: RunSpec, algorithm, history: list[float], elapsed: float, ou
         "heldout": problem.heldout_report(x_best),
         "kernel": problem.kernel,
         "elapsed_s": round(elapsed, 3),
+        "compile_s": round(compile_s, 3),
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
         "label": spec.label,
         "version": __version__,
         "config": spec.config,

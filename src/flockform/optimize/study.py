@@ -49,7 +49,7 @@ def write_seed_study(results: Sequence[dict], out_root: str | Path, command: str
     """
     root = Path(out_root)
     keys = ("seed", "best_fitness", "iterations_done", "elapsed_s")
-    rows = [{k: r[k] for k in keys} | {"heldout_success_rate": r["heldout"]["success_rate"]} for r in results]
+    rows = [{k: r[k] for k in keys} | {"compile_s": r.get("compile_s"), "heldout_success_rate": r["heldout"]["success_rate"]} for r in results]
     atomic_write_csv(root / "seeds.csv", rows)
     first = results[0]
     costs = np.array([r["best_fitness"] for r in results])

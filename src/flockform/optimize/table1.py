@@ -14,7 +14,7 @@ from ..version import __version__
 from ..io.atomic import atomic_path
 from .run import RunSpec, atomic_write, atomic_write_csv, make_spec
 
-__all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "write_table1", "plot_convergence"]
+__all__ = ["PAPER_TABLE1", "SCENARIOS", "table1_specs", "compile_per_worker", "compile_lines", "write_table1", "plot_convergence"]
 
 #: Table 1 of the paper: (algorithm, scenario) -> (number of parameters as printed, cost).
 PAPER_TABLE1: dict[tuple[str, int], tuple[int, float]] = {
@@ -75,6 +75,8 @@ def _rows(results: Sequence[dict]) -> list[dict]:
                 "iterations_done": r["iterations_done"],
                 "seed": r["seed"],
                 "elapsed_s": r["elapsed_s"],
+                "compile_s": r.get("compile_s"),
+                "worker": r.get("worker"),
                 "kernel": r["kernel"],
             }
         )
@@ -87,6 +89,40 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
+
+
+def _seconds(v: float | None) -> str:
+    return "–" if v is None else f"{v:.1f}"
+
+
+def compile_per_worker(rows: Sequence[dict]) -> dict[str, float]:
+    """Total warm-up (compile) seconds of each worker process, in the order the workers first appear.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows with ``worker`` and ``compile_s`` (None for results written before
+        they were recorded; such rows are skipped).
+
+    Returns
+    -------
+    dict of str to float
+        ``host:pid`` → sum of ``compile_s`` of that worker's runs.
+    """
+    out: dict[str, float] = {}
+    for r in rows:
+        if r.get("worker") is not None and r.get("compile_s") is not None:
+            out[r["worker"]] = out.get(r["worker"], 0.0) + float(r["compile_s"])
+    return out
+
+
+def compile_lines(rows: Sequence[dict]) -> list[str]:
+    """The Markdown lines under the table: compile seconds per worker and their sum (none if not recorded)."""
+    per_worker = compile_per_worker(rows)
+    if not per_worker:
+        return []
+    items = ", ".join(f"{w} {s:.1f} s" for w, s in per_worker.items())
+    return [f"Compile per worker: {items}; total {sum(per_worker.values()):.1f} s.", ""]
 
 
 def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "") -> dict[str, Path]:
@@ -115,15 +151,23 @@ def write_table1(results: Sequence[dict], out_root: str | Path, command: str = "
         f"{first['iterations']} iterations planned; optimiser seed {first['seed']}; tuning start seed(s) {first['tuning_seeds']}; "
         f"flockform {__version__}." + (f" Command: `{command}`." if command else ""),
         "",
-        "| Algorithm | Scenario | # params (paper) | # params | Cost (paper) | Cost | Held-out success | Iterations done | Time (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| Algorithm | Scenario | # params (paper) | # params | Cost (paper) | Cost | Held-out success | Iterations done | Time (s) | Compile (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['algorithm']} | {r['scenario']} | {_fmt(r['n_parameters_paper'])} | {r['n_parameters']} | {_fmt(r['cost_paper'])} | "
-            f"{_fmt(r['cost'])} | {_fmt(r['heldout_success_rate'])} | {r['iterations_done']} | {r['elapsed_s']:.1f} |"
+            f"{_fmt(r['cost'])} | {_fmt(r['heldout_success_rate'])} | {r['iterations_done']} | {r['elapsed_s']:.1f} | {_seconds(r['compile_s'])} |"
         )
-    lines += ["", "Scenarios 2 and 3: the paper's parameter counts (8, 7) are swapped against its text (7, 8); reading 10, docs/readings.md.", ""]
+    lines += [
+        "",
+        "*Time*: the optimiser's generations only. *Compile*: the kernel warm-up before them (numba's JIT compile, "
+        "or loading it from the on-disk cache), paid once per worker process, so it is large only on each worker's first run.",
+        "",
+        *compile_lines(rows),
+        "Scenarios 2 and 3: the paper's parameter counts (8, 7) are swapped against its text (7, 8); reading 10, docs/readings.md.",
+        "",
+    ]
     atomic_write(root / "table1.md", "\n".join(lines).encode())
     figure = root / "convergence.png"
     plot_convergence(results, figure)
