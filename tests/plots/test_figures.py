@@ -195,3 +195,79 @@ def test_figures_of_a_huge_swarm_draw_a_sample_and_say_so(tmp_path, monkeypatch)
     assert "50 of 400 agents shown" in titles["trajectories"]
     assert "50 of 400 agents shown" in titles["final_formation"]
     assert "agents shown" not in titles["rmse"]  # computed from every agent
+
+
+# ---------------------------------------------------------------- 3-D animation
+
+
+@pytest.fixture(scope="module")
+def result_3d():
+    return run_scenario("formation-3d", overrides={"simulation.t_final": 4.0})
+
+
+def _mirror_z(traj: Trajectory) -> Trajectory:
+    """The same run mirrored in z: every x–y projection is unchanged."""
+    from dataclasses import replace
+
+    flip = np.array([1.0, 1.0, -1.0])
+    return replace(traj, q=traj.q * flip, p=traj.p * flip, leader_q=traj.leader_q * flip, leader_p=traj.leader_p * flip)
+
+
+def _xy(traj: Trajectory) -> Trajectory:
+    """The x–y projection of a 3-D run, as a 2-D trajectory."""
+    from dataclasses import replace
+
+    return replace(traj, q=traj.q[..., :2], p=traj.p[..., :2], leader_q=traj.leader_q[..., :2], leader_p=traj.leader_p[..., :2])
+
+
+def test_3d_frames_show_the_third_coordinate(result_3d):
+    traj, cfg = result_3d.trajectory, result_3d.config
+    idx = np.array([0, len(traj.t) - 1])
+    frames = list(render_frames(Scene.of(traj, cfg), idx, width_px=320))
+    mirrored = list(render_frames(Scene.of(_mirror_z(traj), cfg), idx, width_px=320))
+    assert all(f.shape == (320, 320, 3) and f.dtype == np.uint8 and f.std() > 5 for f in frames)
+    # z changes the 3-D frames ...
+    assert all(not np.array_equal(a, b) for a, b in zip(frames, mirrored))
+    # ... but not an x–y plan view (the premise: a projection-only animation would fail the line above)
+    plan = list(render_frames(Scene.of(_xy(traj), None), idx, width_px=320))
+    plan_mirrored = list(render_frames(Scene.of(_xy(_mirror_z(traj)), None), idx, width_px=320))
+    assert all(np.array_equal(a, b) for a, b in zip(plan, plan_mirrored))
+    assert not any(np.array_equal(a, b) for a, b in zip(frames, plan))
+
+
+@pytest.mark.parametrize("suffix, magic", [(".mp4", b"ftyp"), (".gif", b"GIF89a")])
+def test_3d_animation_files_are_valid(tmp_path, result_3d, suffix, magic):
+    path = write_animation(tmp_path / f"a{suffix}", result_3d.trajectory, result_3d.config, max_frames=4, width_px=320)
+    data = path.read_bytes()
+    assert magic in data[:12] and len(data) > 1000
+    if suffix == ".gif":
+        with Image.open(path) as im:
+            assert im.n_frames == 4 and im.size == (320, 320)
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def test_cubes_follow_the_leader_and_hold_every_agent(result_3d):
+    from flockform.animation import follow_cubes
+
+    scene = Scene.of(result_3d.trajectory, result_3d.config)
+    idx = frame_indices(len(scene.traj.t), 6)
+    cubes = follow_cubes(scene, idx)
+    np.testing.assert_allclose(cubes[:, :3], scene.traj.leader_q[idx])
+    rel = np.abs(scene.traj.q[idx, 0] - scene.traj.leader_q[idx, None, :]).max(axis=(1, 2))
+    assert np.all(cubes[:, 3] >= np.maximum(rel, scene.traj.d_L[idx, 0]) - 1e-12)
+    assert np.all(cubes[1:, 3] >= 0.97 * cubes[:-1, 3] - 1e-12)
+
+
+def test_plane_in_cube_by_hand():
+    from flockform.plots.three_d import plane_in_cube
+
+    square = plane_in_cube(np.zeros(3), np.array([0.0, 0.0, 2.0]), np.zeros(3), 1.0)
+    assert sorted(map(tuple, square.round(12))) == [(-1, -1, 0), (-1, 1, 0), (1, -1, 0), (1, 1, 0)]
+    # consecutive corners share a side of the square (ordered around it), side 2
+    np.testing.assert_allclose(np.linalg.norm(np.roll(square, 1, axis=0) - square, axis=1), 2.0)
+    # x + y + z = 0 cuts the cube [-1, 1]^3 in a regular hexagon of side sqrt(2)
+    hexagon = plane_in_cube(np.zeros(3), np.ones(3), np.zeros(3), 1.0)
+    assert hexagon.shape == (6, 3)
+    np.testing.assert_allclose(hexagon.sum(axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(np.roll(hexagon, 1, axis=0) - hexagon, axis=1), np.sqrt(2.0))
+    assert plane_in_cube(np.array([0.0, 0.0, 5.0]), np.array([0.0, 0.0, 1.0]), np.zeros(3), 1.0) is None
