@@ -117,7 +117,18 @@ def compile_per_worker(rows: Sequence[dict]) -> dict[str, float]:
 
 
 def compile_lines(rows: Sequence[dict]) -> list[str]:
-    """The Markdown lines under the table: compile seconds per worker and their sum (none if not recorded)."""
+    """The Markdown lines under the table: compile seconds per worker and their sum (none if not recorded).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows as for :func:`compile_per_worker`.
+
+    Returns
+    -------
+    list of str
+        ``["Compile per worker: host:pid S s, …; total S s.", ""]``, or ``[]``.
+    """
     per_worker = compile_per_worker(rows)
     if not per_worker:
         return []

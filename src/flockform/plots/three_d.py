@@ -56,7 +56,16 @@ def circle_points(centre: np.ndarray, radius: float, normal: np.ndarray, n: int 
 
 
 def formation_normal(cfg: ScenarioConfig | None) -> np.ndarray:
-    """Unit normal of the desired circle's plane: the ``[formation]`` plane's, else z; shape (3,)."""
+    """Unit normal of the desired circle's plane: the ``[formation]`` plane's, else z.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig or None
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
     if cfg is not None and cfg.formation is not None:
         return np.array(cfg.formation.unit_normal, dtype=float)
     return np.array([0.0, 0.0, 1.0])
