@@ -65,11 +65,27 @@ def test_bad_model_values_name_the_field_and_the_choices():
         parse_config({"model": {"speed": 1}})
 
 
-def test_paper_scenarios_keep_the_paper_law():
-    from flockform.scenario.builtin import get_config, scenario_names
+def _not_from_the_paper() -> set[str]:
+    """The built-in scenarios the README lists as "Not from the paper" (its own experiments)."""
+    import re
+    from pathlib import Path
 
+    from flockform.scenario.builtin import scenario_names
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    paragraph = readme[readme.index("Not from the paper"):].split("\n\n", 1)[0]
+    return set(re.findall(r"`([a-z0-9-]+)`", paragraph)) & set(scenario_names())
+
+
+def test_paper_scenarios_keep_the_paper_law():
+    from flockform.scenario.builtin import get_config, scenario_data, scenario_names
+
+    own = _not_from_the_paper()
+    assert {"formation-3d", "sinusoid-20", "obstacles-corridor"} <= own
     for name in scenario_names():
-        if not name.startswith("authors-"):
+        if name in own:  # the project's own experiments name their law explicitly
+            assert scenario_data(name)["model"]["law"] in LAWS, name
+        elif not name.startswith("authors-"):
             assert get_config(name).model.options == LAWS["paper"], name
 
 
