@@ -255,13 +255,74 @@ def alpha_member(q, p, sensed, c, out):
                 out[j, d] -= f
 
 
+#: Candidates per block of :func:`_cell_rows`: in-range pairs are collected
+#: into blocks of this size before their coefficients are computed.
+PAIR_BLOCK = 64
+
+
+@njit(**_JIT)
+def pair_coefficients(sqb, m, k, cq, cp):
+    """:func:`alpha_pair` for ``m`` squared distances at once: ``cq[j], cp[j]`` of ``sqb[j]``, ``j < m``.
+
+    The same arithmetic as :func:`alpha_pair` (eqs. 5–6), written without
+    branches inside the loop (the pieces of ρ_h and the robust repulsion are
+    selects), so that the compiler can evaluate several pairs per SIMD
+    instruction; every result equals :func:`alpha_pair`'s bit for bit.
+
+    Parameters
+    ----------
+    sqb : ndarray, shape (>= m,)
+        Squared distances, each below the pre-test range ``r²``.
+    m : int
+    k : tuple, from :func:`alpha_constants`
+    cq, cp : ndarray, shape (>= m,), first m entries overwritten
+    """
+    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2, inv_w, rep_g = k
+    if rep_g > 0.0:  # robust law: unit-vector repulsion where φ < 0
+        for j in range(m):
+            sq = sqb[j]
+            s = math.sqrt(1.0 + eps * sq)
+            z = (s - 1.0) * inv_eps
+            x = z * inv_r_alpha
+            ramp = ramp_bump((x - h) * inv_1mh)
+            bump = 1.0 if x < h else ramp  # ρ_h, eq. 6
+            bump = 0.0 if x > 1.0 else bump
+            w = (z - d_alpha) * inv_w + c_off
+            t = math.sqrt(1.0 + w * w)
+            num = apb * w + amb * t
+            attract = (c1 * bump * 0.5) * num / (s * t)
+            repel = (c1 * bump * 0.5) * num * rep_g / (t * math.sqrt(max(sq, 1e-300)))
+            cq[j] = repel if num < 0.0 else attract
+            cp[j] = c2 * bump
+    else:
+        for j in range(m):
+            sq = sqb[j]
+            s = math.sqrt(1.0 + eps * sq)
+            z = (s - 1.0) * inv_eps
+            x = z * inv_r_alpha
+            ramp = ramp_bump((x - h) * inv_1mh)
+            bump = 1.0 if x < h else ramp  # ρ_h, eq. 6
+            bump = 0.0 if x > 1.0 else bump
+            w = (z - d_alpha) * inv_w + c_off  # eq. 5 (w = d for the authors' law)
+            t = math.sqrt(1.0 + w * w)
+            num = apb * w + amb * t  # 2 t φ
+            cq[j] = (c1 * bump * 0.5) * num / (s * t)
+            cp[j] = c2 * bump
+
+
 @njit(**_JIT)
 def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
     """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
 
     Each agent sums over the agents of its own and the adjacent cells
     (a row of three x-adjacent cells is one contiguous slice of the sorted
-    arrays), keeping those within the pre-test range ``r``.
+    arrays), keeping those within the pre-test range ``r``. Three phases per
+    block of :data:`PAIR_BLOCK` in-range candidates: a branch-free pass
+    collects them (index and squared distance), :func:`pair_coefficients`
+    evaluates their coefficients (vectorised), and a last pass adds
+    ``c_q (q_b − q_a) + c_p (p_b − p_a)`` in candidate order (eq. 4). The sums
+    equal the one-pair-at-a-time loop's bit for bit (same pairs, same order,
+    same arithmetic).
 
     Parameters
     ----------
@@ -278,6 +339,10 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
     zr = 1 if dim == 3 else 0
+    idx = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    sqb = np.empty(PAIR_BLOCK + 1)
+    cq = np.empty(PAIR_BLOCK + 1)
+    cp = np.empty(PAIR_BLOCK + 1)
     for a in range(a0, a1):
         cx, cy, cz = cell_coords(cell_s[a], dims)
         x_lo = cx - 1 if cx > 0 else cx
@@ -291,6 +356,7 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
         acc0 = 0.0
         acc1 = 0.0
         acc2 = 0.0
+        m = 0
         for oz in range(-zr, zr + 1):
             z = cz + oz
             if z < 0 or z >= dims[2]:
@@ -300,21 +366,37 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
                 if y < 0 or y >= dims[1]:
                     continue
                 row = dims[0] * (y + dims[1] * z)
-                for b in range(starts[row + x_lo], starts[row + x_hi + 1]):
-                    d0 = qs[b, 0] - qa0
-                    d1 = qs[b, 1] - qa1
-                    sq = d0 * d0 + d1 * d1
-                    d2 = 0.0
-                    if dim == 3:
-                        d2 = qs[b, 2] - qa2
-                        sq += d2 * d2
-                    if sq >= r_sq or b == a:
-                        continue
-                    c_q, c_p = alpha_pair(sq, k)
-                    acc0 += c_q * d0 + c_p * (ps[b, 0] - pa0)
-                    acc1 += c_q * d1 + c_p * (ps[b, 1] - pa1)
-                    if dim == 3:
-                        acc2 += c_q * d2 + c_p * (ps[b, 2] - pa2)
+                b = starts[row + x_lo]
+                b1 = starts[row + x_hi + 1]
+                while b < b1:
+                    stop = min(b1, b + PAIR_BLOCK - m)
+                    for bb in range(b, stop):  # collect, branch-free
+                        d0 = qs[bb, 0] - qa0
+                        d1 = qs[bb, 1] - qa1
+                        sq = d0 * d0 + d1 * d1
+                        if dim == 3:
+                            d2 = qs[bb, 2] - qa2
+                            sq += d2 * d2
+                        idx[m] = bb
+                        sqb[m] = sq
+                        m += (sq < r_sq) & (bb != a)
+                    b = stop
+                    if m == PAIR_BLOCK:
+                        pair_coefficients(sqb, m, k, cq, cp)
+                        for j in range(m):
+                            bj = idx[j]
+                            acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
+                            acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+                            if dim == 3:
+                                acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
+                        m = 0
+        pair_coefficients(sqb, m, k, cq, cp)
+        for j in range(m):
+            bj = idx[j]
+            acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
+            acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+            if dim == 3:
+                acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
         out_s[a, 0] = acc0
         out_s[a, 1] = acc1
         if dim == 3:
