@@ -9,7 +9,7 @@ from flockform.engine.fused import simulate_fused
 from flockform.engine.reference import simulate
 from flockform.scenario import runner
 from flockform.terms.alpha_numba import NumbaAlphaTerm, NumbaGammaTerm
-from flockform.terms.cells import build_cells, neighbour_pairs
+from flockform.terms.cells import build_cells, cell_hash, neighbour_pairs
 from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
 from flockform.terms.kernels import CELL_MIN_N, ramp_bump
 from flockform.supervisors.failures import FailureSchedule
@@ -61,16 +61,38 @@ def test_build_cells_sorts_every_sensed_agent_once():
     rng = np.random.default_rng(1)
     q = rng.uniform(0.0, 5.0, (300, 3))
     sensed = rng.random(300) > 0.3
-    ok, order, cell_of, starts, dims = build_cells(q, sensed, 0.7, 10_000)
-    assert ok
+    ok, order, cell_of, starts, dims, coords, hashed = build_cells(q, sensed, 0.7, 10_000)
+    assert ok and not hashed
     assert sorted(order.tolist()) == np.flatnonzero(sensed).tolist()
     assert starts[0] == 0 and starts[-1] == sensed.sum()
     assert np.all(np.diff(cell_of) >= 0)  # sorted by cell
     assert np.prod(dims) == starts.size - 1
-    # agents of one cell lie within one cell width of each other along every axis
-    for c in np.unique(cell_of):
+    assert dims.tolist() == [8, 8, 8]  # side 0.7 over an extent just below 5
+    # integer coordinates by hand: floor((q − min) / 0.7), and the slot they name
+    lo = q[sensed].min(axis=0)
+    np.testing.assert_array_equal(coords, np.floor((q[order] - lo) / 0.7).astype(np.int64))
+    np.testing.assert_array_equal(cell_of, coords[:, 0] + 8 * (coords[:, 1] + 8 * coords[:, 2]))
+    for c in np.unique(cell_of):  # agents of one cell lie within one cell width of each other along every axis
         members = q[order[starts[c] : starts[c + 1]]]
-        assert np.all(np.ptp(members, axis=0) <= 0.7 * 2 + 1e-12)
+        assert np.all(np.ptp(members, axis=0) <= 0.7 + 1e-12)
+
+
+def test_sparse_swarm_hashes_cells_of_side_r():
+    """A grid beyond max_cells keeps cells of side r and hashes them into buckets (exact search)."""
+    rng = np.random.default_rng(3)
+    n = 500
+    q = np.concatenate([rng.uniform(0.0, 4.0, (n - 100, 2)), rng.uniform(-1e5, 1e5, (100, 2))])
+    sensed = np.ones(n, dtype=bool)
+    ok, order, cell_of, starts, dims, coords, hashed = build_cells(q, sensed, 1.0, 2 * n)
+    assert ok and hashed
+    assert starts.size - 1 == 1024  # smallest power of two >= 2 M
+    np.testing.assert_array_equal(coords[:, :2], np.floor((q[order] - q.min(axis=0)) / 1.0).astype(np.int64))
+    assert np.all(np.diff(cell_of) >= 0)
+    for c in np.unique(cell_of):  # every agent of a bucket has a cell hashing to that bucket
+        rows = slice(starts[c], starts[c + 1])
+        assert all(cell_hash(x, y, z, 1023) == c for x, y, z in coords[rows].tolist())
+    ok, pairs = neighbour_pairs(q, sensed, 1.0, 2 * n)
+    assert {tuple(x) for x in pairs.tolist()} == brute_pairs(q, sensed, 1.0)
 
 
 def test_build_cells_refuses_non_finite_positions():

@@ -146,13 +146,19 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
 def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks):
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
 
-    Members run one after another; within a step, the cell list is rebuilt
-    (one thread), then three parallel regions over agents: the gather into
-    cell order, the α sums (eq. 4), and the γ term with the candidate update of
-    eq. 3. A member whose candidate state holds a component that is non-finite
-    or beyond ``bound`` is frozen, with the step and its lowest such agent in
-    ``div_step``, ``div_agent``, as in :func:`_run`. A step whose positions are
-    not all finite falls back to testing every pair, as the reference does.
+    Members run one after another. The state is kept in cell order: at every
+    step the cell list is rebuilt on the current (previous step's cell-ordered)
+    positions (:func:`flockform.terms.cells.build_cells`, one thread), then two
+    parallel regions over agents: the gather into the new cell order (nearly
+    sequential, since agents move little between steps), and, per slice of
+    agents, the α sums (eq. 4, :func:`flockform.terms.kernels._cell_rows`), the
+    γ term and the candidate state of eq. 3, written back in cell order.
+    ``perm[a]`` is the agent index of row ``a``; frames are written at the
+    agents' own indices. Work arrays are allocated once per call. A member
+    whose candidate state holds a component that is non-finite or beyond
+    ``bound`` is frozen, with the step and its lowest such agent in
+    ``div_step``, ``div_agent``, as in :func:`_run`. A step whose positions
+    are not all finite tests every pair (one thread), as the reference does.
 
     Parameters
     ----------
@@ -160,84 +166,89 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
         As in :func:`_run` (the closest pair, when tracked, tests every pair: O(N²) per step).
     max_cells : int
     n_chunks : int
-        Agent slices per α evaluation (see :func:`flockform.terms.alpha_numba.chunks_for`).
+        Agent slices per step (see :func:`flockform.terms.alpha_numba.chunks_for`).
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
     sensed = np.ones(n, dtype=np.bool_)
-    u = np.empty((n, dim))
+    q = np.empty((n, dim))
+    p = np.empty((n, dim))
     qs = np.empty((n, dim))
     ps = np.empty((n, dim))
     us = np.empty((n, dim))
-    bad_agent = np.zeros(n, dtype=np.bool_)
+    perm = np.empty(n, dtype=np.int64)
+    perm_s = np.empty(n, dtype=np.int64)
+    chunk_bad = np.empty(n_chunks, dtype=np.int64)
+    chunk = (n + n_chunks - 1) // n_chunks
     for b in range(n_batch):
-        q = q0[b].copy()
-        p = p0[b].copy()
-        q_new = np.empty((n, dim))
-        p_new = np.empty((n, dim))
+        for i in range(n):
+            perm[i] = i
+            for d in range(dim):
+                q[i, d] = q0[b, i, d]
+                p[i, d] = p0[b, i, d]
         c = coeffs[b]
         closest = np.inf
         for k in range(n_steps + 1):
             if slots[k] >= 0:
-                rec_q[slots[k], b] = q
-                rec_p[slots[k], b] = p
+                for a in range(n):
+                    for d in range(dim):
+                        rec_q[slots[k], b, perm[a], d] = q[a, d]
+                        rec_p[slots[k], b, perm[a], d] = p[a, d]
             if pair_from >= 0 and k >= pair_from:
                 closest = _closest_pair_sq(q, closest)
             if k == n_steps:
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
                 continue
-            ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
-            if not ok:  # non-finite positions: every pair, one thread, as the reference
-                u[:] = 0.0
-                alpha_member(q, p, sensed, c, u)
-                for i in range(n):
-                    order[i] = i
+            ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            if ok:
+                for a in prange(n):  # gather into the new cell order
+                    j = order[a]
+                    perm_s[a] = perm[j]
                     for d in range(dim):
-                        us[i, d] = u[i, d]
-            else:
-                for a in prange(n):
+                        qs[a, d] = q[j, d]
+                        ps[a, d] = p[j, d]
+            else:  # non-finite positions: every pair, one thread, as the reference
+                for a in range(n):
+                    perm_s[a] = perm[a]
                     for d in range(dim):
-                        qs[a, d] = q[order[a], d]
-                        ps[a, d] = p[order[a], d]
-                chunk = (n + n_chunks - 1) // n_chunks
-                for t in prange(n_chunks):
-                    a0 = t * chunk
-                    a1 = min(n, a0 + chunk)
-                    if a0 < a1:
-                        _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, us)
-            # α of agent order[a] is us[a]; add γ and form the candidate state of eq. 3
-            for a in prange(n):
-                i = order[a]
-                for d in range(dim):
-                    u[i, d] = us[a, d]
-                gamma_agent(q, p, i, leader_q[k], leader_p[k], c, u)
-                for d in range(dim):
-                    u[i, d] += leader_dv[k, d] / dt
-                flag = False
-                for d in range(dim):
-                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                        pn = p[i, d] + dt * u[i, d]
-                        qn = q[i, d] + dt * pn
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
-                        qn = q[i, d] + dt * p[i, d]
-                        pn = p[i, d] + dt * u[i, d]
-                    q_new[i, d] = qn
-                    p_new[i, d] = pn
-                    if not (abs(qn) <= bound and abs(pn) <= bound):
-                        flag = True
-                bad_agent[i] = flag
-            bad = -1
-            for i in range(n):
-                if bad_agent[i]:
-                    bad = i
-                    break
-            if bad >= 0:
+                        qs[a, d] = q[a, d]
+                        ps[a, d] = p[a, d]
+                        us[a, d] = 0.0
+                alpha_member(qs, ps, sensed, c, us)
+            for t in prange(n_chunks):
+                a0 = t * chunk
+                a1 = min(n, a0 + chunk)
+                if ok and a0 < a1:
+                    _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, us)
+                first = n
+                for a in range(a0, a1):  # α of row a is us[a]; add γ, form the candidate state of eq. 3
+                    gamma_agent(qs, ps, a, leader_q[k], leader_p[k], c, us)
+                    flag = False
+                    for d in range(dim):
+                        ud = us[a, d] + leader_dv[k, d] / dt
+                        if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                            pn = ps[a, d] + dt * ud
+                            qn = qs[a, d] + dt * pn
+                        else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                            qn = qs[a, d] + dt * ps[a, d]
+                            pn = ps[a, d] + dt * ud
+                        q[a, d] = qn
+                        p[a, d] = pn
+                        if not (abs(qn) <= bound and abs(pn) <= bound):
+                            flag = True
+                    if flag and perm_s[a] < first:
+                        first = perm_s[a]
+                chunk_bad[t] = first
+            bad = n
+            for t in range(n_chunks):
+                bad = min(bad, chunk_bad[t])
+            if bad < n:  # freeze at the current state (the gathered rows)
                 div_step[b] = k + 1
                 div_agent[b] = bad
-                continue
-            q, q_new = q_new, q
-            p, p_new = p_new, p
+                q, qs = qs, q
+                p, ps = ps, p
+            perm, perm_s = perm_s, perm
         min_pair[b] = math.sqrt(closest)
 
 

@@ -5,14 +5,17 @@ The α term of eq. 4 sums only over neighbours within the Euclidean range
 testing all ``N (N − 1) / 2`` pairs:
 
 1. the bounding box of the sensed agents is cut into a grid of cubic cells of
-   side ``w ≥ r`` (so every neighbour of an agent lies in its own cell or one
+   side ``w = r`` (so every neighbour of an agent lies in its own cell or one
    of the ``3^D − 1`` cells around it); when the box is so large, relative to
-   ``r``, that the grid would hold more than ``max_cells`` cells, ``w`` is
-   doubled until it does not (the search stays exact, only slower for very
-   sparse, spread-out swarms);
-2. the sensed agents are sorted by cell with a counting sort: ``order`` lists
-   agent indices cell by cell and ``starts[c] : starts[c + 1]`` is the slice of
-   cell ``c``.
+   ``r``, that the grid would hold more than ``max_cells`` cells (a swarm
+   spread far apart), the cells keep their side ``r`` and are *hashed* into
+   about ``2 M`` buckets instead (spatial hashing): a bucket may hold several
+   far-apart cells, whose agents the distance test rejects, so the search
+   stays exact and the candidates per agent stay those of side-``r`` cells;
+2. the sensed agents are sorted by slot (cell or bucket) with a counting sort:
+   ``order`` lists agent indices slot by slot and ``starts[c] : starts[c + 1]``
+   is the slice of slot ``c``; :func:`neighbour_slices` gives the slices that
+   hold an agent's candidates.
 
 Unsensed agents (failed, Assumption 3) are left out of the list, so they are
 nobody's neighbour. :func:`build_cells` returns ``ok = False`` when a position
@@ -30,7 +33,7 @@ from numba import njit
 
 from ..jitcache import JIT_CACHE
 
-__all__ = ["build_cells", "neighbour_pairs", "default_max_cells", "cell_coords"]
+__all__ = ["build_cells", "neighbour_pairs", "neighbour_slices", "default_max_cells", "cell_coords", "cell_hash"]
 
 
 def default_max_cells(n: int) -> int:
@@ -49,9 +52,33 @@ def default_max_cells(n: int) -> int:
     return max(64, 2 * int(n))
 
 
+#: Largest grid extent per axis, in cells, before the cell side is doubled
+#: (keeps every integer cell coordinate far inside int64).
+_MAX_AXIS_CELLS = 2.0**40
+
+# Odd multipliers of the cell hash (spatial hashing, Teschner et al. 2003).
+_P1, _P2, _P3 = 73856093, 19349663, 83492791
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def cell_hash(x, y, z, mask):
+    """Bucket of the cell with integer coordinates ``(x, y, z)`` in a table of ``mask + 1`` buckets (a power of two)."""
+    h = (x * _P1) ^ (y * _P2) ^ (z * _P3)
+    h ^= h >> 21
+    return h & mask
+
+
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
 def build_cells(q, sensed, cutoff, max_cells):
-    """Sort the sensed agents into a grid of cells of side ``≥ cutoff``.
+    """Sort the sensed agents into cells of side ``cutoff`` (a dense grid or, when too sparse, hashed buckets).
+
+    The bounding box of the sensed agents is cut into cubic cells of side
+    ``w = cutoff``. When that grid has at most ``max_cells`` cells it is used
+    as it is (slot ``c = x + dims[0] (y + dims[1] z)``); otherwise (a sparse,
+    spread-out swarm) the cells are hashed into ``T`` buckets, ``T`` the
+    smallest power of two ``≥ max(64, 2 M)``, with :func:`cell_hash`: a bucket
+    may then hold several cells, which only adds candidates that the distance
+    test rejects, so the search stays exact with cells of side ``cutoff``.
 
     Parameters
     ----------
@@ -60,21 +87,24 @@ def build_cells(q, sensed, cutoff, max_cells):
     cutoff : float
         Interaction range ``r`` (> 0).
     max_cells : int
-        Upper bound on the number of cells.
+        Largest dense grid; beyond it the cells are hashed.
 
     Returns
     -------
     ok : bool
         False when a sensed position is not finite (nothing else is valid then).
     order : ndarray of int64, shape (M,)
-        The M sensed agents, sorted by cell.
+        The M sensed agents, sorted by slot.
     cell_of : ndarray of int64, shape (M,)
-        Cell index of ``order[k]``.
-    starts : ndarray of int64, shape (C + 1,)
-        ``order[starts[c]:starts[c + 1]]`` are the agents of cell c.
+        Slot (cell or bucket) of ``order[k]``.
+    starts : ndarray of int64, shape (S + 1,)
+        ``order[starts[c]:starts[c + 1]]`` are the agents of slot c.
     dims : ndarray of int64, shape (3,)
-        Grid size per axis (1 on the unused third axis in 2-D); cell
-        ``c = x + dims[0] (y + dims[1] z)``.
+        Grid size per axis in cells of side ``w`` (1 on the unused third axis in 2-D).
+    coords : ndarray of int64, shape (M, 3)
+        Integer cell coordinates of ``order[k]`` (0 on the unused third axis).
+    hashed : bool
+        True when the slots are hashed buckets, False for the dense grid.
     """
     n, dim = q.shape
     lo = np.full(3, np.inf)
@@ -95,54 +125,134 @@ def build_cells(q, sensed, cutoff, max_cells):
     dims = np.ones(3, dtype=np.int64)
     order = np.empty(m, dtype=np.int64)
     cell_of = np.empty(m, dtype=np.int64)
+    coords = np.zeros((m, 3), dtype=np.int64)
     if m == 0:
-        return True, order, cell_of, np.zeros(2, dtype=np.int64), dims
+        return True, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
     if not finite:
-        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims
+        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
     width = cutoff
     if not (width > 0.0 and np.isfinite(width)):
-        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims
+        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
     while True:
         total = 1.0
+        widest = 0.0
         for k in range(dim):
-            total *= np.floor((hi[k] - lo[k]) / width) + 1.0
-        if total <= max_cells:
+            cells_k = np.floor((hi[k] - lo[k]) / width) + 1.0
+            total *= cells_k
+            widest = max(widest, cells_k)
+        if widest <= _MAX_AXIS_CELLS:
             break
         width *= 2.0
     inv_w = 1.0 / width
-    n_cells = 1
     for k in range(dim):
         dims[k] = np.int64(np.floor((hi[k] - lo[k]) * inv_w)) + 1
-        n_cells *= dims[k]
-    counts = np.zeros(n_cells + 1, dtype=np.int64)
+    hashed = total > max_cells
+    if hashed:
+        n_slots = 64
+        while n_slots < 2 * m:
+            n_slots *= 2
+    else:
+        n_slots = dims[0] * dims[1] * dims[2]
+    mask = n_slots - 1
+    counts = np.zeros(n_slots + 1, dtype=np.int64)
+    xyz = np.zeros((m, 3), dtype=np.int64)
     k_out = 0
     for i in range(n):
         if sensed[i]:
-            c = 0
-            stride = 1
             for k in range(dim):
                 ck = np.int64((q[i, k] - lo[k]) * inv_w)
                 if ck >= dims[k]:  # round-off at the upper edge
                     ck = dims[k] - 1
-                c += ck * stride
-                stride *= dims[k]
+                xyz[k_out, k] = ck
+            if hashed:
+                c = cell_hash(xyz[k_out, 0], xyz[k_out, 1], xyz[k_out, 2], mask)
+            else:
+                c = xyz[k_out, 0] + dims[0] * (xyz[k_out, 1] + dims[1] * xyz[k_out, 2])
             cell_of[k_out] = c
             counts[c + 1] += 1
             k_out += 1
-    for c in range(n_cells):
+    for c in range(n_slots):
         counts[c + 1] += counts[c]
     starts = counts.copy()
     fill = counts[:-1].copy()
-    k_out = 0
     sorted_cell = np.empty(m, dtype=np.int64)
+    k_out = 0
     for i in range(n):
         if sensed[i]:
             c = cell_of[k_out]
-            order[fill[c]] = i
-            sorted_cell[fill[c]] = c
+            f = fill[c]
+            order[f] = i
+            sorted_cell[f] = c
+            for k in range(3):
+                coords[f, k] = xyz[k_out, k]
             fill[c] += 1
             k_out += 1
-    return True, order, sorted_cell, starts, dims
+    return True, order, sorted_cell, starts, dims, coords, hashed
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def neighbour_slices(cx, cy, cz, dim, starts, dims, hashed, lo_out, hi_out):
+    """Slices ``[lo_out[s], hi_out[s])`` of the sorted agents that hold every neighbour of cell ``(cx, cy, cz)``.
+
+    Dense grid: one slice per row of three x-adjacent cells (3 in 2-D, 9 in
+    3-D). Hashed: one slice per distinct bucket of the ``3^D`` cells around
+    (a bucket shared by two of them is listed once).
+
+    Parameters
+    ----------
+    cx, cy, cz : int
+    dim : int
+    starts, dims, hashed
+        From :func:`build_cells`.
+    lo_out, hi_out : ndarray of int64, shape (>= 27,), overwritten
+
+    Returns
+    -------
+    int
+        The number of slices.
+    """
+    zr = 1 if dim == 3 else 0
+    n_out = 0
+    if not hashed:
+        x_lo = cx - 1 if cx > 0 else cx
+        x_hi = cx + 1 if cx + 1 < dims[0] else cx
+        for oz in range(-zr, zr + 1):
+            z = cz + oz
+            if z < 0 or z >= dims[2]:
+                continue
+            for oy in range(-1, 2):
+                y = cy + oy
+                if y < 0 or y >= dims[1]:
+                    continue
+                row = dims[0] * (y + dims[1] * z)
+                lo_out[n_out] = starts[row + x_lo]
+                hi_out[n_out] = starts[row + x_hi + 1]
+                n_out += 1
+        return n_out
+    mask = starts.shape[0] - 2
+    for oz in range(-zr, zr + 1):
+        z = cz + oz
+        if z < 0 or z >= dims[2]:
+            continue
+        for oy in range(-1, 2):
+            y = cy + oy
+            if y < 0 or y >= dims[1]:
+                continue
+            for ox in range(-1, 2):
+                x = cx + ox
+                if x < 0 or x >= dims[0]:
+                    continue
+                c = cell_hash(x, y, z, mask)
+                lo = starts[c]
+                seen = False
+                for t in range(n_out):
+                    if lo_out[t] == lo:
+                        seen = True
+                if not seen and starts[c + 1] > lo:
+                    lo_out[n_out] = lo
+                    hi_out[n_out] = starts[c + 1]
+                    n_out += 1
+    return n_out
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
@@ -171,7 +281,7 @@ def neighbour_pairs(q, sensed, cutoff, max_cells):
     pairs : ndarray of int64, shape (P, 2)
         ``(i, j)`` with ``i < j`` and ``‖q_j − q_i‖ < cutoff``, in no fixed order.
     """
-    ok, order, cell_of, starts, dims = build_cells(q, sensed, cutoff, max_cells)
+    ok, order, cell_of, starts, dims, coords, hashed = build_cells(q, sensed, cutoff, max_cells)
     dim = q.shape[1]
     cut_sq = cutoff * cutoff
     cap = 16
@@ -179,38 +289,27 @@ def neighbour_pairs(q, sensed, cutoff, max_cells):
     n_out = 0
     if not ok:
         return False, out[:0]
-    zr = 1 if dim == 3 else 0
+    lo_s = np.empty(27, dtype=np.int64)
+    hi_s = np.empty(27, dtype=np.int64)
     for a in range(order.shape[0]):
         i = order[a]
-        cx, cy, cz = cell_coords(cell_of[a], dims)
-        for oz in range(-zr, zr + 1):
-            z = cz + oz
-            if z < 0 or z >= dims[2]:
-                continue
-            for oy in range(-1, 2):
-                y = cy + oy
-                if y < 0 or y >= dims[1]:
+        n_s = neighbour_slices(coords[a, 0], coords[a, 1], coords[a, 2], dim, starts, dims, hashed, lo_s, hi_s)
+        for s in range(n_s):
+            for b in range(lo_s[s], hi_s[s]):
+                j = order[b]
+                if j <= i:
                     continue
-                for ox in range(-1, 2):
-                    x = cx + ox
-                    if x < 0 or x >= dims[0]:
-                        continue
-                    c = x + dims[0] * (y + dims[1] * z)
-                    for b in range(starts[c], starts[c + 1]):
-                        j = order[b]
-                        if j <= i:
-                            continue
-                        sq = 0.0
-                        for k in range(dim):
-                            d = q[j, k] - q[i, k]
-                            sq += d * d
-                        if sq < cut_sq:
-                            if n_out == cap:
-                                cap *= 2
-                                grown = np.empty((cap, 2), dtype=np.int64)
-                                grown[:n_out] = out[:n_out]
-                                out = grown
-                            out[n_out, 0] = i
-                            out[n_out, 1] = j
-                            n_out += 1
+                sq = 0.0
+                for k in range(dim):
+                    d = q[j, k] - q[i, k]
+                    sq += d * d
+                if sq < cut_sq:
+                    if n_out == cap:
+                        cap *= 2
+                        grown = np.empty((cap, 2), dtype=np.int64)
+                        grown[:n_out] = out[:n_out]
+                        out = grown
+                    out[n_out, 0] = i
+                    out[n_out, 1] = j
+                    n_out += 1
     return True, out[:n_out].copy()

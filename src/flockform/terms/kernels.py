@@ -37,7 +37,7 @@ from .control import RADIAL_DELTA_SQ
 from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
-from .cells import build_cells, cell_coords
+from .cells import build_cells, neighbour_slices
 from ..jitcache import JIT_CACHE
 
 __all__ = [
@@ -311,11 +311,12 @@ def pair_coefficients(sqb, m, k, cq, cp):
 
 
 @njit(**_JIT)
-def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
+def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s):
     """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
 
-    Each agent sums over the agents of its own and the adjacent cells
-    (a row of three x-adjacent cells is one contiguous slice of the sorted
+    Each agent sums over the agents of its own and the adjacent cells (the
+    slices of :func:`flockform.terms.cells.neighbour_slices`: on a dense grid a
+    row of three x-adjacent cells is one contiguous slice of the sorted
     arrays), keeping those within the pre-test range ``r``. Three phases per
     block of :data:`PAIR_BLOCK` in-range candidates: a branch-free pass
     collects them (index and squared distance), :func:`pair_coefficients`
@@ -327,10 +328,9 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
     Parameters
     ----------
     qs, ps : ndarray, shape (M, D)
-        Positions and velocities of the sensed agents in cell order.
-    cell_s : ndarray of int64, shape (M,)
-    starts : ndarray of int64, shape (C + 1,)
-    dims : ndarray of int64, shape (3,)
+        Positions and velocities of the sensed agents in slot order.
+    coords, starts, dims, hashed
+        From :func:`flockform.terms.cells.build_cells`.
     c : ndarray, shape (N_COEFFS,)
     a0, a1 : int
     out_s : ndarray, shape (M, D), rows a0..a1−1 overwritten
@@ -338,15 +338,19 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
     dim = qs.shape[1]
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
-    zr = 1 if dim == 3 else 0
     idx = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
     sqb = np.empty(PAIR_BLOCK + 1)
     cq = np.empty(PAIR_BLOCK + 1)
     cp = np.empty(PAIR_BLOCK + 1)
+    lo_s = np.empty(27, dtype=np.int64)
+    hi_s = np.empty(27, dtype=np.int64)
+    n_s = 0
+    px, py, pz = -1, -1, -1
     for a in range(a0, a1):
-        cx, cy, cz = cell_coords(cell_s[a], dims)
-        x_lo = cx - 1 if cx > 0 else cx
-        x_hi = cx + 1 if cx + 1 < dims[0] else cx
+        cx, cy, cz = coords[a, 0], coords[a, 1], coords[a, 2]
+        if cx != px or cy != py or cz != pz or a == a0:  # slices are shared by the agents of one cell
+            n_s = neighbour_slices(cx, cy, cz, dim, starts, dims, hashed, lo_s, hi_s)
+            px, py, pz = cx, cy, cz
         qa0 = qs[a, 0]
         qa1 = qs[a, 1]
         qa2 = qs[a, 2] if dim == 3 else 0.0
@@ -357,39 +361,31 @@ def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
         acc1 = 0.0
         acc2 = 0.0
         m = 0
-        for oz in range(-zr, zr + 1):
-            z = cz + oz
-            if z < 0 or z >= dims[2]:
-                continue
-            for oy in range(-1, 2):
-                y = cy + oy
-                if y < 0 or y >= dims[1]:
-                    continue
-                row = dims[0] * (y + dims[1] * z)
-                b = starts[row + x_lo]
-                b1 = starts[row + x_hi + 1]
-                while b < b1:
-                    stop = min(b1, b + PAIR_BLOCK - m)
-                    for bb in range(b, stop):  # collect, branch-free
-                        d0 = qs[bb, 0] - qa0
-                        d1 = qs[bb, 1] - qa1
-                        sq = d0 * d0 + d1 * d1
+        for s in range(n_s):
+            b = lo_s[s]
+            b1 = hi_s[s]
+            while b < b1:
+                stop = min(b1, b + PAIR_BLOCK - m)
+                for bb in range(b, stop):  # collect, branch-free
+                    d0 = qs[bb, 0] - qa0
+                    d1 = qs[bb, 1] - qa1
+                    sq = d0 * d0 + d1 * d1
+                    if dim == 3:
+                        d2 = qs[bb, 2] - qa2
+                        sq += d2 * d2
+                    idx[m] = bb
+                    sqb[m] = sq
+                    m += (sq < r_sq) & (bb != a)
+                b = stop
+                if m == PAIR_BLOCK:
+                    pair_coefficients(sqb, m, k, cq, cp)
+                    for j in range(m):
+                        bj = idx[j]
+                        acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
+                        acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
                         if dim == 3:
-                            d2 = qs[bb, 2] - qa2
-                            sq += d2 * d2
-                        idx[m] = bb
-                        sqb[m] = sq
-                        m += (sq < r_sq) & (bb != a)
-                    b = stop
-                    if m == PAIR_BLOCK:
-                        pair_coefficients(sqb, m, k, cq, cp)
-                        for j in range(m):
-                            bj = idx[j]
-                            acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
-                            acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
-                            if dim == 3:
-                                acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
-                        m = 0
+                            acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
+                    m = 0
         pair_coefficients(sqb, m, k, cq, cp)
         for j in range(m):
             bj = idx[j]
@@ -419,7 +415,7 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
     max_cells : int
         Grid size bound of :func:`flockform.terms.cells.build_cells`.
     """
-    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
         alpha_member(q, p, sensed, c, out)
         return
@@ -432,7 +428,7 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
             qs[a, d] = q[order[a], d]
             ps[a, d] = p[order[a], d]
     out_s = np.empty((m, dim))
-    _cell_rows(qs, ps, cell_s, starts, dims, c, 0, m, out_s)
+    _cell_rows(qs, ps, coords, starts, dims, hashed, c, 0, m, out_s)
     for a in range(m):
         for d in range(dim):
             out[order[a], d] += out_s[a, d]
@@ -450,7 +446,7 @@ def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
         Number of contiguous slices of cell-sorted agents handed to the threads
         (a few per thread balances dense and sparse regions).
     """
-    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
         alpha_member(q, p, sensed, c, out)
         return
@@ -468,7 +464,7 @@ def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
         a0 = t * chunk
         a1 = min(m, a0 + chunk)
         if a0 < a1:
-            _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s)
+            _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s)
     for a in prange(m):
         for d in range(dim):
             out[order[a], d] += out_s[a, d]
