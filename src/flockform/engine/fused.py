@@ -31,7 +31,7 @@ from ..leader import Reference
 from ..params import BatchParams
 from ..state import State
 from ..jitcache import JIT_CACHE
-from ..terms.alpha_numba import chunks_for
+from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells, default_max_cells
 from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_agent, gamma_member, member_coefficients
 from ..trajectory import Trajectory
@@ -143,16 +143,18 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks):
+def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices):
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
 
     Members run one after another. The state is kept in cell order: at every
     step the cell list is rebuilt on the current (previous step's cell-ordered)
-    positions (:func:`flockform.terms.cells.build_cells`, one thread), then two
+    positions (:func:`flockform.terms.cells.build_cells`, one thread), then three
     parallel regions over agents: the gather into the new cell order (nearly
-    sequential, since agents move little between steps), and, per slice of
-    agents, the α sums (eq. 4, :func:`flockform.terms.kernels._cell_rows`), the
-    γ term and the candidate state of eq. 3, written back in cell order.
+    sequential, since agents move little between steps); the half-shell α sums
+    (eq. 4, :func:`flockform.terms.kernels._cell_rows`, each pair once) over
+    ``n_slices`` slices with a spill array each; and, per chunk of agents, the
+    spills added up, the γ term and the candidate state of eq. 3, written back
+    in cell order.
     ``perm[a]`` is the agent index of row ``a``; frames are written at the
     agents' own indices. Work arrays are allocated once per call. A member
     whose candidate state holds a component that is non-finite or beyond
@@ -166,7 +168,10 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
         As in :func:`_run` (the closest pair, when tracked, tests every pair: O(N²) per step).
     max_cells : int
     n_chunks : int
-        Agent slices per step (see :func:`flockform.terms.alpha_numba.chunks_for`).
+        Agent chunks of the γ and update region (see :func:`flockform.terms.alpha_numba.chunks_for`).
+    n_slices : int
+        Slices of the α sums (see :func:`flockform.terms.alpha_numba.spill_slices`); the
+        results depend on it (round-off), not on the number of threads.
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
@@ -176,6 +181,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     qs = np.empty((n, dim))
     ps = np.empty((n, dim))
     us = np.empty((n, dim))
+    spill = np.empty((n_slices, n, dim))
+    width = (n + n_slices - 1) // n_slices
     perm = np.empty(n, dtype=np.int64)
     perm_s = np.empty(n, dtype=np.int64)
     chunk_bad = np.empty(n_chunks, dtype=np.int64)
@@ -216,11 +223,20 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                         ps[a, d] = p[a, d]
                         us[a, d] = 0.0
                 alpha_member(qs, ps, sensed, c, us)
+            if ok:
+                for t in prange(n_slices):  # α, each pair once
+                    a0 = min(n, t * width)
+                    spill[t, a0:] = 0.0
+                    _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
             for t in prange(n_chunks):
                 a0 = t * chunk
                 a1 = min(n, a0 + chunk)
-                if ok and a0 < a1:
-                    _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, us)
+                if ok:
+                    for a in range(a0, a1):
+                        last = min(n_slices - 1, a // width)
+                        for d in range(dim):
+                            for s in range(last + 1):
+                                us[a, d] += spill[s, a, d]
                 first = n
                 for a in range(a0, a1):  # α of row a is us[a]; add γ, form the candidate state of eq. 3
                     gamma_agent(qs, ps, a, leader_q[k], leader_p[k], c, us)
@@ -367,6 +383,7 @@ def simulate_fused(
     div_step = np.full(B, -1, dtype=np.int64)
     div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
+    n_slices = spill_slices()
     numba.set_num_threads(n_threads if parallel and not (use_cells and N < PARALLEL_MIN_N) else 1)
     args = (
         np.ascontiguousarray(initial.q, dtype=np.float64),
@@ -385,7 +402,7 @@ def simulate_fused(
     )
     try:
         if use_cells:
-            _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N))
+            _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
         else:
             _run(*args, DIVERGENCE_BOUND, div_step, div_agent)
     finally:

@@ -14,7 +14,7 @@ from .cells import default_max_cells
 from .control import GammaTerm, SingleCircleAction, StepContext
 from .kernels import CELL_MIN_N, PARALLEL_MIN_N, alpha_cells, alpha_cells_parallel, alpha_member, gamma_member, gamma_rows, member_coefficients
 
-__all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "chunks_for"]
+__all__ = ["NumbaAlphaTerm", "NumbaGammaTerm", "chunks_for", "spill_slices"]
 
 
 @njit(cache=JIT_CACHE, error_model="numpy")
@@ -44,6 +44,20 @@ def chunks_for(n_agents: int) -> int:
         At least 1.
     """
     return max(1, min(8 * numba.get_num_threads(), n_agents // 64))
+
+
+def spill_slices() -> int:
+    """Contiguous slices of cell-sorted agents for the threaded half-shell α sums: ``max(4, threads)``.
+
+    Each slice has its own spill array (:func:`flockform.terms.kernels._cell_rows`),
+    and the order in which the spills are added depends on the slices only, so
+    with up to 4 threads every thread count gives the same numbers bit for bit.
+
+    Returns
+    -------
+    int
+    """
+    return max(4, numba.get_num_threads())
 
 
 @dataclass(frozen=True)
@@ -85,12 +99,12 @@ class NumbaAlphaTerm:
         if N < self.cell_min_n:
             return _alpha_batch(q, p, sensed, coeffs)
         out = np.zeros(q.shape)
-        max_cells, n_chunks = default_max_cells(N), chunks_for(N)
+        max_cells, n_slices = default_max_cells(N), spill_slices()
         for b in range(B):
             if N < PARALLEL_MIN_N:
                 alpha_cells(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells)
             else:
-                alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_chunks)
+                alpha_cells_parallel(q[b], p[b], sensed[b], coeffs[b], out[b], max_cells, n_slices)
         return out
 
 

@@ -311,19 +311,22 @@ def pair_coefficients(sqb, m, k, cq, cp):
 
 
 @njit(**_JIT)
-def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s):
-    """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
+def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
+    """α sums of the cell-sorted agents ``a0 .. a1 − 1``, each pair evaluated once (half shell).
 
-    Each agent sums over the agents of its own and the adjacent cells (the
-    slices of :func:`flockform.terms.cells.neighbour_slices`: on a dense grid a
-    row of three x-adjacent cells is one contiguous slice of the sorted
-    arrays), keeping those within the pre-test range ``r``. Three phases per
-    block of :data:`PAIR_BLOCK` in-range candidates: a branch-free pass
-    collects them (index and squared distance), :func:`pair_coefficients`
-    evaluates their coefficients (vectorised), and a last pass adds
-    ``c_q (q_b − q_a) + c_p (p_b − p_a)`` in candidate order (eq. 4). The sums
-    equal the one-pair-at-a-time loop's bit for bit (same pairs, same order,
-    same arithmetic).
+    Agent ``a`` takes the candidates ``b > a`` of the slices of
+    :func:`flockform.terms.cells.neighbour_slices` (its own and the adjacent
+    cells; on a dense grid a row of three x-adjacent cells is one contiguous
+    slice of the sorted arrays) within the pre-test range ``r``. The pair term
+    ``f_ab = c_q (q_b − q_a) + c_p (p_b − p_a)`` (eq. 4) is antisymmetric, so
+    ``own[a]`` is overwritten with ``Σ_{b > a} f_ab`` and ``−f_ab`` is added
+    to ``spill[b]``: the α acceleration of row ``a`` is ``own[a]`` plus the
+    spill arrays of every slice of agents that starts at or before ``a``.
+
+    Three phases per block of :data:`PAIR_BLOCK` in-range candidates: a
+    branch-free pass collects them (index and squared distance),
+    :func:`pair_coefficients` evaluates their coefficients (vectorised), and a
+    last pass adds the pair terms in candidate order.
 
     Parameters
     ----------
@@ -333,7 +336,8 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s):
         From :func:`flockform.terms.cells.build_cells`.
     c : ndarray, shape (N_COEFFS,)
     a0, a1 : int
-    out_s : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    own : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    spill : ndarray, shape (M, D), rows > a0 updated (the caller zeroes them)
     """
     dim = qs.shape[1]
     r_sq = c[I_R_SQ]
@@ -362,7 +366,7 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s):
         acc2 = 0.0
         m = 0
         for s in range(n_s):
-            b = lo_s[s]
+            b = max(lo_s[s], a + 1)
             b1 = hi_s[s]
             while b < b1:
                 stop = min(b1, b + PAIR_BLOCK - m)
@@ -375,28 +379,40 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s):
                         sq += d2 * d2
                     idx[m] = bb
                     sqb[m] = sq
-                    m += (sq < r_sq) & (bb != a)
+                    m += sq < r_sq
                 b = stop
                 if m == PAIR_BLOCK:
                     pair_coefficients(sqb, m, k, cq, cp)
                     for j in range(m):
                         bj = idx[j]
-                        acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
-                        acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+                        f0 = cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
+                        f1 = cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+                        acc0 += f0
+                        acc1 += f1
+                        spill[bj, 0] -= f0
+                        spill[bj, 1] -= f1
                         if dim == 3:
-                            acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
+                            f2 = cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
+                            acc2 += f2
+                            spill[bj, 2] -= f2
                     m = 0
         pair_coefficients(sqb, m, k, cq, cp)
         for j in range(m):
             bj = idx[j]
-            acc0 += cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
-            acc1 += cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+            f0 = cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
+            f1 = cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
+            acc0 += f0
+            acc1 += f1
+            spill[bj, 0] -= f0
+            spill[bj, 1] -= f1
             if dim == 3:
-                acc2 += cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
-        out_s[a, 0] = acc0
-        out_s[a, 1] = acc1
+                f2 = cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
+                acc2 += f2
+                spill[bj, 2] -= f2
+        own[a, 0] = acc0
+        own[a, 1] = acc1
         if dim == 3:
-            out_s[a, 2] = acc2
+            own[a, 2] = acc2
 
 
 @njit(**_JIT)
@@ -413,7 +429,7 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), updated in place
     max_cells : int
-        Grid size bound of :func:`flockform.terms.cells.build_cells`.
+        Largest dense grid of :func:`flockform.terms.cells.build_cells`.
     """
     ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
@@ -427,24 +443,28 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
         for d in range(dim):
             qs[a, d] = q[order[a], d]
             ps[a, d] = p[order[a], d]
-    out_s = np.empty((m, dim))
-    _cell_rows(qs, ps, coords, starts, dims, hashed, c, 0, m, out_s)
+    own = np.empty((m, dim))
+    spill = np.zeros((m, dim))
+    _cell_rows(qs, ps, coords, starts, dims, hashed, c, 0, m, own, spill)
     for a in range(m):
         for d in range(dim):
-            out[order[a], d] += out_s[a, d]
+            out[order[a], d] += own[a, d] + spill[a, d]
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
+def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_slices):
     """:func:`alpha_cells` with the agents spread over numba's threads (``prange``).
+
+    The sorted agents are cut into ``n_slices`` contiguous slices, each with
+    its own spill array (:func:`_cell_rows`); the sums then depend on
+    ``n_slices`` (round-off only) but not on the number of threads.
 
     Parameters
     ----------
     q, p, sensed, c, out, max_cells
         As in :func:`alpha_cells`.
-    n_chunks : int
-        Number of contiguous slices of cell-sorted agents handed to the threads
-        (a few per thread balances dense and sparse regions).
+    n_slices : int
+        See :func:`flockform.terms.alpha_numba.spill_slices`.
     """
     ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
@@ -458,16 +478,20 @@ def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
         for d in range(dim):
             qs[a, d] = q[order[a], d]
             ps[a, d] = p[order[a], d]
-    out_s = np.empty((m, dim))
-    chunk = (m + n_chunks - 1) // n_chunks
-    for t in prange(n_chunks):
-        a0 = t * chunk
-        a1 = min(m, a0 + chunk)
-        if a0 < a1:
-            _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, out_s)
+    own = np.empty((m, dim))
+    spill = np.empty((n_slices, m, dim))
+    width = (m + n_slices - 1) // n_slices
+    for t in prange(n_slices):
+        a0 = min(m, t * width)
+        spill[t, a0:] = 0.0
+        _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, min(m, a0 + width), own, spill[t])
     for a in prange(m):
+        last = min(n_slices - 1, a // width)
         for d in range(dim):
-            out[order[a], d] += out_s[a, d]
+            acc = own[a, d]
+            for t in range(last + 1):
+                acc += spill[t, a, d]
+            out[order[a], d] += acc
 
 
 @njit(**_JIT)
