@@ -64,3 +64,14 @@ def test_read_only_cache_still_runs_the_kernels(tmp_path):
     out = _run(code, env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "True"]
+
+
+def test_openmp_threads_sleep_unless_the_environment_says_otherwise():
+    code = "import os\nimport flockform.terms.kernels\nprint(os.environ['OMP_WAIT_POLICY'])\n"
+    env = {**os.environ, "PYTHONPATH": SRC, "FLOCKFORM_JIT_CACHE": "0"}
+    env.pop("OMP_WAIT_POLICY", None)
+    out = _run(code, env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["PASSIVE"]
+    out = _run(code, {**env, "OMP_WAIT_POLICY": "active"})
+    assert out.stdout.split() == ["active"]

@@ -24,6 +24,16 @@ is therefore keyed by a hash of every file of :data:`COMPILED_SOURCES` and
 the numba version (``<cache>/<key>/``): any change of the compiled code starts
 a fresh folder.
 
+How numba's threads wait: the kernels' parallel regions run on numba's
+OpenMP thread pool, whose idle threads by default spin (busy-wait) between
+regions. On cores shared with other processes a spinning thread takes the time
+slice the working one needs, and a step of a few milliseconds with three
+parallel regions became ten times slower (``benchmarks/bench_cells.py``,
+docs/performance.md). This module therefore sets ``OMP_WAIT_POLICY=PASSIVE``
+(idle threads sleep) unless the environment already sets it; it takes effect
+when numba starts its thread pool, at the first parallel kernel call of the
+process, so it does nothing if that happened before flockform was imported.
+
 Concurrent processes are safe: numba writes every index and data file to a
 unique temporary name and renames it into place, and a stale or half-written
 entry is recompiled, not loaded (numba keys entries on the source file's
@@ -37,7 +47,10 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["JIT_CACHE", "COMPILED_SOURCES", "cache_dir", "resolve_cache_dir", "source_key"]
+__all__ = ["JIT_CACHE", "COMPILED_SOURCES", "cache_dir", "resolve_cache_dir", "source_key", "OMP_WAIT_POLICY"]
+
+#: numba's OpenMP threads sleep between parallel regions unless the environment says otherwise.
+OMP_WAIT_POLICY: str = os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 #: The modules with numba kernels, relative to the package folder.
 COMPILED_SOURCES: tuple[str, ...] = (
