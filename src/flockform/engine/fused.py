@@ -32,7 +32,7 @@ from ..params import BatchParams
 from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
-from ..terms.cells import build_cells, default_max_cells
+from ..terms.cells import build_cells_into, cell_work, default_max_cells
 from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_agent, gamma_member, member_coefficients
 from ..trajectory import Trajectory
 
@@ -148,7 +148,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
 
     Members run one after another. The state is kept in cell order: at every
     step the cell list is rebuilt on the current (previous step's cell-ordered)
-    positions (:func:`flockform.terms.cells.build_cells`, one thread), then three
+    positions (:func:`flockform.terms.cells.build_cells_into`, one thread, into
+    work arrays allocated once), then three
     parallel regions over agents: the gather into the new cell order (nearly
     sequential, since agents move little between steps); the half-shell α sums
     (eq. 4, :func:`flockform.terms.kernels._cell_rows`, each pair once) over
@@ -187,6 +188,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     perm_s = np.empty(n, dtype=np.int64)
     chunk_bad = np.empty(n_chunks, dtype=np.int64)
     chunk = (n + n_chunks - 1) // n_chunks
+    work = cell_work(n, max_cells)
     for b in range(n_batch):
         for i in range(n):
             perm[i] = i
@@ -207,7 +209,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
                 continue
-            ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
+            ok, order, cell_s, starts, dims, coords, hashed = build_cells_into(q, sensed, c[I_R_CUT], max_cells, work)
             if ok:
                 for a in prange(n):  # gather into the new cell order
                     j = order[a]

@@ -33,7 +33,7 @@ from numba import njit
 
 from ..jitcache import JIT_CACHE
 
-__all__ = ["build_cells", "neighbour_pairs", "neighbour_slices", "default_max_cells", "cell_coords", "cell_hash"]
+__all__ = ["build_cells", "build_cells_into", "cell_work", "hashed_slots", "neighbour_pairs", "neighbour_slices", "default_max_cells", "cell_coords", "cell_hash"]
 
 
 def default_max_cells(n: int) -> int:
@@ -66,6 +66,36 @@ def cell_hash(x, y, z, mask):
     h = (x * _P1) ^ (y * _P2) ^ (z * _P3)
     h ^= h >> 21
     return h & mask
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def hashed_slots(m):
+    """Buckets of a hashed grid for ``m`` agents: the smallest power of two ``≥ max(64, 2 m)``."""
+    n_slots = 64
+    while n_slots < 2 * m:
+        n_slots *= 2
+    return n_slots
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def cell_work(n, max_cells):
+    """Work arrays of :func:`build_cells_into` for up to ``n`` agents, allocated once per run.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(order, cell_of, sorted_cell, coords, xyz, counts, fill)``.
+    """
+    slots = max(max_cells, hashed_slots(n))
+    return (
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.zeros((n, 3), dtype=np.int64),
+        np.zeros((n, 3), dtype=np.int64),
+        np.empty(slots + 1, dtype=np.int64),
+        np.empty(slots, dtype=np.int64),
+    )
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
@@ -106,6 +136,16 @@ def build_cells(q, sensed, cutoff, max_cells):
     hashed : bool
         True when the slots are hashed buckets, False for the dense grid.
     """
+    return build_cells_into(q, sensed, cutoff, max_cells, cell_work(q.shape[0], max_cells))
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def build_cells_into(q, sensed, cutoff, max_cells, work):
+    """:func:`build_cells` writing into the arrays of :func:`cell_work` (no allocation per call).
+
+    The returned arrays are views of ``work``, valid until its next use.
+    """
+    order_w, cell_w, sorted_w, coords_w, xyz, counts_w, fill_w = work
     n, dim = q.shape
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -123,16 +163,14 @@ def build_cells(q, sensed, cutoff, max_cells):
                 if v > hi[k]:
                     hi[k] = v
     dims = np.ones(3, dtype=np.int64)
-    order = np.empty(m, dtype=np.int64)
-    cell_of = np.empty(m, dtype=np.int64)
-    coords = np.zeros((m, 3), dtype=np.int64)
-    if m == 0:
-        return True, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
-    if not finite:
-        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
+    order = order_w[:m]
+    cell_of = cell_w[:m]
+    coords = coords_w[:m]
+    empty = counts_w[:2]
+    if m == 0 or not finite or not (cutoff > 0.0 and np.isfinite(cutoff)):
+        empty[:] = 0
+        return m == 0, order, cell_of, empty, dims, coords, False
     width = cutoff
-    if not (width > 0.0 and np.isfinite(width)):
-        return False, order, cell_of, np.zeros(2, dtype=np.int64), dims, coords, False
     while True:
         total = 1.0
         widest = 0.0
@@ -147,15 +185,10 @@ def build_cells(q, sensed, cutoff, max_cells):
     for k in range(dim):
         dims[k] = np.int64(np.floor((hi[k] - lo[k]) * inv_w)) + 1
     hashed = total > max_cells
-    if hashed:
-        n_slots = 64
-        while n_slots < 2 * m:
-            n_slots *= 2
-    else:
-        n_slots = dims[0] * dims[1] * dims[2]
+    n_slots = hashed_slots(m) if hashed else dims[0] * dims[1] * dims[2]
     mask = n_slots - 1
-    counts = np.zeros(n_slots + 1, dtype=np.int64)
-    xyz = np.zeros((m, 3), dtype=np.int64)
+    counts = counts_w[: n_slots + 1]
+    counts[:] = 0
     k_out = 0
     for i in range(n):
         if sensed[i]:
@@ -171,11 +204,11 @@ def build_cells(q, sensed, cutoff, max_cells):
             cell_of[k_out] = c
             counts[c + 1] += 1
             k_out += 1
+    fill = fill_w[:n_slots]
     for c in range(n_slots):
+        fill[c] = counts[c]
         counts[c + 1] += counts[c]
-    starts = counts.copy()
-    fill = counts[:-1].copy()
-    sorted_cell = np.empty(m, dtype=np.int64)
+    sorted_cell = sorted_w[:m]
     k_out = 0
     for i in range(n):
         if sensed[i]:
@@ -187,7 +220,7 @@ def build_cells(q, sensed, cutoff, max_cells):
                 coords[f, k] = xyz[k_out, k]
             fill[c] += 1
             k_out += 1
-    return True, order, sorted_cell, starts, dims, coords, hashed
+    return True, order, sorted_cell, counts, dims, coords, hashed
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
