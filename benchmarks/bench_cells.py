@@ -137,7 +137,7 @@ def breakdown(sizes, repeats: int) -> None:
     from flockform.engine.checks import DIVERGENCE_BOUND
     from flockform.engine.fused import simulate_fused
     from flockform.terms.cells import build_cells, default_max_cells, neighbour_pairs
-    from flockform.terms.kernels import I_R_CUT, _cell_rows, gamma_agent, member_coefficients
+    from flockform.terms.kernels import I_R_CUT, _cell_rows, gamma_rows, member_coefficients
 
     numba.set_num_threads(1)
 
@@ -153,8 +153,8 @@ def breakdown(sizes, repeats: int) -> None:
     @njit(error_model="numpy")
     def gamma_update(qs, ps, us, lq, lp, c, dt, bound, q, p):
         bad = -1
+        gamma_rows(qs, ps, lq, lp, c, us, 0, qs.shape[0])
         for a in range(qs.shape[0]):
-            gamma_agent(qs, ps, a, lq, lp, c, us)
             for d in range(qs.shape[1]):
                 qn = qs[a, d] + dt * ps[a, d]
                 pn = ps[a, d] + dt * us[a, d]

@@ -33,7 +33,7 @@ from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells_into, cell_work, default_max_cells
-from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_agent, gamma_member, member_coefficients
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -239,9 +239,9 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                         for d in range(dim):
                             for s in range(last + 1):
                                 us[a, d] += spill[s, a, d]
+                gamma_rows(qs, ps, leader_q[k], leader_p[k], c, us, a0, a1)
                 first = n
-                for a in range(a0, a1):  # α of row a is us[a]; add γ, form the candidate state of eq. 3
-                    gamma_agent(qs, ps, a, leader_q[k], leader_p[k], c, us)
+                for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3
                     flag = False
                     for d in range(dim):
                         ud = us[a, d] + leader_dv[k, d] / dt

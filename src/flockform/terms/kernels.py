@@ -47,7 +47,6 @@ __all__ = [
     "alpha_cells_parallel",
     "gamma_member",
     "gamma_rows",
-    "gamma_agent",
     "N_COEFFS",
     "CELL_MIN_N",
     "PARALLEL_MIN_N",
@@ -516,36 +515,64 @@ def gamma_member(q, p, q_r, p_r, c, out):
 
 @njit(**_JIT)
 def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
-    """:func:`gamma_member` for agents ``i0 .. i1 − 1`` only (so threads can share the agents)."""
-    for i in range(i0, i1):
-        gamma_agent(q, p, i, q_r, p_r, c, out)
+    """Add the γ term of eq. 4 of agents ``i0 .. i1 − 1`` to ``out`` (see :func:`gamma_member`).
 
+    The member's scalars are read once and the loop over agents has no
+    branch inside (the damping variant is chosen outside it), so the
+    compiler evaluates several agents per SIMD instruction.
 
-@njit(**_JIT)
-def gamma_agent(q, p, i, q_r, p_r, c, out):
-    """Add the γ term of eq. 4 of agent ``i`` to ``out[i]`` (see :func:`gamma_member`)."""
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    q_r, p_r : ndarray, shape (D,)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), rows i0..i1−1 updated in place
+    i0, i1 : int
+    """
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
     d_aL = c[I_D_ALPHA_L]
-    sq = 0.0
-    for k in range(dim):
-        rel = q[i, k] - q_r[k]
-        sq += rel * rel
-    s = math.sqrt(1.0 + eps_L * sq)
-    z = (s - 1.0) / eps_L
-    w = c[I_A_SIGMA_L] * (z - d_aL) / c[I_L_DIV] + c[I_C_L]  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
-    action = 0.5 * ((c[I_A_L] + c[I_B_L]) * (w / math.sqrt(1.0 + w * w)) + (c[I_A_L] - c[I_B_L]))
-    g = c[I_C1G] * action / s
+    a_sigma = c[I_A_SIGMA_L]
+    l_div = c[I_L_DIV]
+    c_l = c[I_C_L]
+    apb = c[I_A_L] + c[I_B_L]
+    amb = c[I_A_L] - c[I_B_L]
+    c1 = c[I_C1G]
     c2 = c[I_C2G]
     c_t = c[I_C2G_T]
-    if c_t < 0.0:
-        for k in range(dim):
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
-    else:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
-        dot = 0.0
-        for k in range(dim):
-            dot += (q[i, k] - q_r[k]) * (p[i, k] - p_r[k])
-        w_rad = dot / (sq + _RADIAL_DELTA_SQ)
-        for k in range(dim):
-            v_rad = w_rad * (q[i, k] - q_r[k])
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * v_rad - c_t * (p[i, k] - p_r[k] - v_rad)
+    qr0 = q_r[0]
+    qr1 = q_r[1]
+    qr2 = q_r[2] if dim == 3 else 0.0
+    pr0 = p_r[0]
+    pr1 = p_r[1]
+    pr2 = p_r[2] if dim == 3 else 0.0
+    tangential = c_t >= 0.0
+    for i in range(i0, i1):
+        rel0 = q[i, 0] - qr0
+        rel1 = q[i, 1] - qr1
+        rel2 = q[i, 2] - qr2 if dim == 3 else 0.0
+        v0 = p[i, 0] - pr0
+        v1 = p[i, 1] - pr1
+        v2 = p[i, 2] - pr2 if dim == 3 else 0.0
+        sq = rel0 * rel0 + rel1 * rel1
+        if dim == 3:
+            sq += rel2 * rel2
+        s = math.sqrt(1.0 + eps_L * sq)
+        z = (s - 1.0) / eps_L  # ‖q_i − q_r‖_σ with ε_L (eq. 5)
+        w = a_sigma * (z - d_aL) / l_div + c_l  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
+        action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
+        g = c1 * action / s
+        if tangential:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+            dot = rel0 * v0 + rel1 * v1
+            if dim == 3:
+                dot += rel2 * v2
+            w_rad = dot / (sq + _RADIAL_DELTA_SQ)
+            out[i, 0] += -g * rel0 - c2 * (w_rad * rel0) - c_t * (v0 - w_rad * rel0)
+            out[i, 1] += -g * rel1 - c2 * (w_rad * rel1) - c_t * (v1 - w_rad * rel1)
+            if dim == 3:
+                out[i, 2] += -g * rel2 - c2 * (w_rad * rel2) - c_t * (v2 - w_rad * rel2)
+        else:
+            out[i, 0] += -g * rel0 - c2 * v0
+            out[i, 1] += -g * rel1 - c2 * v1
+            if dim == 3:
+                out[i, 2] += -g * rel2 - c2 * v2
