@@ -232,3 +232,50 @@ def test_fused_rejects_a_formation_of_another_batch_size():
     state = State.random_normal(2, 5, 2, seed=0)
     with pytest.raises(ValueError, match=r"formation must have batch size 2; got 3"):
         simulate_fused(state, varied_params(2), Stationary(), t_final=1.0, formation=Formation.uniform(3, 5.0, 5))
+
+
+def _spread_state(B: int, N: int, dim: int, seed: int) -> State:
+    """Clusters of agents far apart: the side-r grid of the cell list exceeds its cap, so its cells are hashed."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-400.0, 400.0, (B, 10, dim))
+    q = centres[:, rng.integers(0, 10, N)] + rng.normal(0.0, 1.5, (B, N, dim))
+    return State(q=q, p=rng.normal(0.0, 0.5, (B, N, dim)), alive=np.ones((B, N), dtype=bool))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fused_cell_loop_on_hashed_buckets_equals_reference(dim):
+    from flockform.terms.cells import build_cells, default_max_cells
+
+    B, N = 2, 260
+    params = varied_params(B)
+    state = _spread_state(B, N, dim, seed=11 + dim)
+    formation = Formation(d_L=np.full(B, 6.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.3]))
+    assert build_cells(state.q[0], state.alive[0], 1.0, default_max_cells(N))[-1]  # hashed
+    leader = StationaryThenConstant(np.zeros(dim), np.full(dim, 0.3), t0=0.3)
+    kw = dict(t_final=1.0, integrator="semi-implicit", formation=formation, record_every=2)
+    ref = simulate(state, params, leader, **kw)
+    got = simulate_fused(state, params, leader, pair_search="cells", **kw)
+    assert np.abs(ref.p[-1] - ref.p[0]).max() > 0.1
+    np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=TOL)
+    np.testing.assert_allclose(got.p, ref.p, rtol=0, atol=TOL)
+
+
+def test_fused_cell_loop_freezes_a_diverging_member_like_the_reference():
+    B, N = 2, 250
+    params = varied_params(B)
+    state = State.random_normal(B, N, 2, std=4.0, seed=2)
+    p = state.p.copy()
+    p[1, 7] = 4e13  # member 1: agents 7, 100 and their neighbours (through the α damping) leave the finite range at step 1
+    p[1, 100] = -3e13
+    state = State(q=state.q, p=p, alive=state.alive)
+    formation = Formation(d_L=np.full(B, 5.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.2]))
+    kw = dict(t_final=1.0, integrator="euler", formation=formation, record_every=1)
+    ref = simulate(state, params, Stationary(np.zeros(2)), **kw)
+    got = simulate_fused(state, params, Stationary(np.zeros(2)), pair_search="cells", **kw)
+    diverged = [e for e in ref.events if e["kind"] == "diverged"]
+    assert [e["batch"] for e in diverged] == [1] and diverged[0]["time_s"] == pytest.approx(0.1)
+    assert diverged[0]["agent"] not in (7, 100)  # the lowest bad index: a neighbour, whatever its row in cell order
+    assert [(e["batch"], e["agent"], e["time_s"]) for e in got.events] == [(e["batch"], e["agent"], e["time_s"]) for e in diverged]
+    np.testing.assert_allclose(got.q[:6], ref.q[:6], rtol=0, atol=TOL)  # dense swarm: round-off grows, compare 5 steps
+    np.testing.assert_array_equal(got.q[-1, 1], got.q[-2, 1])  # frozen
+    np.testing.assert_array_equal(ref.q[-1, 1], ref.q[-2, 1])

@@ -312,3 +312,21 @@ def test_cell_list_kernels_follow_the_robust_law(dim):
     ref_run = simulate(state, params, leader, terms=default_terms("dense", law), leader_feedforward=law.leader_feedforward, **kw)
     got_run = simulate_fused(state, params, leader, pair_search="cells", law=law, **kw)
     np.testing.assert_allclose(got_run.q, ref_run.q, rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_list_term_on_hashed_buckets_equals_dense(dim):
+    """A swarm spread so far apart that the side-r grid is hashed: the α term still equals the dense one."""
+    rng = np.random.default_rng(60 + dim)
+    B, N = 2, 300
+    params = _varied(B)
+    formation = Formation(d_L=np.full(B, 5.0), n_agents=np.full(B, N), fixed_spacing=np.array([1.0, 1.3]))
+    centres = rng.uniform(-500.0, 500.0, (12, dim))
+    q = centres[rng.integers(0, 12, (B, N))] + rng.normal(0.0, 1.2, (B, N, dim))
+    p = rng.normal(0.0, 1.0, (B, N, dim))
+    sensed = rng.random((B, N)) > 0.1
+    assert build_cells(q[0], sensed[0], 1.0, 2 * N)[-1]  # hashed
+    ctx = StepContext(q=q, p=p, sensed=sensed, active=sensed, t=0.0, q_r=np.zeros((B, dim)), p_r=np.zeros((B, dim)), params=params, formation=formation)
+    ref = AlphaTerm(DensePairs())(ctx)
+    assert np.abs(ref).max() > 1.0
+    np.testing.assert_allclose(NumbaAlphaTerm()(ctx), ref, rtol=0, atol=TOL)
