@@ -330,3 +330,25 @@ def test_cell_list_term_on_hashed_buckets_equals_dense(dim):
     ref = AlphaTerm(DensePairs())(ctx)
     assert np.abs(ref).max() > 1.0
     np.testing.assert_allclose(NumbaAlphaTerm()(ctx), ref, rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_threaded_half_shell_sums_equal_every_pair(dim):
+    """alpha_cells_parallel (half shell, a spill array per slice) equals the all-pairs kernel for any slice count."""
+    from flockform.terms.kernels import alpha_cells_parallel, alpha_member, member_coefficients
+
+    rng = np.random.default_rng(80 + dim)
+    N = 700
+    params = _varied(1)
+    formation = Formation(d_L=np.full(1, 5.0), n_agents=np.full(1, N), fixed_spacing=np.array([1.0]))
+    c = member_coefficients(params, formation.spacing, formation.d_L)[0]
+    q = rng.uniform(-7.0, 7.0, (N, dim))
+    p = rng.normal(0.0, 1.0, (N, dim))
+    sensed = rng.random(N) > 0.1
+    ref = np.zeros((N, dim))
+    alpha_member(q, p, sensed, c, ref)
+    assert np.abs(ref).max() > 1.0
+    for n_slices in (1, 4, 7):
+        got = np.zeros((N, dim))
+        alpha_cells_parallel(q, p, sensed, c, got, 2 * N, n_slices)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=TOL)
