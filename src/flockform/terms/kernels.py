@@ -256,7 +256,7 @@ def alpha_member(q, p, sensed, c, out):
 
 #: Candidates per block of :func:`_cell_rows`: in-range pairs are collected
 #: into blocks of this size before their coefficients are computed.
-PAIR_BLOCK = 64
+PAIR_BLOCK = 256
 
 
 @njit(**_JIT)
@@ -310,6 +310,31 @@ def pair_coefficients(sqb, m, k, cq, cp):
 
 
 @njit(**_JIT)
+def _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill):
+    """Evaluate the ``m`` collected pairs ``(ia[j], ib[j])`` and add them up, in order (eq. 4).
+
+    ``f = c_q (q_b − q_a) + c_p (p_b − p_a)`` with the coefficients of
+    :func:`pair_coefficients` (one vectorised pass over the block);
+    ``own[a] += f``, ``spill[b] −= f``.
+    """
+    dim = qs.shape[1]
+    pair_coefficients(sqb, m, k, cq, cp)
+    for j in range(m):
+        a = ia[j]
+        b = ib[j]
+        f0 = cq[j] * (qs[b, 0] - qs[a, 0]) + cp[j] * (ps[b, 0] - ps[a, 0])
+        f1 = cq[j] * (qs[b, 1] - qs[a, 1]) + cp[j] * (ps[b, 1] - ps[a, 1])
+        own[a, 0] += f0
+        own[a, 1] += f1
+        spill[b, 0] -= f0
+        spill[b, 1] -= f1
+        if dim == 3:
+            f2 = cq[j] * (qs[b, 2] - qs[a, 2]) + cp[j] * (ps[b, 2] - ps[a, 2])
+            own[a, 2] += f2
+            spill[b, 2] -= f2
+
+
+@njit(**_JIT)
 def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     """α sums of the cell-sorted agents ``a0 .. a1 − 1``, each pair evaluated once (half shell).
 
@@ -322,10 +347,11 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     to ``spill[b]``: the α acceleration of row ``a`` is ``own[a]`` plus the
     spill arrays of every slice of agents that starts at or before ``a``.
 
-    Three phases per block of :data:`PAIR_BLOCK` in-range candidates: a
-    branch-free pass collects them (index and squared distance),
-    :func:`pair_coefficients` evaluates their coefficients (vectorised), and a
-    last pass adds the pair terms in candidate order.
+    The pairs are handled in blocks of :data:`PAIR_BLOCK` in-range candidates
+    (from one or several agents): a branch-free pass collects them (the two
+    rows and the squared distance), :func:`pair_coefficients` evaluates their
+    coefficients in one vectorised pass, and :func:`_flush_pairs` adds the pair
+    terms in candidate order.
 
     Parameters
     ----------
@@ -341,14 +367,17 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     dim = qs.shape[1]
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
-    idx = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    ia = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    ib = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
     sqb = np.empty(PAIR_BLOCK + 1)
     cq = np.empty(PAIR_BLOCK + 1)
     cp = np.empty(PAIR_BLOCK + 1)
     lo_s = np.empty(27, dtype=np.int64)
     hi_s = np.empty(27, dtype=np.int64)
+    own[a0:a1] = 0.0
     n_s = 0
     px, py, pz = -1, -1, -1
+    m = 0
     for a in range(a0, a1):
         cx, cy, cz = coords[a, 0], coords[a, 1], coords[a, 2]
         if cx != px or cy != py or cz != pz or a == a0:  # slices are shared by the agents of one cell
@@ -357,13 +386,6 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
         qa0 = qs[a, 0]
         qa1 = qs[a, 1]
         qa2 = qs[a, 2] if dim == 3 else 0.0
-        pa0 = ps[a, 0]
-        pa1 = ps[a, 1]
-        pa2 = ps[a, 2] if dim == 3 else 0.0
-        acc0 = 0.0
-        acc1 = 0.0
-        acc2 = 0.0
-        m = 0
         for s in range(n_s):
             b = max(lo_s[s], a + 1)
             b1 = hi_s[s]
@@ -376,42 +398,15 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
                     if dim == 3:
                         d2 = qs[bb, 2] - qa2
                         sq += d2 * d2
-                    idx[m] = bb
+                    ia[m] = a
+                    ib[m] = bb
                     sqb[m] = sq
                     m += sq < r_sq
                 b = stop
                 if m == PAIR_BLOCK:
-                    pair_coefficients(sqb, m, k, cq, cp)
-                    for j in range(m):
-                        bj = idx[j]
-                        f0 = cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
-                        f1 = cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
-                        acc0 += f0
-                        acc1 += f1
-                        spill[bj, 0] -= f0
-                        spill[bj, 1] -= f1
-                        if dim == 3:
-                            f2 = cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
-                            acc2 += f2
-                            spill[bj, 2] -= f2
+                    _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
                     m = 0
-        pair_coefficients(sqb, m, k, cq, cp)
-        for j in range(m):
-            bj = idx[j]
-            f0 = cq[j] * (qs[bj, 0] - qa0) + cp[j] * (ps[bj, 0] - pa0)
-            f1 = cq[j] * (qs[bj, 1] - qa1) + cp[j] * (ps[bj, 1] - pa1)
-            acc0 += f0
-            acc1 += f1
-            spill[bj, 0] -= f0
-            spill[bj, 1] -= f1
-            if dim == 3:
-                f2 = cq[j] * (qs[bj, 2] - qa2) + cp[j] * (ps[bj, 2] - pa2)
-                acc2 += f2
-                spill[bj, 2] -= f2
-        own[a, 0] = acc0
-        own[a, 1] = acc1
-        if dim == 3:
-            own[a, 2] = acc2
+    _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
 
 
 @njit(**_JIT)
