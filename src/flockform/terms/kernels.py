@@ -12,8 +12,9 @@ Two ways to find the pairs of the α term:
   j): cheapest for small N;
 * :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
   ``r`` with the cell list of :mod:`flockform.terms.cells`: ``O(N)`` work per
-  step. Each agent sums over its own neighbours, so agents can be spread over
-  threads without write conflicts (every pair is evaluated from both ends).
+  step. Each pair is evaluated once (a half shell, :func:`_cell_rows`); the
+  share of the later agent of a pair goes to a spill array per slice of
+  agents, so slices can run on different threads without write conflicts.
 
 Per-member scalar parameters travel as one float vector whose layout is given
 by the ``I_*`` indices below (built by :func:`member_coefficients`); the
