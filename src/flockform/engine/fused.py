@@ -154,7 +154,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     sequential, since agents move little between steps); the half-shell α sums
     (eq. 4, :func:`flockform.terms.kernels._cell_rows`, each pair once) over
     ``n_slices`` slices with a spill array each; and, per chunk of agents, the
-    spills added up, the γ term and the candidate state of eq. 3, written back
+    spills added up (and reset to zero, so only the rows a slice reached are
+    ever touched), the γ term and the candidate state of eq. 3, written back
     in cell order.
     ``perm[a]`` is the agent index of row ``a``; frames are written at the
     agents' own indices. Work arrays are allocated once per call. A member
@@ -182,7 +183,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     qs = np.empty((n, dim))
     ps = np.empty((n, dim))
     us = np.empty((n, dim))
-    spill = np.empty((n_slices, n, dim))
+    spill = np.zeros((n_slices, n, dim))  # all zero between steps: rows are reset where they are read
+    reach = np.zeros(n_slices, dtype=np.int64)
     width = (n + n_slices - 1) // n_slices
     perm = np.empty(n, dtype=np.int64)
     perm_s = np.empty(n, dtype=np.int64)
@@ -228,17 +230,18 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
             if ok:
                 for t in prange(n_slices):  # α, each pair once
                     a0 = min(n, t * width)
-                    spill[t, a0:] = 0.0
-                    _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
+                    reach[t] = _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
             for t in prange(n_chunks):
                 a0 = t * chunk
                 a1 = min(n, a0 + chunk)
                 if ok:
                     for a in range(a0, a1):
                         last = min(n_slices - 1, a // width)
-                        for d in range(dim):
-                            for s in range(last + 1):
-                                us[a, d] += spill[s, a, d]
+                        for s in range(last + 1):
+                            if a < reach[s]:
+                                for d in range(dim):
+                                    us[a, d] += spill[s, a, d]
+                                    spill[s, a, d] = 0.0
                 gamma_rows(qs, ps, leader_q[k], leader_p[k], c, us, a0, a1)
                 first = n
                 for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3

@@ -364,10 +364,16 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     a0, a1 : int
     own : ndarray, shape (M, D), rows a0..a1−1 overwritten
     spill : ndarray, shape (M, D), rows > a0 updated (the caller zeroes them)
+
+    Returns
+    -------
+    int
+        ``reach``: every row of ``spill`` this call updated lies below it.
     """
     dim = qs.shape[1]
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
+    reach = a0
     ia = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
     ib = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
     sqb = np.empty(PAIR_BLOCK + 1)
@@ -384,6 +390,8 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
         if cx != px or cy != py or cz != pz or a == a0:  # slices are shared by the agents of one cell
             n_s = neighbour_slices(cx, cy, cz, dim, starts, dims, hashed, lo_s, hi_s)
             px, py, pz = cx, cy, cz
+            for s in range(n_s):
+                reach = max(reach, hi_s[s])
         qa0 = qs[a, 0]
         qa1 = qs[a, 1]
         qa2 = qs[a, 2] if dim == 3 else 0.0
@@ -408,6 +416,7 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
                     _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
                     m = 0
     _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
+    return reach
 
 
 @njit(**_JIT)
