@@ -12,8 +12,9 @@ Two ways to find the pairs of the α term:
   j): cheapest for small N;
 * :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
   ``r`` with the cell list of :mod:`flockform.terms.cells`: ``O(N)`` work per
-  step. Each agent sums over its own neighbours, so agents can be spread over
-  threads without write conflicts (every pair is evaluated from both ends).
+  step. Each pair is evaluated once (a half shell, :func:`_cell_rows`); the
+  share of the later agent of a pair goes to a spill array per slice of
+  agents, so slices can run on different threads without write conflicts.
 
 Per-member scalar parameters travel as one float vector whose layout is given
 by the ``I_*`` indices below (built by :func:`member_coefficients`); the
@@ -37,7 +38,7 @@ from .control import RADIAL_DELTA_SQ
 from ..law import LawOptions
 from ..params import BatchParams
 from ..potentials import sigma_norm_scalar, sigmoid_offset
-from .cells import build_cells, cell_coords
+from .cells import build_cells, neighbour_slices
 from ..jitcache import JIT_CACHE
 
 __all__ = [
@@ -47,7 +48,6 @@ __all__ = [
     "alpha_cells_parallel",
     "gamma_member",
     "gamma_rows",
-    "gamma_agent",
     "N_COEFFS",
     "CELL_MIN_N",
     "PARALLEL_MIN_N",
@@ -255,70 +255,168 @@ def alpha_member(q, p, sensed, c, out):
                 out[j, d] -= f
 
 
-@njit(**_JIT)
-def _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s):
-    """α accelerations of the cell-sorted agents ``a0 .. a1 − 1``, written to ``out_s[a]``.
+#: Candidates per block of :func:`_cell_rows`: in-range pairs are collected
+#: into blocks of this size before their coefficients are computed.
+PAIR_BLOCK = 256
 
-    Each agent sums over the agents of its own and the adjacent cells
-    (a row of three x-adjacent cells is one contiguous slice of the sorted
-    arrays), keeping those within the pre-test range ``r``.
+
+@njit(**_JIT)
+def pair_coefficients(sqb, m, k, cq, cp):
+    """:func:`alpha_pair` for ``m`` squared distances at once: ``cq[j], cp[j]`` of ``sqb[j]``, ``j < m``.
+
+    The same arithmetic as :func:`alpha_pair` (eqs. 5–6), written without
+    branches inside the loop (the pieces of ρ_h and the robust repulsion are
+    selects), so that the compiler can evaluate several pairs per SIMD
+    instruction; every result equals :func:`alpha_pair`'s bit for bit.
+
+    Parameters
+    ----------
+    sqb : ndarray, shape (>= m,)
+        Squared distances, each below the pre-test range ``r²``.
+    m : int
+    k : tuple, from :func:`alpha_constants`
+    cq, cp : ndarray, shape (>= m,), first m entries overwritten
+    """
+    eps, inv_eps, inv_r_alpha, h, inv_1mh, d_alpha, c_off, apb, amb, c1, c2, inv_w, rep_g = k
+    if rep_g > 0.0:  # robust law: unit-vector repulsion where φ < 0
+        for j in range(m):
+            sq = sqb[j]
+            s = math.sqrt(1.0 + eps * sq)
+            z = (s - 1.0) * inv_eps
+            x = z * inv_r_alpha
+            ramp = ramp_bump((x - h) * inv_1mh)
+            bump = 1.0 if x < h else ramp  # ρ_h, eq. 6
+            bump = 0.0 if x > 1.0 else bump
+            w = (z - d_alpha) * inv_w + c_off
+            t = math.sqrt(1.0 + w * w)
+            num = apb * w + amb * t
+            attract = (c1 * bump * 0.5) * num / (s * t)
+            repel = (c1 * bump * 0.5) * num * rep_g / (t * math.sqrt(max(sq, 1e-300)))
+            cq[j] = repel if num < 0.0 else attract
+            cp[j] = c2 * bump
+    else:
+        for j in range(m):
+            sq = sqb[j]
+            s = math.sqrt(1.0 + eps * sq)
+            z = (s - 1.0) * inv_eps
+            x = z * inv_r_alpha
+            ramp = ramp_bump((x - h) * inv_1mh)
+            bump = 1.0 if x < h else ramp  # ρ_h, eq. 6
+            bump = 0.0 if x > 1.0 else bump
+            w = (z - d_alpha) * inv_w + c_off  # eq. 5 (w = d for the authors' law)
+            t = math.sqrt(1.0 + w * w)
+            num = apb * w + amb * t  # 2 t φ
+            cq[j] = (c1 * bump * 0.5) * num / (s * t)
+            cp[j] = c2 * bump
+
+
+@njit(**_JIT)
+def _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill):
+    """Evaluate the ``m`` collected pairs ``(ia[j], ib[j])`` and add them up, in order (eq. 4).
+
+    ``f = c_q (q_b − q_a) + c_p (p_b − p_a)`` with the coefficients of
+    :func:`pair_coefficients` (one vectorised pass over the block);
+    ``own[a] += f``, ``spill[b] −= f``.
+    """
+    dim = qs.shape[1]
+    pair_coefficients(sqb, m, k, cq, cp)
+    for j in range(m):
+        a = ia[j]
+        b = ib[j]
+        f0 = cq[j] * (qs[b, 0] - qs[a, 0]) + cp[j] * (ps[b, 0] - ps[a, 0])
+        f1 = cq[j] * (qs[b, 1] - qs[a, 1]) + cp[j] * (ps[b, 1] - ps[a, 1])
+        own[a, 0] += f0
+        own[a, 1] += f1
+        spill[b, 0] -= f0
+        spill[b, 1] -= f1
+        if dim == 3:
+            f2 = cq[j] * (qs[b, 2] - qs[a, 2]) + cp[j] * (ps[b, 2] - ps[a, 2])
+            own[a, 2] += f2
+            spill[b, 2] -= f2
+
+
+@njit(**_JIT)
+def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
+    """α sums of the cell-sorted agents ``a0 .. a1 − 1``, each pair evaluated once (half shell).
+
+    Agent ``a`` takes the candidates ``b > a`` of the slices of
+    :func:`flockform.terms.cells.neighbour_slices` (its own and the adjacent
+    cells; on a dense grid a row of three x-adjacent cells is one contiguous
+    slice of the sorted arrays) within the pre-test range ``r``. The pair term
+    ``f_ab = c_q (q_b − q_a) + c_p (p_b − p_a)`` (eq. 4) is antisymmetric, so
+    ``own[a]`` is overwritten with ``Σ_{b > a} f_ab`` and ``−f_ab`` is added
+    to ``spill[b]``: the α acceleration of row ``a`` is ``own[a]`` plus the
+    spill arrays of every slice of agents that starts at or before ``a``.
+
+    The pairs are handled in blocks of :data:`PAIR_BLOCK` in-range candidates
+    (from one or several agents): a branch-free pass collects them (the two
+    rows and the squared distance), :func:`pair_coefficients` evaluates their
+    coefficients in one vectorised pass, and :func:`_flush_pairs` adds the pair
+    terms in candidate order.
 
     Parameters
     ----------
     qs, ps : ndarray, shape (M, D)
-        Positions and velocities of the sensed agents in cell order.
-    cell_s : ndarray of int64, shape (M,)
-    starts : ndarray of int64, shape (C + 1,)
-    dims : ndarray of int64, shape (3,)
+        Positions and velocities of the sensed agents in slot order.
+    coords, starts, dims, hashed
+        From :func:`flockform.terms.cells.build_cells`.
     c : ndarray, shape (N_COEFFS,)
     a0, a1 : int
-    out_s : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    own : ndarray, shape (M, D), rows a0..a1−1 overwritten
+    spill : ndarray, shape (M, D), rows > a0 updated (the caller zeroes them)
+
+    Returns
+    -------
+    int
+        ``reach``: every row of ``spill`` this call updated lies below it.
     """
     dim = qs.shape[1]
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
-    zr = 1 if dim == 3 else 0
+    reach = a0
+    ia = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    ib = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    sqb = np.empty(PAIR_BLOCK + 1)
+    cq = np.empty(PAIR_BLOCK + 1)
+    cp = np.empty(PAIR_BLOCK + 1)
+    lo_s = np.empty(27, dtype=np.int64)
+    hi_s = np.empty(27, dtype=np.int64)
+    own[a0:a1] = 0.0
+    n_s = 0
+    px, py, pz = -1, -1, -1
+    m = 0
     for a in range(a0, a1):
-        cx, cy, cz = cell_coords(cell_s[a], dims)
-        x_lo = cx - 1 if cx > 0 else cx
-        x_hi = cx + 1 if cx + 1 < dims[0] else cx
+        cx, cy, cz = coords[a, 0], coords[a, 1], coords[a, 2]
+        if cx != px or cy != py or cz != pz or a == a0:  # slices are shared by the agents of one cell
+            n_s = neighbour_slices(cx, cy, cz, dim, starts, dims, hashed, lo_s, hi_s)
+            px, py, pz = cx, cy, cz
+            for s in range(n_s):
+                reach = max(reach, hi_s[s])
         qa0 = qs[a, 0]
         qa1 = qs[a, 1]
         qa2 = qs[a, 2] if dim == 3 else 0.0
-        pa0 = ps[a, 0]
-        pa1 = ps[a, 1]
-        pa2 = ps[a, 2] if dim == 3 else 0.0
-        acc0 = 0.0
-        acc1 = 0.0
-        acc2 = 0.0
-        for oz in range(-zr, zr + 1):
-            z = cz + oz
-            if z < 0 or z >= dims[2]:
-                continue
-            for oy in range(-1, 2):
-                y = cy + oy
-                if y < 0 or y >= dims[1]:
-                    continue
-                row = dims[0] * (y + dims[1] * z)
-                for b in range(starts[row + x_lo], starts[row + x_hi + 1]):
-                    d0 = qs[b, 0] - qa0
-                    d1 = qs[b, 1] - qa1
+        for s in range(n_s):
+            b = max(lo_s[s], a + 1)
+            b1 = hi_s[s]
+            while b < b1:
+                stop = min(b1, b + PAIR_BLOCK - m)
+                for bb in range(b, stop):  # collect, branch-free
+                    d0 = qs[bb, 0] - qa0
+                    d1 = qs[bb, 1] - qa1
                     sq = d0 * d0 + d1 * d1
-                    d2 = 0.0
                     if dim == 3:
-                        d2 = qs[b, 2] - qa2
+                        d2 = qs[bb, 2] - qa2
                         sq += d2 * d2
-                    if sq >= r_sq or b == a:
-                        continue
-                    c_q, c_p = alpha_pair(sq, k)
-                    acc0 += c_q * d0 + c_p * (ps[b, 0] - pa0)
-                    acc1 += c_q * d1 + c_p * (ps[b, 1] - pa1)
-                    if dim == 3:
-                        acc2 += c_q * d2 + c_p * (ps[b, 2] - pa2)
-        out_s[a, 0] = acc0
-        out_s[a, 1] = acc1
-        if dim == 3:
-            out_s[a, 2] = acc2
+                    ia[m] = a
+                    ib[m] = bb
+                    sqb[m] = sq
+                    m += sq < r_sq
+                b = stop
+                if m == PAIR_BLOCK:
+                    _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
+                    m = 0
+    _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
+    return reach
 
 
 @njit(**_JIT)
@@ -335,9 +433,9 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), updated in place
     max_cells : int
-        Grid size bound of :func:`flockform.terms.cells.build_cells`.
+        Largest dense grid of :func:`flockform.terms.cells.build_cells`.
     """
-    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
         alpha_member(q, p, sensed, c, out)
         return
@@ -349,26 +447,30 @@ def alpha_cells(q, p, sensed, c, out, max_cells):
         for d in range(dim):
             qs[a, d] = q[order[a], d]
             ps[a, d] = p[order[a], d]
-    out_s = np.empty((m, dim))
-    _cell_rows(qs, ps, cell_s, starts, dims, c, 0, m, out_s)
+    own = np.empty((m, dim))
+    spill = np.zeros((m, dim))
+    _cell_rows(qs, ps, coords, starts, dims, hashed, c, 0, m, own, spill)
     for a in range(m):
         for d in range(dim):
-            out[order[a], d] += out_s[a, d]
+            out[order[a], d] += own[a, d] + spill[a, d]
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
+def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_slices):
     """:func:`alpha_cells` with the agents spread over numba's threads (``prange``).
+
+    The sorted agents are cut into ``n_slices`` contiguous slices, each with
+    its own spill array (:func:`_cell_rows`); the sums then depend on
+    ``n_slices`` (round-off only) but not on the number of threads.
 
     Parameters
     ----------
     q, p, sensed, c, out, max_cells
         As in :func:`alpha_cells`.
-    n_chunks : int
-        Number of contiguous slices of cell-sorted agents handed to the threads
-        (a few per thread balances dense and sparse regions).
+    n_slices : int
+        See :func:`flockform.terms.alpha_numba.spill_slices`.
     """
-    ok, order, cell_s, starts, dims = build_cells(q, sensed, c[I_R_CUT], max_cells)
+    ok, order, cell_s, starts, dims, coords, hashed = build_cells(q, sensed, c[I_R_CUT], max_cells)
     if not ok:
         alpha_member(q, p, sensed, c, out)
         return
@@ -380,16 +482,20 @@ def alpha_cells_parallel(q, p, sensed, c, out, max_cells, n_chunks):
         for d in range(dim):
             qs[a, d] = q[order[a], d]
             ps[a, d] = p[order[a], d]
-    out_s = np.empty((m, dim))
-    chunk = (m + n_chunks - 1) // n_chunks
-    for t in prange(n_chunks):
-        a0 = t * chunk
-        a1 = min(m, a0 + chunk)
-        if a0 < a1:
-            _cell_rows(qs, ps, cell_s, starts, dims, c, a0, a1, out_s)
+    own = np.empty((m, dim))
+    spill = np.empty((n_slices, m, dim))
+    width = (m + n_slices - 1) // n_slices
+    for t in prange(n_slices):
+        a0 = min(m, t * width)
+        spill[t, a0:] = 0.0
+        _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, min(m, a0 + width), own, spill[t])
     for a in prange(m):
+        last = min(n_slices - 1, a // width)
         for d in range(dim):
-            out[order[a], d] += out_s[a, d]
+            acc = own[a, d]
+            for t in range(last + 1):
+                acc += spill[t, a, d]
+            out[order[a], d] += acc
 
 
 @njit(**_JIT)
@@ -414,36 +520,64 @@ def gamma_member(q, p, q_r, p_r, c, out):
 
 @njit(**_JIT)
 def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
-    """:func:`gamma_member` for agents ``i0 .. i1 − 1`` only (so threads can share the agents)."""
-    for i in range(i0, i1):
-        gamma_agent(q, p, i, q_r, p_r, c, out)
+    """Add the γ term of eq. 4 of agents ``i0 .. i1 − 1`` to ``out`` (see :func:`gamma_member`).
 
+    The member's scalars are read once and the loop over agents has no
+    branch inside (the damping variant is chosen outside it), so the
+    compiler evaluates several agents per SIMD instruction.
 
-@njit(**_JIT)
-def gamma_agent(q, p, i, q_r, p_r, c, out):
-    """Add the γ term of eq. 4 of agent ``i`` to ``out[i]`` (see :func:`gamma_member`)."""
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    q_r, p_r : ndarray, shape (D,)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), rows i0..i1−1 updated in place
+    i0, i1 : int
+    """
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
     d_aL = c[I_D_ALPHA_L]
-    sq = 0.0
-    for k in range(dim):
-        rel = q[i, k] - q_r[k]
-        sq += rel * rel
-    s = math.sqrt(1.0 + eps_L * sq)
-    z = (s - 1.0) / eps_L
-    w = c[I_A_SIGMA_L] * (z - d_aL) / c[I_L_DIV] + c[I_C_L]  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
-    action = 0.5 * ((c[I_A_L] + c[I_B_L]) * (w / math.sqrt(1.0 + w * w)) + (c[I_A_L] - c[I_B_L]))
-    g = c[I_C1G] * action / s
+    a_sigma = c[I_A_SIGMA_L]
+    l_div = c[I_L_DIV]
+    c_l = c[I_C_L]
+    apb = c[I_A_L] + c[I_B_L]
+    amb = c[I_A_L] - c[I_B_L]
+    c1 = c[I_C1G]
     c2 = c[I_C2G]
     c_t = c[I_C2G_T]
-    if c_t < 0.0:
-        for k in range(dim):
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * (p[i, k] - p_r[k])
-    else:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
-        dot = 0.0
-        for k in range(dim):
-            dot += (q[i, k] - q_r[k]) * (p[i, k] - p_r[k])
-        w_rad = dot / (sq + _RADIAL_DELTA_SQ)
-        for k in range(dim):
-            v_rad = w_rad * (q[i, k] - q_r[k])
-            out[i, k] += -g * (q[i, k] - q_r[k]) - c2 * v_rad - c_t * (p[i, k] - p_r[k] - v_rad)
+    qr0 = q_r[0]
+    qr1 = q_r[1]
+    qr2 = q_r[2] if dim == 3 else 0.0
+    pr0 = p_r[0]
+    pr1 = p_r[1]
+    pr2 = p_r[2] if dim == 3 else 0.0
+    tangential = c_t >= 0.0
+    for i in range(i0, i1):
+        rel0 = q[i, 0] - qr0
+        rel1 = q[i, 1] - qr1
+        rel2 = q[i, 2] - qr2 if dim == 3 else 0.0
+        v0 = p[i, 0] - pr0
+        v1 = p[i, 1] - pr1
+        v2 = p[i, 2] - pr2 if dim == 3 else 0.0
+        sq = rel0 * rel0 + rel1 * rel1
+        if dim == 3:
+            sq += rel2 * rel2
+        s = math.sqrt(1.0 + eps_L * sq)
+        z = (s - 1.0) / eps_L  # ‖q_i − q_r‖_σ with ε_L (eq. 5)
+        w = a_sigma * (z - d_aL) / l_div + c_l  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
+        action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
+        g = c1 * action / s
+        if tangential:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+            dot = rel0 * v0 + rel1 * v1
+            if dim == 3:
+                dot += rel2 * v2
+            w_rad = dot / (sq + _RADIAL_DELTA_SQ)
+            out[i, 0] += -g * rel0 - c2 * (w_rad * rel0) - c_t * (v0 - w_rad * rel0)
+            out[i, 1] += -g * rel1 - c2 * (w_rad * rel1) - c_t * (v1 - w_rad * rel1)
+            if dim == 3:
+                out[i, 2] += -g * rel2 - c2 * (w_rad * rel2) - c_t * (v2 - w_rad * rel2)
+        else:
+            out[i, 0] += -g * rel0 - c2 * v0
+            out[i, 1] += -g * rel1 - c2 * v1
+            if dim == 3:
+                out[i, 2] += -g * rel2 - c2 * v2
