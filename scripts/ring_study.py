@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from flockform import __version__, run_scenario
+from flockform.cli.app import BadInput
+from flockform.cli.run import parse_set
 from flockform.io.atomic import atomic_write_text
 from flockform.scenario.features.rings_config import robust_ring_overrides
 
@@ -87,13 +89,6 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def _value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
 
 
 def run_one(scenario: str, overrides: dict, seeds: list[int], chunk: int):
@@ -170,12 +165,10 @@ def main() -> None:
         return
     if args.seeds < 1 or args.chunk < 1:
         raise SystemExit("--seeds and --chunk must be >= 1")
-    extra = {}
-    for item in args.set:
-        key, sep, val = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set expects KEY=VALUE; got {item!r}")
-        extra[key] = _value(val)
+    try:
+        extra = parse_set(args.set)
+    except BadInput as err:
+        raise SystemExit(str(err)) from None
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = {"version": __version__, "seeds": [seeds[0], seeds[-1]], "t_limit_s": args.t_limit, "extra_overrides": extra, "runs": []}
     rows = []

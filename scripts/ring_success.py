@@ -25,16 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from flockform import __version__, run_scenario
+from flockform.cli.app import BadInput
+from flockform.cli.run import parse_set
 
 SCENARIOS = ("multi-circle-triangle", "multi-circle-pentagon", "multi-circle-hexagon")
 KEYS = ("seed", "final_ring_counts", "rings_complete", "time_rings_complete_s", "formed", "min_adjacent_distance_ratio", "min_adjacent_distance_ratio_all_frames", "final_min_adjacent_distance_ratio", "final_ring_radius_max_error")
-
-
-def _value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
 
 
 def _write_atomic(path: Path, data: dict) -> None:
@@ -55,12 +50,10 @@ def main() -> None:
     args = ap.parse_args()
     if args.seeds < 1:
         raise SystemExit("--seeds must be >= 1")
-    overrides = {}
-    for item in args.set:
-        key, sep, val = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set expects KEY=VALUE; got {item!r}")
-        overrides[key] = _value(val)
+    try:
+        overrides = parse_set(args.set)
+    except BadInput as err:
+        raise SystemExit(str(err)) from None
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     report = {"version": __version__, "overrides": overrides, "seeds": seeds, "scenarios": {}}
     for name in args.scenario or SCENARIOS:
