@@ -1,11 +1,24 @@
-"""N = 1000 under the robust law on a few seeds: settled count and each seed's time to settle (docs/robust.md, "Leads").
+"""N = 1000 under the robust law: settled count and each seed's time to settle (docs/robust.md, "N = 1000").
 
 One case of ``flockform study formed`` (:func:`flockform.formed_study.case_config`,
 :func:`flockform.formed_study.run_case`: the fused cell-list kernel from
-N = 192 on), with frames every 1 s instead of 0.5 s to hold 1000 agents × 300 s
-in memory, and optional dotted overrides of the robust bundle.
+N = 192 on), with optional dotted overrides of the robust bundle. Frames are
+kept every ``--record-every`` steps (default 10, every 1 s; the study's own
+value is 5, every 0.5 s, which :func:`~flockform.formed_study.run_case`
+holds in memory by running the seeds in chunks).
 
-Usage: python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...] [--trace]
+Usage::
+
+    python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...]
+        [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace]
+    python scripts/robust_n1000.py --combine SEEDS.csv [SEEDS.csv ...] [--table-out DIR]
+
+``--out`` writes one row per seed (seed, time_to_settle_s, closest_pair_ratio,
+nan) together with the case (``# case`` line), so a 1000-seed case can run
+in pieces; ``--combine`` pools such files of one case into the row that
+``flockform study formed`` writes (settled, 95 % Wilson interval, median and
+p90 time to settle, closest pair, runs below 0.5 d, NaN runs) and, with
+``--table-out``, writes ``formed.csv`` and ``formed.md`` there.
 
 ``--trace`` prints, every 25 s, each seed's largest angular gap (× d), largest
 relative radius error and fastest speed relative to the leader.
@@ -15,12 +28,15 @@ e.g. ``python scripts/robust_n1000.py 1000 semi-implicit 1000000:1000016 300 mod
 
 from __future__ import annotations
 
-import sys
+import argparse
+import csv
+import json
 import time
 
 import numpy as np
 
-from flockform.formed_study import case_config, run_case
+from flockform.formed_study import CaseResult, case_config, results_csv, results_markdown, run_case
+from flockform.io.atomic import atomic_write_text, ensure_dir
 from flockform.geometry import polygon_spacing
 from flockform.metrics.formation import adjacent_distances, leader_distances, relative_speed_max
 
@@ -52,24 +68,77 @@ def trace(cfg, seeds) -> None:
             print(f"  t={t:5.0f} s  largest gap {np.nanmax(gaps[j, b]) / d:7.2f} d  radius error {100 * err:.4f} %  fastest {speed[j, b]:.4f} m/s")
 
 
+def write_seeds(path: str, case: dict, seeds, tts, closest, nan) -> None:
+    """Write the per-seed outcomes of one case (atomically) as CSV with a ``# case`` JSON line."""
+    lines = ["# case " + json.dumps(case, sort_keys=True), "seed,time_to_settle_s,closest_pair_ratio,nan"]
+    lines += [f"{s},{t!r},{c!r},{int(x)}" for s, t, c, x in zip(seeds, tts.tolist(), closest.tolist(), nan.tolist())]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def combine(paths, table_out: str | None) -> None:
+    """Pool per-seed files of one case into the study's table row (and files with ``table_out``)."""
+    cases, rows = set(), {}
+    for path in paths:
+        with open(path) as fh:
+            first = fh.readline()
+            cases.add(first.removeprefix("# case ").strip())
+            for r in csv.DictReader(fh):
+                rows[int(r["seed"])] = (float(r["time_to_settle_s"]), float(r["closest_pair_ratio"]), bool(int(r["nan"])))
+    if len(cases) != 1:
+        raise SystemExit(f"--combine: files of different cases: {sorted(cases)}")
+    case = json.loads(cases.pop())
+    variant = case.pop("variant", None)
+    seeds = sorted(rows)
+    tts, closest, nan = (np.array([rows[s][i] for s in seeds]) for i in range(3))
+    result = CaseResult.from_runs(case, tts, closest, nan.astype(bool))
+    contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
+    print(f"seeds {seeds[0]}:{seeds[-1] + 1}" if contiguous else f"seeds {seeds}", f"variant {variant}" if variant else "")
+    print(results_markdown([result]), end="")
+    if table_out:
+        out = ensure_dir(table_out)
+        atomic_write_text(out / "formed.csv", results_csv([result]))
+        atomic_write_text(out / "formed.md", results_markdown([result]))
+
+
 def main() -> None:
-    n, integ = int(sys.argv[1]), sys.argv[2]
-    lo, hi = (int(v) for v in sys.argv[3].split(":"))
-    t_final = float(sys.argv[4])
-    rest = [a for a in sys.argv[5:] if a != "--trace"]
-    overrides = {key: float(value) for key, value in (kv.split("=") for kv in rest)}
-    cfg = case_config("robust", n, integ, 0.0, t_final, record_every=10, overrides=overrides)
-    if "--trace" in sys.argv[5:]:
-        trace(cfg, list(range(lo, hi)))
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--combine", nargs="+", metavar="SEEDS.csv")
+    ap.add_argument("--table-out")
+    ap.add_argument("n", nargs="?", type=int)
+    ap.add_argument("integrator", nargs="?")
+    ap.add_argument("seeds", nargs="?")
+    ap.add_argument("t_final", nargs="?", type=float)
+    ap.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
+    ap.add_argument("--leader-speed", type=float, default=0.0)
+    ap.add_argument("--record-every", type=int, default=10)
+    ap.add_argument("--out")
+    ap.add_argument("--trace", action="store_true")
+    args = ap.parse_args()
+    if args.combine:
+        combine(args.combine, args.table_out)
+        return
+    if args.t_final is None:
+        ap.error("need N INTEGRATOR START:END T_FINAL (or --combine)")
+    lo, hi = (int(v) for v in args.seeds.split(":"))
+    overrides = {key: float(value) for key, value in (kv.split("=") for kv in args.overrides)}
+    cfg = case_config("robust", args.n, args.integrator, args.leader_speed, args.t_final, record_every=args.record_every, overrides=overrides)
+    seeds = list(range(lo, hi))
+    if args.trace:
+        trace(cfg, seeds)
         return
     started = time.time()
-    tts, closest, nan = run_case(cfg, list(range(lo, hi)))
+    tts, closest, nan = run_case(cfg, seeds)
     ok = np.isfinite(tts)
     print(
-        f"N={n} {integ} {overrides} settled {ok.sum()}/{len(tts)} tts {np.round(tts, 0).tolist()} "
+        f"N={args.n} {args.integrator} v={args.leader_speed:g} {overrides} settled {ok.sum()}/{len(tts)} tts {np.round(tts, 0).tolist()} "
         f"closest {np.nanmin(closest):.3f} nan {nan.sum()} [{time.time() - started:.0f}s]",
         flush=True,
     )
+    if args.out:
+        case = dict(mode="robust", n=args.n, integrator=args.integrator, leader_speed=args.leader_speed, t_final=args.t_final)
+        if overrides or args.record_every != 5:
+            case["variant"] = {"overrides": overrides, "record_every": args.record_every}
+        write_seeds(args.out, case, seeds, tts, closest, nan)
 
 
 if __name__ == "__main__":
