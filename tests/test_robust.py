@@ -17,7 +17,7 @@ from flockform.engine import simulate
 from flockform.terms.backends import default_terms
 from flockform.engine.fused import simulate_fused
 from flockform.formation import Formation
-from flockform.formed_study import CaseResult, case_config, run_case, wilson_interval
+from flockform.formed_study import CaseResult, case_config, failures_config, run_case, wilson_interval
 from flockform.law import LAWS, LawOptions
 from flockform.leader import StationaryThenConstant
 from flockform.metrics.formation import pairwise_distances
@@ -152,6 +152,18 @@ def test_study_formed_cli_writes_table_plot_and_meta(tmp_path, capsys):
     assert "| robust | 6 | euler |" in (out / "formed.md").read_text()
     meta = json.loads((out / "study.json").read_text())
     assert meta["seeds"] == [0, 3] and meta["modes"] == ["paper", "robust"] and meta["version"]
+
+
+def test_study_formed_failures_run_per_integrator(tmp_path):
+    out = tmp_path / "fail"
+    rc = main(["study", "formed", "--n", "4", "--seeds", "0:2", "--mode", "robust", "--integrator", "euler,semi-implicit",
+               "--t-final", "6", "--failures", "--out", str(out)])
+    assert rc == 0
+    meta = json.loads((out / "study.json").read_text())
+    assert [(f["mode"], f["integrator"], f["seeds"]) for f in meta["failures"]] == [("robust", "euler", 2), ("robust", "semi-implicit", 2)]
+    md = (out / "formed.md").read_text()
+    assert "| robust | euler | " in md and "| robust | semi-implicit | " in md
+    assert failures_config("robust", integrator="euler").simulation.integrator == "euler"
 
 
 @pytest.mark.parametrize(

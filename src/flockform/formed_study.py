@@ -262,12 +262,12 @@ def run_case(cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = 
     return np.concatenate(out_t), np.concatenate(out_c), np.concatenate(out_n)
 
 
-def failures_config(mode: str, record_every: int = 5) -> ScenarioConfig:
+def failures_config(mode: str, record_every: int = 5, integrator: str = "semi-implicit") -> ScenarioConfig:
     """The polygon-failures experiment (Sec. III-B) under ``mode`` with that law's own gains.
 
     Eight agents, five failures at random times in [25, 100] s at least 12 s
     apart, detected at once, leader stationary for 20 s then 0.5 m/s along x,
-    T = 120 s, semi-implicit Euler, dt = 0.1 s. Only ``model.law`` differs
+    T = 120 s, dt = 0.1 s. Only ``model.law`` and the integrator differ
     from a minimal file: the gains are the law's defaults.
 
     Parameters
@@ -276,19 +276,23 @@ def failures_config(mode: str, record_every: int = 5) -> ScenarioConfig:
         ``model.law`` of the run.
     record_every : int
         Keep every k-th step (default 5).
+    integrator : str
+        ``simulation.integrator``, one of :data:`STUDY_INTEGRATORS` (default ``"semi-implicit"``).
     """
     data = {
         "name": f"study-formed-failures-{mode}",
         "model": {"law": mode},
         "agents": {"n": 8},
-        "simulation": {"t_final": 120.0, "dt": 0.1, "integrator": "semi-implicit", "record_every": int(record_every), "backend": "numba"},
+        "simulation": {"t_final": 120.0, "dt": 0.1, "integrator": integrator, "record_every": int(record_every), "backend": "numba"},
         "leader": {"kind": "stationary-then-constant", "origin": [0.0, 0.0], "velocity": [0.5, 0.0], "t0": 20.0},
         "failures": {"count": 5, "window": [25.0, 100.0], "min_separation": 12.0, "detection_delay": 0.0, "mode": "removed"},
     }
     return parse_config(data, source="study formed")
 
 
-def run_failures_case(mode: str, seeds: Sequence[int], tol: SettleTolerances = SettleTolerances(), chunk: int = 500) -> dict:
+def run_failures_case(
+    mode: str, seeds: Sequence[int], tol: SettleTolerances = SettleTolerances(), chunk: int = 500, integrator: str = "semi-implicit"
+) -> dict:
     """Share of seeds in which every phase of polygon-failures settles, under ``mode``.
 
     Runs the reference engine (failures need the supervisor) on chunks of
@@ -305,17 +309,19 @@ def run_failures_case(mode: str, seeds: Sequence[int], tol: SettleTolerances = S
         Tolerances of the settled metric (default: :class:`~flockform.metrics.formation.SettleTolerances` ()).
     chunk : int
         Seeds per batched run (default 500).
+    integrator : str
+        ``simulation.integrator``, one of :data:`STUDY_INTEGRATORS` (default ``"semi-implicit"``).
 
     Returns
     -------
     dict
-        ``mode``, ``seeds``, ``all_phases_settled``, ``rate``, ``ci_low``,
+        ``mode``, ``integrator``, ``seeds``, ``all_phases_settled``, ``rate``, ``ci_low``,
         ``ci_high``, ``min_closest_pair_ratio`` (relative to the d in force),
         ``nan_runs``.
     """
     from .scenario.runner import reformation_report, run_scenario
 
-    cfg = failures_config(mode)
+    cfg = failures_config(mode, integrator=integrator)
     ok = 0
     worst = np.inf
     nan_runs = 0
@@ -332,7 +338,7 @@ def run_failures_case(mode: str, seeds: Sequence[int], tol: SettleTolerances = S
         ratio = min_inter_agent_distance(late_traj) / traj.spacing[late].min(axis=0)
         worst = min(worst, float(np.nanmin(ratio)))
     lo, hi = wilson_interval(ok, len(seeds))
-    return {"mode": mode, "seeds": len(seeds), "all_phases_settled": ok, "rate": ok / len(seeds), "ci_low": lo, "ci_high": hi,
+    return {"mode": mode, "integrator": integrator, "seeds": len(seeds), "all_phases_settled": ok, "rate": ok / len(seeds), "ci_low": lo, "ci_high": hi,
             "min_closest_pair_ratio": worst, "nan_runs": nan_runs}
 
 
@@ -379,10 +385,10 @@ def results_markdown(results: Sequence[CaseResult], failures: Sequence[dict] = (
             f"{_fmt_time(r.median_time_to_settle_s)} / {_fmt_time(r.p90_time_to_settle_s)} | {r.min_closest_pair_ratio:.2f} | {r.unsafe} | {r.nan_runs} |"
         )
     if failures:
-        lines += ["", "| law | polygon-failures: every phase settled | rate (95 % CI) | closest pair after 5 s (× d, frames) | NaN runs |",
-                  "|---|---|---|---|---|"]
+        lines += ["", "| law | integrator | polygon-failures: every phase settled | rate (95 % CI) | closest pair after 5 s (× d, frames) | NaN runs |",
+                  "|---|---|---|---|---|---|"]
         for f in failures:
-            lines.append(f"| {f['mode']} | {f['all_phases_settled']}/{f['seeds']} | {100 * f['rate']:.2f} % "
+            lines.append(f"| {f['mode']} | {f['integrator']} | {f['all_phases_settled']}/{f['seeds']} | {100 * f['rate']:.2f} % "
                          f"({100 * f['ci_low']:.2f}–{100 * f['ci_high']:.2f}) | {f['min_closest_pair_ratio']:.2f} | {f['nan_runs']} |")
     return "\n".join(lines) + "\n"
 

@@ -63,7 +63,7 @@ def formed_command(
     integrator: str = typer.Option("semi-implicit,euler", "--integrator", help="integrators, comma-separated: semi-implicit, euler"),
     leader_speed: str = typer.Option("0", "--leader-speed", help="leader speeds in m/s, comma-separated; a nonzero speed starts at 10 s"),
     t_final: float = typer.Option(30.0, "--t-final", help="simulated time per run in s, > 5 (the run must be settled at its end)"),
-    failures: bool = typer.Option(False, "--failures/--no-failures", help="also run polygon-failures (N = 8, five failures) per law, semi-implicit"),
+    failures: bool = typer.Option(False, "--failures/--no-failures", help="also run polygon-failures (N = 8, five failures) per law and integrator"),
     out: Path = typer.Option(Path("runs/study-formed"), "--out", help="output folder for formed.csv, formed.md, formed.png and study.json"),
 ) -> None:
     """Settled rate (95 % Wilson CI), time to settle and closest pair per law, N, integrator and leader speed."""
@@ -101,10 +101,11 @@ def formed_command(
     fail_rows = []
     if failures:
         for m in modes:
-            t0 = time.time()
-            fail_rows.append(run_failures_case(m, seed_list, tol))
-            f = fail_rows[-1]
-            typer.echo(f"{m:>7} polygon-failures: every phase settled {f['all_phases_settled']}/{f['seeds']} [{time.time() - t0:.1f} s]", err=True)
+            for integ in integrators:
+                t0 = time.time()
+                fail_rows.append(run_failures_case(m, seed_list, tol, integrator=integ))
+                f = fail_rows[-1]
+                typer.echo(f"{m:>7} {integ:<13} polygon-failures: every phase settled {f['all_phases_settled']}/{f['seeds']} [{time.time() - t0:.1f} s]", err=True)
     atomic_write_text(out / "formed.csv", results_csv(results))
     atomic_write_text(out / "formed.md", results_markdown(results, fail_rows))
     save_figure(plot_results(results), out / "formed", ("png",))
