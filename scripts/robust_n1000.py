@@ -91,8 +91,9 @@ def combine(paths, table_out: str | None) -> None:
     seeds = sorted(rows)
     tts, closest, nan = (np.array([rows[s][i] for s in seeds]) for i in range(3))
     result = CaseResult.from_runs(case, tts, closest, nan.astype(bool))
-    contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
-    print(f"seeds {seeds[0]}:{seeds[-1] + 1}" if contiguous else f"seeds {seeds}", f"variant {variant}" if variant else "")
+    starts = [s for s in seeds if s - 1 not in rows]
+    ends = [s + 1 for s in seeds if s + 1 not in rows]
+    print("seeds " + ", ".join(f"{a}:{b}" for a, b in zip(starts, ends)), f"variant {variant}" if variant else "")
     print(results_markdown([result]), end="")
     if table_out:
         out = ensure_dir(table_out)
