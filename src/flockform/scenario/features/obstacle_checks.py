@@ -168,12 +168,6 @@ def layout_problems(cfg: ScenarioConfig) -> tuple[list[str], list[str]]:
         return errors, warnings
     d_L, n = cfg.shape.d_L, cfg.agents.n
     d = float(polygon_spacing(n, d_L))
-    if cfg.obstacles.safety == "cbf":
-        moving = [f"obstacles.{kind}[{k}]" for kind, items in (("circles", cfg.obstacles.circles), ("walls", cfg.obstacles.walls))
-                  for k, o in enumerate(items) if o.path is not None]
-        if moving:
-            warnings.append(f"{', '.join(moving)} move: the safety filter keeps agents out of a moving obstacle only while it moves "
-                            "less per step than its clearance to each agent (docs/obstacles.md, \"Safety filter\")")
     for leader, when in rest_positions(cfg):
         if cfg.agents.dim == 3:
             for k, c in enumerate(cfg.obstacles.circles):

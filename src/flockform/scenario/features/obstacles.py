@@ -31,7 +31,7 @@ from ...obstacles import ObstacleField, ObstaclesConfig
 from ...shapes import SHAPE_MODELS
 from ...state import State
 from ...terms.beta import BetaSettings, BetaTerm
-from ...terms.safety import SafetyFilter
+from ...terms.safety import SafetyFilter, moving_obstacle_problems
 from ...trajectory import Trajectory
 from ..extension import Extension, SimulationParts
 from .obstacle_checks import layout_problems, step_stability_warning
@@ -42,8 +42,13 @@ if TYPE_CHECKING:
 __all__ = ["EXTENSION", "ObstacleExtension", "check_initial_clearance", "obstacles_model"]
 
 
-def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int]) -> None:
+def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence[int], p: np.ndarray | None = None, dt: float = 0.0) -> None:
     """Raise :class:`ConfigError` if an agent starts inside (or on) an obstacle.
+
+    With ``p`` and ``dt > 0`` it also checks explicit Euler's first anchor
+    ``q + dt p`` against the obstacles at t = dt: that position does not depend
+    on any control, so the safety filter (docs/obstacles.md, "Safety filter")
+    needs it outside, as it needs the start.
 
     Parameters
     ----------
@@ -51,15 +56,23 @@ def check_initial_clearance(field: ObstacleField, q: np.ndarray, seeds: Sequence
     q : ndarray, shape (B, N, D)
         Initial positions.
     seeds : sequence of int, length B
+    p : ndarray, shape (B, N, D), optional
+        Initial velocities (explicit Euler only).
+    dt : float
+        Step, s.
     """
-    clear = field.clearance(q, 0.0)
-    if np.all(clear > 0):
-        return
-    b, i, k = (int(x) for x in np.argwhere(clear <= 0)[0])
-    raise ConfigError(
-        f"obstacles.{field.names[k]}: agent {i} of seed {seeds[b]} starts inside the obstacle "
-        f"(clearance {clear[b, i, k]:.3g}); move the obstacle, or change agents.init_std or the seed"
-    )
+    checks = [(q, 0.0, "starts inside the obstacle")]
+    if p is not None and dt > 0:
+        checks.append((q + dt * p, dt, f"is inside the obstacle at t = dt = {dt:g} s, where explicit Euler moves it without any control"))
+    for pos, t, what in checks:
+        clear = field.clearance(pos, t)
+        if np.all(clear > 0):
+            continue
+        b, i, k = (int(x) for x in np.argwhere(clear <= 0)[0])
+        raise ConfigError(
+            f"obstacles.{field.names[k]}: agent {i} of seed {seeds[b]} {what} "
+            f"(clearance {clear[b, i, k]:.3g}); move the obstacle, or change agents.init_std or the seed"
+        )
 
 
 def obstacles_model() -> type[ObstaclesConfig]:
@@ -84,14 +97,24 @@ class ObstacleExtension(Extension):
     model = obstacles_model()
 
     def check(self, cfg: ScenarioConfig) -> None:
-        """The obstacles have the agents' dimension (see :meth:`Extension.check`)."""
+        """The obstacles have the agents' dimension; with the safety filter, moving obstacles meet eq. S6 (see :meth:`Extension.check`).
+
+        Eq. S6 (docs/obstacles.md, "Safety filter"): each moving obstacle moves
+        less per step than its smallest surface gap to every other obstacle.
+        """
         if cfg.obstacles.dim != cfg.agents.dim:
             raise InputError(f"obstacles: the obstacles are {cfg.obstacles.dim}-D but agents.dim = {cfg.agents.dim} (allowed: obstacles of dimension agents.dim)")
+        if cfg.obstacles.safety == "cbf":
+            dt = cfg.simulation.dt
+            problems = moving_obstacle_problems(ObstacleField.from_config(cfg.obstacles), dt, cfg.simulation.t_final + 2 * dt)
+            if problems:
+                raise InputError("; ".join(problems))
 
     def contribute(self, cfg: ScenarioConfig, seeds: Sequence[int], parts: SimulationParts, state: State) -> None:
         """Check the start against the obstacles and add the β term (see :meth:`Extension.contribute`)."""
         field = ObstacleField.from_config(cfg.obstacles)
-        check_initial_clearance(field, state.q, seeds)
+        euler = cfg.simulation.integrator == "euler"
+        check_initial_clearance(field, state.q, seeds, state.p if euler else None, cfg.simulation.dt if euler else 0.0)
         errors, layout_warnings = layout_problems(cfg)
         if errors:
             raise ConfigError("; ".join(errors))
