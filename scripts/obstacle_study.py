@@ -2,15 +2,19 @@
 
 Usage::
 
-    python scripts/obstacle_study.py SCENARIO SEEDS [--set JSON] [--chunk B] [--out FILE]
+    python scripts/obstacle_study.py SCENARIO SEEDS [--set JSON] [--set-file FILE] [--chunk B] [--out FILE]
 
 ``SEEDS`` is ``A-B`` (both included), e.g. ``0-999``; ``--set`` takes a JSON
-object of dotted overrides, e.g. ``'{"obstacles.safety": "off"}'``. Seeds are
-simulated ``--chunk`` at a time as one batch (default 250).
+object of dotted overrides, e.g. ``'{"obstacles.safety": "off"}'``;
+``--set-file`` reads one from a file (``--set`` wins on a key in both), e.g.
+``scripts/moving-obstacles.json`` (two moving obstacles added to
+``obstacles-moving-leader``, docs/obstacles.md). Seeds are simulated
+``--chunk`` at a time as one batch (default 250).
 
-A seed whose random start lies inside an obstacle is refused by
-``run_scenario`` (a ConfigError naming the seed and the obstacle); the study
-lists such seeds and runs the others. Per seed it measures
+A seed whose random start lies inside an obstacle (under explicit Euler also
+one whose first step ``q_0 + dt p_0`` lies inside an obstacle at t = dt) is
+refused by ``run_scenario`` (a ConfigError naming the seed and the obstacle);
+the study lists such seeds and runs the others. Per seed it measures
 
 * ``min_clearance_all_steps``: the smallest signed clearance of an alive agent to
   an obstacle surface over *every* integration step (a supervisor reads the
@@ -114,12 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("scenario")
     ap.add_argument("seeds", help="A-B, both included")
     ap.add_argument("--set", default="{}", help="JSON object of dotted overrides")
+    ap.add_argument("--set-file", default=None, help="file holding a JSON object of dotted overrides (--set wins)")
     ap.add_argument("--chunk", type=int, default=250)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     lo, hi = (int(x) for x in args.seeds.split("-"))
     seeds = list(range(lo, hi + 1))
-    overrides = json.loads(args.set)
+    overrides = json.loads(open(args.set_file, encoding="utf-8").read()) if args.set_file else {}
+    overrides.update(json.loads(args.set))
     cfg = resolve_config(args.scenario, overrides)
     if cfg.failures.count or cfg.failures.events:
         raise SystemExit("this study runs without failures")
@@ -128,7 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     # a seed whose random start lies inside an obstacle is refused by run_scenario (ConfigError naming it): count it apart
     field = ObstacleField.from_config(cfg.obstacles)
-    start_clear = field.clearance(initial_state(cfg, seeds).q, 0.0).min(axis=(1, 2))
+    start = initial_state(cfg, seeds)
+    start_clear = field.clearance(start.q, 0.0).min(axis=(1, 2))
+    if cfg.simulation.integrator == "euler":
+        dt = cfg.simulation.dt
+        start_clear = np.minimum(start_clear, field.clearance(start.q + dt * start.p, dt).min(axis=(1, 2)))
     refused = [s for s, c in zip(seeds, start_clear) if c <= 0]
     runnable = [s for s, c in zip(seeds, start_clear) if c > 0]
     rows: list[dict] = []
@@ -141,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenario": cfg.name,
         "seeds": args.seeds,
         "overrides": overrides,
+        "set_file": args.set_file,
         "n": n,
         "warnings": pre_warnings + [w for w in [step_stability_warning(cfg)] if w],
         "refused_start_inside": refused,
@@ -159,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         summary["expand_restore_shrink_restore"] = ok
         summary["expand_restore_shrink_restore_ci"] = wilson(ok, n)
     lo_ci, hi_ci = summary["entered_ci"]
-    print(f"{cfg.name} seeds {args.seeds} {overrides}")
+    print(f"{cfg.name} seeds {args.seeds} " + (f"--set-file {args.set_file} " if args.set_file else "") + args.set)
     print(f"  runs: {n}; refused because a random start lies inside an obstacle: {len(refused)} {refused}")
     print(f"  entered an obstacle: {entered}/{n} (95 % CI {lo_ci:.4f}-{hi_ci:.4f}); smallest clearance {summary['min_clearance']:.4g}")
     slo, shi = summary["settled_ci"]
