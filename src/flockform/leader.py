@@ -19,7 +19,7 @@ from .errors import InputError
 #: End conditions of a :class:`Spline` (``leader.bc``).
 SPLINE_BCS: tuple[str, ...] = ("clamped", "natural")
 
-__all__ = ["Reference", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "SPLINE_BCS", "CirclePath", "Sinusoid", "FigureEight"]
+__all__ = ["Reference", "sample_path", "Stationary", "StationaryThenConstant", "Waypoints", "Spline", "SPLINE_BCS", "CirclePath", "Sinusoid", "FigureEight"]
 
 
 def _vector(name: str, value, dim: int | None = None) -> np.ndarray:
@@ -72,6 +72,32 @@ class Stationary:
     def velocity(self, t: float) -> np.ndarray:
         """Leader velocity p_r(t), the exact time derivative of :meth:`position`, shape (D,)."""
         return np.zeros_like(self.origin)
+
+
+def sample_path(leader: Reference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The leader's positions and velocities at every time of ``times``.
+
+    The same values as calling :meth:`Reference.position` and
+    :meth:`Reference.velocity` at each time; a :class:`Stationary` leader is
+    broadcast instead (the compiled loops sample the leader at every step, and
+    for the optimisers' 500 steps the per-time calls cost milliseconds).
+
+    Parameters
+    ----------
+    leader : Reference
+    times : ndarray, shape (K,)
+
+    Returns
+    -------
+    positions, velocities : ndarray, shape (K, D)
+    """
+    times = np.asarray(times, dtype=float).reshape(-1)
+    shape = (times.shape[0], leader.dim)
+    if isinstance(leader, Stationary):
+        return np.broadcast_to(leader.origin, shape).astype(np.float64), np.zeros(shape)
+    positions = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(shape)
+    velocities = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(shape)
+    return positions, velocities
 
 
 @dataclass(frozen=True)

@@ -27,13 +27,13 @@ from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_fe
 from ..errors import InputError
 from ..formation import Formation
 from ..law import LawOptions
-from ..leader import Reference
+from ..leader import Reference, sample_path
 from ..params import BatchParams
 from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells_into, cell_work, default_max_cells
-from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, _cell_rows, alpha_member, gamma_member, gamma_rows, member_coefficients
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_member, gamma_rows, member_coefficients, verlet_work
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -56,8 +56,8 @@ def _closest_pair_sq(q, closest):
     return closest
 
 
-@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent):
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True, nogil=True)
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     A member whose next state would hold a component that is non-finite or
@@ -93,15 +93,19 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
         (``inf`` when nothing is tracked).
     bound : float
     div_step, div_agent : ndarray of int, shape (B,), filled in place (−1: did not diverge)
+    skin : float
+        Skin of each member's pair list as a fraction of its range ``r``
+        (:func:`flockform.terms.kernels.alpha_member_listed`; 0: every pair
+        is tested at every step). The results do not depend on it.
     """
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
-    sensed = np.ones(n, dtype=np.bool_)
     for b in prange(n_batch):
         q = q0[b].copy()
         p = p0[b].copy()
         u = np.empty((n, dim))
         qa = np.empty((n, dim))
+        work = verlet_work(n, dim)
         c = coeffs[b]
         closest = np.inf
         for k in range(n_steps + 1):
@@ -118,7 +122,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
             for i in range(n):
                 for d in range(dim):
                     qa[i, d] = q[i, d] + look * p[i, d]
-            alpha_member(qa, p, sensed, c, u)
+            alpha_member_listed(qa, p, c, u, skin, work)
             gamma_member(qa, p, leader_q[k], leader_p[k], c, u)
             bad = -1
             for i in range(n):
@@ -322,6 +326,7 @@ def simulate_fused(
     law: LawOptions = LawOptions(),
     closest_pair_after: float | None = None,
     closest_pair_out: np.ndarray | None = None,
+    verlet_skin: float = VERLET_SKIN,
 ) -> Trajectory:
     """Integrate eq. 3 with the α + γ law of eq. 4 for a batch, in one compiled loop.
 
@@ -367,6 +372,11 @@ def simulate_fused(
     closest_pair_out : ndarray, shape (B,), optional
         Filled in place with that distance per member (needs
         ``closest_pair_after``).
+    verlet_skin : float
+        All-pairs loop only: skin of each member's pair list (Verlet list) as
+        a fraction of the range ``r``; 0 tests every pair at every step. Speed
+        only: the results are the same bit for bit
+        (:func:`flockform.terms.kernels.alpha_member_listed`).
 
     Returns
     -------
@@ -382,11 +392,12 @@ def simulate_fused(
     if pair_search not in PAIR_SEARCHES:
         raise ValueError(f"pair_search must be one of {PAIR_SEARCHES}; got {pair_search!r}")
     use_cells = pair_search == "cells" or (pair_search == "auto" and N >= CELL_MIN_N)
+    if not (np.isfinite(verlet_skin) and verlet_skin >= 0.0):
+        raise InputError(f"verlet_skin must be a finite number >= 0 (a fraction of the range r); got {verlet_skin!r}")
 
     n_steps = int(round(t_final / dt))
     times = np.arange(n_steps + 1) * dt
-    leader_q = np.array([leader.position(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
-    leader_p = np.array([leader.velocity(t) for t in times], dtype=np.float64).reshape(n_steps + 1, D)
+    leader_q, leader_p = sample_path(leader, times)
     leader_dv = np.zeros_like(leader_p)
     leader_p_read = leader_p
     if law.leader_feedforward:
@@ -427,12 +438,16 @@ def simulate_fused(
         pair_from,
         min_pair,
     )
+    # Members are handed to the threads one at a time (dynamic scheduling): their costs differ
+    # (a diverged member is frozen, a forming one rebuilds its pair list more often).
+    chunksize = numba.set_parallel_chunksize(0 if use_cells else 1)
     try:
         if use_cells:
             _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
         else:
-            _run(*args, DIVERGENCE_BOUND, div_step, div_agent)
+            _run(*args, DIVERGENCE_BOUND, div_step, div_agent, float(verlet_skin))
     finally:
+        numba.set_parallel_chunksize(chunksize)
         numba.set_num_threads(n_threads)
     if closest_pair_out is not None:
         closest_pair_out[:] = min_pair

@@ -32,6 +32,7 @@ import os
 import pickle
 import socket
 import sys
+import threading
 import time
 import types
 from dataclasses import asdict, dataclass, field
@@ -216,6 +217,58 @@ def load_checkpoint(run_dir: str | Path) -> dict:
     return state
 
 
+class _BackgroundWriter:
+    """Write successive versions of one file atomically on a background thread, in order.
+
+    :meth:`submit` waits for the previous write, then starts the next
+    (:func:`atomic_write`, with its ``fsync``) on a new thread, so the caller
+    computes while the disk works. Leaving the ``with`` block waits for the
+    last write; a failed write raises there, or at the next :meth:`submit`.
+
+    Parameters
+    ----------
+    path : Path
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+
+    def _write(self, data: bytes) -> None:
+        try:
+            atomic_write(self.path, data)
+        except BaseException as err:  # noqa: BLE001 - re-raised in the caller's thread by wait()
+            self._error = err
+
+    def wait(self) -> None:
+        """Block until the pending write is done; raise its error if it failed."""
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise err
+
+    def submit(self, data: bytes) -> None:
+        """Write ``data`` to the file once the previous write is done, without waiting for this one."""
+        self.wait()
+        self._thread = threading.Thread(target=self._write, args=(data,), name="flockform-checkpoint")
+        self._thread.start()
+
+    def __enter__(self) -> "_BackgroundWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.wait()
+            return
+        try:
+            self.wait()
+        except Exception:  # noqa: BLE001 - the exception already propagating is the one to report
+            pass
+
+
 def _fresh(spec: RunSpec) -> dict:
     cfg = spec.scenario
     problem = FormationProblem(cfg, kernel=spec.kernel)
@@ -262,14 +315,15 @@ def run_optimization(spec: RunSpec | None, out_dir: str | Path, *, resume: bool 
     if algorithm.has_next():
         # The JIT compile (once per process) is timed apart from the generations.
         state["compile_s"] = state.get("compile_s", 0.0) + algorithm.problem.warm_up()
-    while algorithm.has_next():
-        t0 = time.perf_counter()
-        algorithm.next()
-        state["elapsed_s"] += time.perf_counter() - t0
-        history.append(float(algorithm.opt[0].F[0]))
-        atomic_write(out / CHECKPOINT, _dumps(state))
-        if progress is not None:
-            progress(len(history), total, history[-1])
+    with _BackgroundWriter(out / CHECKPOINT) as writer:
+        while algorithm.has_next():
+            t0 = time.perf_counter()
+            algorithm.next()
+            state["elapsed_s"] += time.perf_counter() - t0
+            history.append(float(algorithm.opt[0].F[0]))
+            writer.submit(_dumps(state))
+            if progress is not None:
+                progress(len(history), total, history[-1])
     return _finalise(spec, algorithm, history, state["elapsed_s"], state.get("compile_s", 0.0), out)
 
 

@@ -44,6 +44,9 @@ from ..jitcache import JIT_CACHE
 __all__ = [
     "member_coefficients",
     "alpha_member",
+    "alpha_member_listed",
+    "verlet_work",
+    "VERLET_SKIN",
     "alpha_cells",
     "alpha_cells_parallel",
     "gamma_member",
@@ -419,6 +422,159 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     return reach
 
 
+#: Default skin of the pair list of :func:`alpha_member_listed`, as a fraction of the range ``r``.
+VERLET_SKIN = 0.5
+
+#: Capacity of that pair list: at most ``max(VERLET_MIN_CAPACITY, VERLET_PER_AGENT · N)`` pairs
+#: (and never more than every pair); a step whose list would hold more scans every pair.
+VERLET_MIN_CAPACITY = 4096
+VERLET_PER_AGENT = 64
+
+
+@njit(**_JIT)
+def verlet_work(n, dim):
+    """Work arrays of :func:`alpha_member_listed` for one member of ``n`` agents in ``dim`` dimensions.
+
+    Returns
+    -------
+    tuple
+        ``(li, lj, ref, info, ia, ib, sqb, cq, cp)``: the listed pairs ``(li[t], lj[t])``
+        (shape (capacity + 1,)), the positions the list was built on (shape (n, dim)),
+        ``info = [list length, valid]`` and the pair block of :data:`PAIR_BLOCK` entries.
+        ``info[1] = 0`` (no valid list): the first call builds it.
+    """
+    cap = min(n * (n - 1) // 2, max(VERLET_MIN_CAPACITY, VERLET_PER_AGENT * n))
+    li = np.empty(cap + 1, dtype=np.int64)
+    lj = np.empty(cap + 1, dtype=np.int64)
+    ref = np.empty((n, dim))
+    info = np.zeros(2, dtype=np.int64)
+    ia = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    ib = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
+    sqb = np.empty(PAIR_BLOCK + 1)
+    cq = np.empty(PAIR_BLOCK + 1)
+    cp = np.empty(PAIR_BLOCK + 1)
+    return li, lj, ref, info, ia, ib, sqb, cq, cp
+
+
+@njit(**_JIT)
+def alpha_member_listed(q, p, c, out, skin, work):
+    """Add the α term of eq. 4 for one member (every agent sensed) to ``out``, as :func:`alpha_member`.
+
+    The same sums, bit for bit, found faster:
+
+    * the pairs are tested branch-free and the in-range ones evaluated in
+      blocks by :func:`pair_coefficients` (vectorised, bit-identical to
+      :func:`alpha_pair`), then added in the order ``(i, j > i)`` of
+      :func:`alpha_member`;
+    * with ``skin > 0`` a *Verlet list* of the pairs within ``r + s``
+      (``s = skin · r``) is kept in ``work``; while no agent has moved more than
+      ``s / 2`` since it was built, every pair within ``r`` is in it (a pair's
+      distance changes by at most the two displacements), so only the listed
+      pairs are tested. Otherwise (or when the list would exceed its capacity)
+      every pair is tested and the list rebuilt. ``skin = 0`` tests every pair
+      at every step.
+
+    A non-finite position makes the call fall back to :func:`alpha_member`
+    (NaN/inf spread as in the reference) and drop the list.
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), updated in place
+    skin : float
+        Skin as a fraction of ``r`` (>= 0).
+    work : tuple
+        From :func:`verlet_work` (``n, dim`` of ``q``), kept between the steps of one member.
+    """
+    n, dim = q.shape
+    li, lj, ref, info, ia, ib, sqb, cq, cp = work
+    r_sq = c[I_R_SQ]
+    k = alpha_constants(c)
+    cap = li.shape[0] - 1
+    s = skin * math.sqrt(r_sq)
+    rebuild = True
+    if skin > 0.0 and info[1] == 1:
+        rebuild = False
+        half_sq = 0.25 * s * s * (1.0 - 1e-9)
+        for i in range(n):
+            dd = 0.0
+            for d in range(dim):
+                e = q[i, d] - ref[i, d]
+                dd += e * e
+            if not dd <= half_sq:  # moved too far (or non-finite)
+                rebuild = True
+                break
+    m = 0
+    if rebuild:
+        finite = True
+        for i in range(n):
+            for d in range(dim):
+                if not math.isfinite(q[i, d]):
+                    finite = False
+        if not finite:
+            info[1] = 0
+            alpha_member(q, p, np.ones(n, dtype=np.bool_), c, out)
+            return
+        list_sq = (math.sqrt(r_sq) + s) ** 2 * (1.0 + 1e-9)
+        nl = 0
+        for i in range(n):
+            qi0 = q[i, 0]
+            qi1 = q[i, 1]
+            qi2 = q[i, 2] if dim == 3 else 0.0
+            j = i + 1
+            while j < n:
+                stop = min(n, j + PAIR_BLOCK - m)
+                for jj in range(j, stop):  # branch-free: collect the pair, keep it where in range
+                    d0 = q[jj, 0] - qi0
+                    d1 = q[jj, 1] - qi1
+                    sq = d0 * d0 + d1 * d1
+                    if dim == 3:
+                        d2 = q[jj, 2] - qi2
+                        sq += d2 * d2
+                    ia[m] = i
+                    ib[m] = jj
+                    sqb[m] = sq
+                    m += sq < r_sq
+                    t = min(nl, cap)
+                    li[t] = i
+                    lj[t] = jj
+                    nl += sq < list_sq
+                j = stop
+                if m == PAIR_BLOCK:
+                    _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
+                    m = 0
+        info[0] = nl
+        info[1] = 1 if (skin > 0.0 and nl <= cap) else 0
+        if info[1] == 1:
+            for i in range(n):
+                for d in range(dim):
+                    ref[i, d] = q[i, d]
+    else:
+        nl = info[0]
+        t = 0
+        while t < nl:
+            stop = min(nl, t + PAIR_BLOCK - m)
+            for tt in range(t, stop):
+                i = li[tt]
+                jj = lj[tt]
+                d0 = q[jj, 0] - q[i, 0]
+                d1 = q[jj, 1] - q[i, 1]
+                sq = d0 * d0 + d1 * d1
+                if dim == 3:
+                    d2 = q[jj, 2] - q[i, 2]
+                    sq += d2 * d2
+                ia[m] = i
+                ib[m] = jj
+                sqb[m] = sq
+                m += sq < r_sq
+            t = stop
+            if m == PAIR_BLOCK:
+                _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
+                m = 0
+    _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
+
+
 @njit(**_JIT)
 def alpha_cells(q, p, sensed, c, out, max_cells):
     """Add the α term of eq. 4 for one member to ``out``, pairs from a cell list, one thread.
@@ -552,32 +708,44 @@ def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     pr1 = p_r[1]
     pr2 = p_r[2] if dim == 3 else 0.0
     tangential = c_t >= 0.0
-    for i in range(i0, i1):
+    g = np.empty(i1 - i0)
+    for i in range(i0, i1):  # squared leader distances, contiguous
         rel0 = q[i, 0] - qr0
         rel1 = q[i, 1] - qr1
-        rel2 = q[i, 2] - qr2 if dim == 3 else 0.0
-        v0 = p[i, 0] - pr0
-        v1 = p[i, 1] - pr1
-        v2 = p[i, 2] - pr2 if dim == 3 else 0.0
         sq = rel0 * rel0 + rel1 * rel1
         if dim == 3:
+            rel2 = q[i, 2] - qr2
             sq += rel2 * rel2
-        s = math.sqrt(1.0 + eps_L * sq)
+        g[i - i0] = sq
+    for i in range(i1 - i0):  # the leader action's coefficient of each agent (branch-free, vectorised)
+        s = math.sqrt(1.0 + eps_L * g[i])
         z = (s - 1.0) / eps_L  # ‖q_i − q_r‖_σ with ε_L (eq. 5)
         w = a_sigma * (z - d_aL) / l_div + c_l  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
         action = 0.5 * (apb * (w / math.sqrt(1.0 + w * w)) + amb)
-        g = c1 * action / s
-        if tangential:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+        g[i] = c1 * action / s
+    if tangential:  # split damping: −c2γ v_rad − c_t v_tan (control.GammaTerm.tangential)
+        for i in range(i0, i1):
+            gi = g[i - i0]
+            rel0 = q[i, 0] - qr0
+            rel1 = q[i, 1] - qr1
+            rel2 = q[i, 2] - qr2 if dim == 3 else 0.0
+            v0 = p[i, 0] - pr0
+            v1 = p[i, 1] - pr1
+            v2 = p[i, 2] - pr2 if dim == 3 else 0.0
+            sq = rel0 * rel0 + rel1 * rel1
             dot = rel0 * v0 + rel1 * v1
             if dim == 3:
+                sq += rel2 * rel2
                 dot += rel2 * v2
             w_rad = dot / (sq + _RADIAL_DELTA_SQ)
-            out[i, 0] += -g * rel0 - c2 * (w_rad * rel0) - c_t * (v0 - w_rad * rel0)
-            out[i, 1] += -g * rel1 - c2 * (w_rad * rel1) - c_t * (v1 - w_rad * rel1)
+            out[i, 0] += -gi * rel0 - c2 * (w_rad * rel0) - c_t * (v0 - w_rad * rel0)
+            out[i, 1] += -gi * rel1 - c2 * (w_rad * rel1) - c_t * (v1 - w_rad * rel1)
             if dim == 3:
-                out[i, 2] += -g * rel2 - c2 * (w_rad * rel2) - c_t * (v2 - w_rad * rel2)
-        else:
-            out[i, 0] += -g * rel0 - c2 * v0
-            out[i, 1] += -g * rel1 - c2 * v1
+                out[i, 2] += -gi * rel2 - c2 * (w_rad * rel2) - c_t * (v2 - w_rad * rel2)
+    else:
+        for i in range(i0, i1):
+            gi = g[i - i0]
+            out[i, 0] += -gi * (q[i, 0] - qr0) - c2 * (p[i, 0] - pr0)
+            out[i, 1] += -gi * (q[i, 1] - qr1) - c2 * (p[i, 1] - pr1)
             if dim == 3:
-                out[i, 2] += -g * rel2 - c2 * v2
+                out[i, 2] += -gi * (q[i, 2] - qr2) - c2 * (p[i, 2] - pr2)
