@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from flockform.cli import main
-from flockform.leader import CirclePath, FigureEight, Sinusoid, Spline, Stationary, StationaryThenConstant, Waypoints
+from flockform.leader import CirclePath, FigureEight, Sinusoid, Spline, Stationary, StationaryThenConstant, Waypoints, sample_path
 from flockform.leader_csv import read_path_csv
 from flockform.scenario.builtin import get_config, resolve_config
 from flockform.scenario.runner import build_leader, run_scenario
@@ -161,3 +161,17 @@ def test_leader_bad_input():
         Waypoints(np.array([0.0, 0.0]), np.zeros((2, 2)))
     with pytest.raises(ValueError, match="points"):
         Waypoints(np.array([0.0, 1.0]), np.zeros((3, 2)))
+
+
+@pytest.mark.parametrize(
+    "leader",
+    [Stationary(np.array([1.5, -2.0])), Stationary(np.array([0.0, 1.0, 2.0])), StationaryThenConstant(np.zeros(2), np.array([0.3, 0.4]), t0=1.0)],
+)
+def test_sample_path_equals_the_per_time_calls(leader):
+    times = np.arange(51) * 0.1
+    q, p = sample_path(leader, times)
+    assert q.shape == p.shape == (51, leader.dim)
+    np.testing.assert_array_equal(q, np.array([leader.position(t) for t in times]))
+    np.testing.assert_array_equal(p, np.array([leader.velocity(t) for t in times]))
+    q[0, 0] = 99.0  # a fresh array: writing to it leaves the leader alone
+    np.testing.assert_array_equal(sample_path(leader, times)[0][0], leader.position(0.0))

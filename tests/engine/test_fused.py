@@ -171,6 +171,26 @@ def test_fused_equals_reference_engine(dim, integrator):
         np.testing.assert_allclose(got.p, ref.p, rtol=0, atol=TOL)
 
 
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fused_pair_list_gives_the_numbers_of_testing_every_pair(dim, integrator):
+    # The per-member pair list (Verlet list) only changes which pairs are tested:
+    # any skin gives the numbers of testing every pair at every step, bit for bit,
+    # on one thread or several, over a run that forms (agents slow down, the list is reused).
+    B, N = 6, 31
+    params = varied_params(B)
+    state = State.random_normal(B, N, dim, std=4.0, seed=11)
+    kw = dict(t_final=20.0, dt=0.1, integrator=integrator, record_every=1)
+    every = simulate_fused(state, params, Stationary(np.zeros(dim)), verlet_skin=0.0, **kw)
+    for skin, parallel in ((0.5, True), (0.5, False), (0.05, True), (3.0, True)):
+        got = simulate_fused(state, params, Stationary(np.zeros(dim)), verlet_skin=skin, parallel=parallel, **kw)
+        np.testing.assert_array_equal(got.q, every.q)
+        np.testing.assert_array_equal(got.p, every.p)
+    per_step = np.linalg.norm(np.diff(every.q[100:], axis=0), axis=-1).max(axis=(0, 2))  # (B,)
+    slow = per_step < 0.25 * interaction_range(every.spacing[0], params.kappa)  # the list (skin 0.5 r) is reused
+    assert slow.sum() >= 2
+
+
 def test_fused_uses_the_given_formation():
     B, N = 2, 9
     params = varied_params(B)
@@ -224,6 +244,9 @@ def test_bad_input_is_rejected():
         simulate_fused(state, params, Stationary(), t_final=1.0, record_every=0)
     with pytest.raises(TypeError):
         simulate_fused(state, params, Stationary(), t_final=1.0, backend="numba")
+    for skin in (-0.1, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="verlet_skin must be a finite number >= 0"):
+            simulate_fused(state, params, Stationary(), t_final=1.0, verlet_skin=skin)
     with pytest.raises(ValueError, match="numba"):
         default_terms("gpu")
 

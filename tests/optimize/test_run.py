@@ -129,3 +129,18 @@ def test_resume_after_kill_9_equals_uninterrupted(tmp_path):
 
     assert main(["optimize", "--resume", str(cut), "--no-progress"]) == 0
     assert _comparable(cut) == _comparable(tmp_path / "full")
+
+
+def test_background_checkpoint_writer_keeps_order_and_reports_a_failed_write(tmp_path):
+    from flockform.optimize.run import _BackgroundWriter
+
+    target = tmp_path / "checkpoint.pkl"
+    with _BackgroundWriter(target) as writer:
+        for k in range(5):
+            writer.submit(f"version {k}".encode())
+    assert target.read_bytes() == b"version 4"
+    missing = tmp_path / "no-such-folder" / "sub"
+    missing.parent.write_text("a file, not a folder")
+    with pytest.raises(OSError):
+        with _BackgroundWriter(missing) as writer:
+            writer.submit(b"x")

@@ -505,7 +505,7 @@ def alpha_member_listed(q, p, c, out, skin, work):
             if not dd <= half_sq:  # moved too far (or non-finite)
                 rebuild = True
                 break
-    m = 0
+    listed = not rebuild
     if rebuild:
         finite = True
         for i in range(n):
@@ -518,39 +518,30 @@ def alpha_member_listed(q, p, c, out, skin, work):
             return
         list_sq = (math.sqrt(r_sq) + s) ** 2 * (1.0 + 1e-9)
         nl = 0
-        for i in range(n):
+        for i in range(n):  # rebuild the list: every pair within r + s, in the order (i, j > i)
             qi0 = q[i, 0]
             qi1 = q[i, 1]
             qi2 = q[i, 2] if dim == 3 else 0.0
-            j = i + 1
-            while j < n:
-                stop = min(n, j + PAIR_BLOCK - m)
-                for jj in range(j, stop):  # branch-free: collect the pair, keep it where in range
-                    d0 = q[jj, 0] - qi0
-                    d1 = q[jj, 1] - qi1
-                    sq = d0 * d0 + d1 * d1
-                    if dim == 3:
-                        d2 = q[jj, 2] - qi2
-                        sq += d2 * d2
-                    ia[m] = i
-                    ib[m] = jj
-                    sqb[m] = sq
-                    m += sq < r_sq
-                    t = min(nl, cap)
-                    li[t] = i
-                    lj[t] = jj
-                    nl += sq < list_sq
-                j = stop
-                if m == PAIR_BLOCK:
-                    _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
-                    m = 0
+            for jj in range(i + 1, n):  # branch-free
+                d0 = q[jj, 0] - qi0
+                d1 = q[jj, 1] - qi1
+                sq = d0 * d0 + d1 * d1
+                if dim == 3:
+                    d2 = q[jj, 2] - qi2
+                    sq += d2 * d2
+                t = min(nl, cap)
+                li[t] = i
+                lj[t] = jj
+                nl += sq < list_sq
+        listed = nl <= cap
         info[0] = nl
-        info[1] = 1 if (skin > 0.0 and nl <= cap) else 0
+        info[1] = 1 if (skin > 0.0 and listed) else 0
         if info[1] == 1:
             for i in range(n):
                 for d in range(dim):
                     ref[i, d] = q[i, d]
-    else:
+    m = 0
+    if listed:
         nl = info[0]
         t = 0
         while t < nl:
@@ -572,6 +563,29 @@ def alpha_member_listed(q, p, c, out, skin, work):
             if m == PAIR_BLOCK:
                 _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
                 m = 0
+    else:  # the list would exceed its capacity: test every pair
+        for i in range(n):
+            qi0 = q[i, 0]
+            qi1 = q[i, 1]
+            qi2 = q[i, 2] if dim == 3 else 0.0
+            j = i + 1
+            while j < n:
+                stop = min(n, j + PAIR_BLOCK - m)
+                for jj in range(j, stop):
+                    d0 = q[jj, 0] - qi0
+                    d1 = q[jj, 1] - qi1
+                    sq = d0 * d0 + d1 * d1
+                    if dim == 3:
+                        d2 = q[jj, 2] - qi2
+                        sq += d2 * d2
+                    ia[m] = i
+                    ib[m] = jj
+                    sqb[m] = sq
+                    m += sq < r_sq
+                j = stop
+                if m == PAIR_BLOCK:
+                    _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
+                    m = 0
     _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
 
 
