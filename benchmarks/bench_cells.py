@@ -4,6 +4,7 @@ Run (a few minutes on 2 busy cores)::
 
     python benchmarks/bench_cells.py --breakdown
     python benchmarks/bench_cells.py --baseline /work/main/src
+    python benchmarks/bench_cells.py --pair-cost
 
 State and dynamics are those of ``benchmarks/bench_scale.py`` (N agents uniform
 in a square, about 8 neighbours in range at the start, d = 1, the paper's gains,
@@ -27,6 +28,21 @@ load excluded) and reports the best of k calls as wall time and as process CPU
 time (all threads summed). ns per pair is the step time divided by the mean
 in-range pair count over the run's steps (counted from the recorded frames,
 each unordered pair once).
+
+``--pair-cost`` measures the cost per in-range pair of the all-pairs kernel
+of small N (the optimisers' loop) on states where *every* pair is in range
+(N agents uniform in a disc of radius 0.49 r, so every distance is below
+0.98 r; the paper's gains, d from eq. 8 with d_L = 5), next to the cell-list
+kernel on the scale-study state. One thread, CPU time (``time.thread_time``,
+best of k): the α sums alone (:func:`flockform.terms.kernels.alpha_member`,
+the plain loop that evaluates the law pair by pair, and
+:func:`flockform.terms.kernels.alpha_member_listed`, the pair list with block
+evaluation that the fused loop uses, its list kept), repeated on a fixed state;
+and whole fused steps (``simulate_fused`` of a batch of B members for a few
+steps, divided by the in-range pairs counted on the recorded frames of every
+step). For the cell list: the α rows (:func:`flockform.terms.kernels.alpha_cells`)
+on the scale-study start state, and its whole fused step (mean pairs over the
+run's steps, as above).
 """
 
 from __future__ import annotations
@@ -223,6 +239,104 @@ def breakdown(sizes, repeats: int) -> None:
         print(f"largest agent displacement per step / r: median {np.median(d) / 1.2:.2f}, min {d.min() / 1.2:.2f}, max {d.max() / 1.2:.2f}")
 
 
+def _packed_problem(n: int, batch: int, seed: int = 0):
+    """B members of n agents uniform in a disc of radius 0.49 r around the leader's origin: every pair within r."""
+    import numpy as np
+
+    from flockform.formation import Formation
+    from flockform.geometry import interaction_range
+    from flockform.leader import Stationary
+    from flockform.params import BatchParams, ControllerParams
+    from flockform.state import State
+
+    params = BatchParams.from_params(ControllerParams(), batch=batch)
+    formation = Formation(d_L=params.d_L, n_agents=np.full(batch, n))
+    r = float(interaction_range(formation.spacing, params.kappa)[0])
+    rng = np.random.default_rng(seed)
+    radius = 0.49 * r * np.sqrt(rng.uniform(size=(batch, n)))
+    angle = rng.uniform(0, 2 * np.pi, size=(batch, n))
+    q = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
+    return State.at_rest(q), params, formation, Stationary(np.zeros(2)), r
+
+
+def pair_cost(sizes, cell_n: int, repeats: int) -> None:
+    import numba
+    import numpy as np
+    from numba import njit
+
+    from bench_scale import _problem
+    from flockform.engine.fused import simulate_fused
+    from flockform.terms.cells import default_max_cells, neighbour_pairs
+    from flockform.terms.kernels import alpha_cells, alpha_member, alpha_member_listed, member_coefficients, verlet_work
+
+    numba.set_num_threads(1)
+
+    @njit(error_model="numpy")
+    def plain(q, p, c, reps):
+        out = np.zeros_like(q)
+        sensed = np.ones(q.shape[0], dtype=np.bool_)
+        for _ in range(reps):
+            alpha_member(q, p, sensed, c, out)
+        return out
+
+    @njit(error_model="numpy")
+    def listed(q, p, c, reps):
+        out = np.zeros_like(q)
+        work = verlet_work(q.shape[0], q.shape[1])
+        for _ in range(reps):
+            alpha_member_listed(q, p, c, out, 0.5, work)
+        return out
+
+    def best(f) -> float:
+        f()
+        c = []
+        for _ in range(repeats):
+            c0 = time.thread_time()
+            f()
+            c.append(time.thread_time() - c0)
+        return min(c)
+
+    def pairs_in(q, r) -> int:
+        diff = q[:, None] - q[None]
+        return int(np.sum(np.einsum("ijd,ijd->ij", diff, diff) < r * r) // 2)
+
+    print(f"ns per in-range pair, one thread, CPU time (best of {repeats}); target of issue 16: 5 ns")
+    print("| kernel | state | in-range pairs | ns per in-range pair |")
+    print("|---|---|---|---|")
+    for n in sizes:
+        state, params, formation, leader, r = _packed_problem(n, 1)
+        c = member_coefficients(params, formation.spacing, formation.d_L)[0]
+        q, p = state.q[0], np.random.default_rng(1).normal(size=state.q[0].shape)
+        pairs = pairs_in(q, r)
+        assert pairs == n * (n - 1) // 2, "every pair must be in range"
+        reps = max(1, 2_000_000 // pairs)
+        np.testing.assert_array_equal(plain(q, p, c, 1), listed(q, p, c, 1))
+        for name, f in (("α sums, plain all-pairs loop (alpha_member)", plain), ("α sums, pair list + block law (alpha_member_listed)", listed)):
+            t = best(lambda: f(q, p, c, reps))
+            print(f"| {name} | N = {n}, all pairs in range | {pairs:,} | {1e9 * t / (reps * pairs):.2f} |", flush=True)
+        batch, steps = max(1, 200_000 // pairs), 3
+        state, params, formation, leader, r = _packed_problem(n, batch)
+        kw = dict(t_final=steps * 0.1, formation=formation, pair_search="all")
+        tr = simulate_fused(state, params, leader, record_every=1, **kw)
+        counted = sum(pairs_in(tr.q[k, b], r) for k in range(steps) for b in range(batch))
+        t = best(lambda: simulate_fused(state, params, leader, record_every=steps, **kw))
+        print(f"| whole fused step (simulate_fused, all pairs), B = {batch} | N = {n}, packed start, {steps} steps | {counted / (steps * batch):,.0f} per member-step | {1e9 * t / counted:.2f} |", flush=True)
+    state, params, formation, leader = _problem(cell_n)
+    c = member_coefficients(params, formation.spacing, formation.d_L)[0]
+    q, p = state.q[0], np.zeros_like(state.q[0])
+    alive = np.ones(cell_n, dtype=bool)
+    start_pairs = neighbour_pairs(q, alive, 1.2, 2 * cell_n)[1].shape[0]
+    out = np.zeros_like(q)
+    mc = default_max_cells(cell_n)
+    t = best(lambda: alpha_cells(q, p, alive, c, out, mc))
+    print(f"| α rows, cell list (alpha_cells) | scale-study start, N = {cell_n:,} | {start_pairs:,} | {1e9 * t / start_pairs:.2f} |")
+    steps, _ = steps_for(cell_n)
+    kw = dict(t_final=steps * 0.1, formation=formation, pair_search="cells")
+    t = best(lambda: simulate_fused(state, params, leader, record_every=steps, **kw))
+    mean = mean_pairs(cell_n, steps)
+    print(f"| whole fused step (simulate_fused, cell list) | scale-study run, N = {cell_n:,}, {steps} steps | {mean:,.0f} per step (mean) | {1e9 * t / (steps * mean):.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--child", nargs=3, type=int, metavar=("N", "STEPS", "K"), help=argparse.SUPPRESS)
@@ -230,7 +344,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, nargs="*", default=[1, 2], help="numba thread counts to time (default 1 2)")
     parser.add_argument("--baseline", help="src folder of another checkout, timed in the same run")
     parser.add_argument("--breakdown", action="store_true", help="time each part of a step (one thread)")
-    parser.add_argument("--repeats", type=int, default=3, help="replays per part in --breakdown")
+    parser.add_argument("--repeats", type=int, default=3, help="replays per part in --breakdown, timed calls in --pair-cost")
+    parser.add_argument("--pair-cost", action="store_true", help="ns per in-range pair with every pair in range (all-pairs kernel of small N) beside the cell list")
+    parser.add_argument("--pair-sizes", type=int, nargs="*", default=[31, 100], help="N of the packed states of --pair-cost")
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(*args.child)))
@@ -239,7 +355,9 @@ def main() -> None:
     import numpy
 
     print(f"numpy {numpy.__version__}, numba {numba.__version__}, {os.cpu_count()} cores; load average at start: {load()}", flush=True)
-    if args.breakdown:
+    if args.pair_cost:
+        pair_cost(args.pair_sizes, args.sizes[0], max(args.repeats, 5))
+    elif args.breakdown:
         breakdown(args.sizes, args.repeats)
     else:
         compare(args.sizes, args.threads, args.baseline)

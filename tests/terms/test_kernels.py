@@ -71,10 +71,19 @@ def test_listed_alpha_sums_reuse_the_list_and_rebuild_it():
     assert info[1] == 1 and 0 < info[0] < n * (n - 1) // 2
     alpha_member_listed(q[1], p[1], c, out, 0.5, work)
     np.testing.assert_array_equal(work[2], built)  # moved less than s/2: the list was reused
-    far = q[1].copy()
-    far[7] += 0.3 * np.sqrt(c[I_R_SQ])  # one agent moves by more than s/2 = 0.25 r
-    alpha_member_listed(far, p[1], c, out, 0.5, work)
-    np.testing.assert_array_equal(work[2], far)  # rebuilt on the new positions
+    r = np.sqrt(c[I_R_SQ])
+    one = q[1].copy()
+    one[7, 0] += 0.3 * r  # one agent moves by more than s/2 = 0.25 r, the others hardly: still exact
+    want = np.zeros((n, dim))
+    alpha_member(one, p[1], np.ones(n, dtype=bool), c, want)
+    got = np.zeros((n, dim))
+    alpha_member_listed(one, p[1], c, got, 0.5, work)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(work[2], built)  # two largest displacements sum to < s: reused
+    two = one.copy()
+    two[3, 1] -= 0.3 * r  # two agents by 0.3 r each: 0.6 r > s, rebuilt on the new positions
+    alpha_member_listed(two, p[1], c, out, 0.5, work)
+    np.testing.assert_array_equal(work[2], two)
 
 
 def test_listed_alpha_sums_test_every_pair_when_the_list_would_overflow():

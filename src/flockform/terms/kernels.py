@@ -470,7 +470,8 @@ def alpha_member_listed(q, p, c, out, skin, work):
       (``s = skin · r``) is kept in ``work``; while no agent has moved more than
       ``s / 2`` since it was built, every pair within ``r`` is in it (a pair's
       distance changes by at most the two displacements), so only the listed
-      pairs are tested. Otherwise (or when the list would exceed its capacity)
+      pairs are tested (precisely: while the two largest displacements sum to less
+      than ``s``). Otherwise (or when the list would exceed its capacity)
       every pair is tested and the list rebuilt. ``skin = 0`` tests every pair
       at every step.
 
@@ -495,16 +496,23 @@ def alpha_member_listed(q, p, c, out, skin, work):
     s = skin * math.sqrt(r_sq)
     rebuild = True
     if skin > 0.0 and info[1] == 1:
-        rebuild = False
-        half_sq = 0.25 * s * s * (1.0 - 1e-9)
+        # A pair's distance changed by at most the sum of its two displacements, so the
+        # list holds every pair within r while the two largest displacements sum to < s.
+        first = 0.0
+        second = 0.0
+        finite = True
         for i in range(n):
             dd = 0.0
             for d in range(dim):
                 e = q[i, d] - ref[i, d]
                 dd += e * e
-            if not dd <= half_sq:  # moved too far (or non-finite)
-                rebuild = True
-                break
+            finite = finite and dd < math.inf  # False for inf and NaN
+            if dd > first:
+                second = first
+                first = dd
+            elif dd > second:
+                second = dd
+        rebuild = not (finite and math.sqrt(first) + math.sqrt(second) <= s * (1.0 - 1e-9))
     listed = not rebuild
     if rebuild:
         finite = True
