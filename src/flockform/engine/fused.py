@@ -33,7 +33,7 @@ from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells_into, cell_work, default_max_cells
-from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_member, gamma_rows, member_coefficients, verlet_work
+from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -106,6 +106,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
         u = np.empty((n, dim))
         qa = np.empty((n, dim))
         work = verlet_work(n, dim)
+        g = np.empty(n)
+        dv = np.empty(dim)
         c = coeffs[b]
         closest = np.inf
         for k in range(n_steps + 1):
@@ -123,11 +125,13 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
                 for d in range(dim):
                     qa[i, d] = q[i, d] + look * p[i, d]
             alpha_member_listed(qa, p, c, u, skin, work)
-            gamma_member(qa, p, leader_q[k], leader_p[k], c, u)
+            gamma_rows_into(qa, p, leader_q[k], leader_p[k], c, u, 0, n, g)
             bad = -1
+            for d in range(dim):
+                dv[d] = leader_dv[k, d] / dt
             for i in range(n):
                 for d in range(dim):
-                    u[i, d] += leader_dv[k, d] / dt
+                    u[i, d] += dv[d]
             for i in range(n):
                 for d in range(dim):
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new

@@ -51,6 +51,7 @@ __all__ = [
     "alpha_cells_parallel",
     "gamma_member",
     "gamma_rows",
+    "gamma_rows_into",
     "N_COEFFS",
     "CELL_MIN_N",
     "PARALLEL_MIN_N",
@@ -698,6 +699,21 @@ def gamma_member(q, p, q_r, p_r, c, out):
 
 @njit(**_JIT)
 def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
+    """Add the γ term of eq. 4 of agents ``i0 .. i1 − 1`` to ``out`` (see :func:`gamma_member` and :func:`gamma_rows_into`).
+
+    Parameters
+    ----------
+    q, p : ndarray, shape (N, D)
+    q_r, p_r : ndarray, shape (D,)
+    c : ndarray, shape (N_COEFFS,)
+    out : ndarray, shape (N, D), rows i0..i1−1 updated in place
+    i0, i1 : int
+    """
+    gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, np.empty(i1 - i0))
+
+
+@njit(**_JIT)
+def gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, g):
     """Add the γ term of eq. 4 of agents ``i0 .. i1 − 1`` to ``out`` (see :func:`gamma_member`).
 
     The member's scalars are read once and the loop over agents has no
@@ -711,6 +727,8 @@ def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     c : ndarray, shape (N_COEFFS,)
     out : ndarray, shape (N, D), rows i0..i1−1 updated in place
     i0, i1 : int
+    g : ndarray, shape (>= i1 − i0,)
+        Scratch space (overwritten), so that a caller looping over steps allocates it once.
     """
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
@@ -730,7 +748,6 @@ def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     pr1 = p_r[1]
     pr2 = p_r[2] if dim == 3 else 0.0
     tangential = c_t >= 0.0
-    g = np.empty(i1 - i0)
     for i in range(i0, i1):  # squared leader distances, contiguous
         rel0 = q[i, 0] - qr0
         rel1 = q[i, 1] - qr1
