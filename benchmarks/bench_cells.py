@@ -298,7 +298,7 @@ def pair_cost(sizes, cell_n: int, repeats: int) -> None:
 
     def pairs_in(q, r) -> int:
         diff = q[:, None] - q[None]
-        return int(np.sum(np.einsum("ijd,ijd->ij", diff, diff) < r * r) // 2)
+        return int((np.sum(np.einsum("ijd,ijd->ij", diff, diff) < r * r) - q.shape[0]) // 2)  # each unordered pair once
 
     print(f"ns per in-range pair, one thread, CPU time (best of {repeats}); target of issue 16: 5 ns")
     print("| kernel | state | in-range pairs | ns per in-range pair |")
