@@ -7,8 +7,9 @@ It covers what the optimisers need (Sec. II-F): one circle, no obstacles, no
 failures, no supervisors. The leader is sampled once per step beforehand, so
 every :class:`flockform.leader.Reference` works.
 
-Two loops: for small N (the optimisers' N = 31) every pair is tested and batch
-members are spread over threads; from
+Two loops: for small N (the optimisers' N = 31) each member keeps a pair list
+with skin over all its pairs (:func:`flockform.terms.kernels.alpha_member_listed`)
+and batch members are handed to the threads one at a time; from
 :data:`flockform.terms.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
 list (:mod:`flockform.terms.cells`) and spreads the *agents* over threads, so
 B = 1 at large N uses every core.

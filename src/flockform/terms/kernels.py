@@ -9,7 +9,10 @@ those of :func:`flockform.terms.control.alpha_law` and
 Two ways to find the pairs of the α term:
 
 * :func:`alpha_member` tests every unordered pair once (``+f`` on i, ``−f`` on
-  j): cheapest for small N;
+  j), the law pair by pair; :func:`alpha_member_listed` gives the same sums
+  bit for bit from a per-member pair list with skin (a Verlet list, reused
+  while the agents move little) and block evaluation of the law: the fused
+  loop of small N (the optimisers');
 * :func:`alpha_cells` / :func:`alpha_cells_parallel` find the neighbours within
   ``r`` with the cell list of :mod:`flockform.terms.cells`: ``O(N)`` work per
   step. Each pair is evaluated once (a half shell, :func:`_cell_rows`); the
