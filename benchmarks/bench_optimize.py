@@ -11,6 +11,8 @@ Measures, in one process on this machine:
 3. the Table 1 estimate: 12 such runs, serial.
 
 The load average is printed too: on a shared machine other processes slow every number.
+``targets`` are issue 6's (60 s per run, 15 min for Table 1), ``targets_issue_16`` issue 16's
+(10 s per run, 3 min for the real ``flockform optimize --table1`` command, which this script does not run).
 
 Usage::
 
@@ -98,6 +100,7 @@ def main() -> None:
         "table1_serial_estimate_s": round(12 * full_run, 0),
         "best_fitness": result["best_fitness"],
         "targets": {"full_run_s": 60, "table1_s": 900},
+        "targets_issue_16": {"full_run_s": 10, "table1_s": 180},
     }
     print(json.dumps(report, indent=2))
 
