@@ -57,6 +57,7 @@ def test_batch_of_seeds_equals_single_runs():
         single = ff.run_scenario("polygon-failures", seeds=[s], overrides={"simulation.t_final": 30.0})
         assert np.array_equal(batch.trajectory.q[:, b], single.trajectory.q[:, 0])
         assert batch.metrics[b] == single.metrics[0]
+        assert ff.reformation_report(batch.trajectory, b) == ff.reformation_report(single.trajectory, 0)
 
 
 def test_every_builtin_scenario_config_loads():

@@ -177,6 +177,8 @@ def reformation_report(traj: Trajectory, member: int = 0, tol: SettleTolerances 
         ``time_to_settle_s`` (times from the phase start; the settle time is
         the start of the first held window).
     """
+    if traj.batch_size > 1:  # the metrics below read every member: read only this one
+        traj, member = traj.member(member), 0
     n = traj.n_agents[:, member]
     formed = formed_mask(traj, tol.radius_tol, tol.spacing_tol)[:, member]
     still = formed & (relative_speed_max(traj)[:, member] <= tol.speed_tol * traj.d_L[:, member])
