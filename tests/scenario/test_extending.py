@@ -116,6 +116,16 @@ m = runs["box"].metrics[0]
 assert list(m["min_clearance_per_obstacle"]) == ["boxes[0]"] and m["min_obstacle_clearance"] > 0
 assert abs(m["min_obstacle_clearance"] - runs["wall"].metrics[0]["min_obstacle_clearance"]) < 1e-6
 
+# the safety filter covers circles and walls only: it refuses the box
+d = dict(data)
+d["obstacles"] = {"boxes": [{"center": [0.0, -1006.0], "half_size": [1e5, 1000.0]}], "safety": "cbf"}
+try:
+    ff.run_scenario(parse_config(d), seeds=[1])
+except ValueError as err:
+    assert "obstacles.boxes" in str(err) and "obstacles.safety" in str(err), err
+else:
+    raise AssertionError("cbf accepted a box")
+
 # 4. the plan-view figures draw it
 import tempfile
 from matplotlib.patches import Rectangle

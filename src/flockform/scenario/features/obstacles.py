@@ -97,7 +97,7 @@ class ObstacleExtension(Extension):
     model = obstacles_model()
 
     def check(self, cfg: ScenarioConfig) -> None:
-        """The obstacles have the agents' dimension; with the safety filter, moving obstacles meet eq. S6 (see :meth:`Extension.check`).
+        """The obstacles have the agents' dimension; with the safety filter, only circles and walls, and moving obstacles meet eq. S6 (see :meth:`Extension.check`).
 
         Eq. S6 (docs/obstacles.md, "Safety filter"): each moving obstacle moves
         less per step than its smallest surface gap to every other obstacle.
@@ -105,6 +105,12 @@ class ObstacleExtension(Extension):
         if cfg.obstacles.dim != cfg.agents.dim:
             raise InputError(f"obstacles: the obstacles are {cfg.obstacles.dim}-D but agents.dim = {cfg.agents.dim} (allowed: obstacles of dimension agents.dim)")
         if cfg.obstacles.safety == "cbf":
+            plugged = [f"obstacles.{shape.table}" for shape in SHAPE_MODELS if getattr(cfg.obstacles, shape.table)]
+            if plugged:
+                raise InputError(
+                    f"obstacles.safety = \"cbf\" covers circles, spheres and walls only, but {', '.join(plugged)} "
+                    f"is set (allowed with cbf: obstacles.circles and obstacles.walls; or obstacles.safety = \"off\")"
+                )
             dt = cfg.simulation.dt
             problems = moving_obstacle_problems(ObstacleField.from_config(cfg.obstacles), dt, cfg.simulation.t_final + 2 * dt)
             if problems:
