@@ -10,7 +10,7 @@ holds in memory by running the seeds in chunks).
 Usage::
 
     python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...]
-        [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace]
+        [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace] [--closest-windows T1,T2,...]
     python scripts/robust_n1000.py --combine SEEDS.csv [SEEDS.csv ...] [--table-out DIR]
 
 ``--out`` writes one row per seed (seed, time_to_settle_s, closest_pair_ratio,
@@ -19,6 +19,10 @@ in pieces; ``--combine`` pools such files of one case into the row that
 ``flockform study formed`` writes (settled, 95 % Wilson interval, median and
 p90 time to settle, closest pair, runs below 0.5 d, NaN runs) and, with
 ``--table-out``, writes ``formed.csv`` and ``formed.md`` there.
+
+``--closest-windows T1,T2,...`` prints, for each seed, the closest pair (× d)
+in each window [T, T + 5 s] (one run per window, each tracking the closest
+pair from T on with the fused kernel).
 
 ``--trace`` prints, every 25 s, each seed's largest angular gap (× d), largest
 relative radius error and fastest speed relative to the leader.
@@ -68,6 +72,28 @@ def trace(cfg, seeds) -> None:
             print(f"  t={t:5.0f} s  largest gap {np.nanmax(gaps[j, b]) / d:7.2f} d  radius error {100 * err:.4f} %  fastest {speed[j, b]:.4f} m/s")
 
 
+def closest_windows(cfg, seeds, starts) -> None:
+    """Print each seed's closest pair (× d) in every window [T, T + 5 s] of ``starts``."""
+    from flockform.engine.fused import simulate_fused
+    from flockform.formation import Formation
+    from flockform.params import BatchParams
+    from flockform.scenario.runner import build_leader, initial_state
+
+    n, sim = cfg.agents.n, cfg.simulation
+    d = float(polygon_spacing(n, cfg.shape.d_L))
+    B = len(seeds)
+    for start in starts:
+        end = min(start + 5.0, sim.t_final)
+        closest = np.empty(B)
+        simulate_fused(
+            initial_state(cfg, seeds), BatchParams.from_params(cfg.controller_params, batch=B), build_leader(cfg.leader),
+            t_final=end, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, n),
+            record_every=int(round(end / sim.dt)), law=cfg.model.options, closest_pair_after=start, closest_pair_out=closest,
+        )
+        for seed, c in zip(seeds, closest):
+            print(f"seed {seed}: closest pair in [{start:g}, {end:g}] s = {c / d:.3f} d", flush=True)
+
+
 def write_seeds(path: str, case: dict, seeds, tts, closest, nan) -> None:
     """Write the per-seed outcomes of one case (atomically) as CSV with a ``# case`` JSON line."""
     lines = ["# case " + json.dumps(case, sort_keys=True), "seed,time_to_settle_s,closest_pair_ratio,nan"]
@@ -114,6 +140,7 @@ def main() -> None:
     ap.add_argument("--record-every", type=int, default=10)
     ap.add_argument("--out")
     ap.add_argument("--trace", action="store_true")
+    ap.add_argument("--closest-windows", metavar="T1,T2,...")
     args = ap.parse_args()
     if args.combine:
         combine(args.combine, args.table_out)
@@ -126,6 +153,9 @@ def main() -> None:
     seeds = list(range(lo, hi))
     if args.trace:
         trace(cfg, seeds)
+        return
+    if args.closest_windows:
+        closest_windows(cfg, seeds, [float(t) for t in args.closest_windows.split(",")])
         return
     started = time.time()
     tts, closest, nan = run_case(cfg, seeds)
