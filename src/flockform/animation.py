@@ -108,7 +108,9 @@ def follow_cubes(scene: Scene, indices: np.ndarray, shrink: float = 0.97, margin
 
 
 def _title(traj: Trajectory, k: int) -> str:
-    return f"t = {traj.t[k]:6.1f} s    N = {int(traj.n_agents[k, 0])}    alive = {int(traj.alive[k, 0].sum())}"
+    """Time, N of eq. 8 and the alive agents (of a subset: the alive recorded ones, and "K of N agents recorded")."""
+    head = f"t = {traj.t[k]:6.1f} s    N = {int(traj.n_agents[k, 0])}    alive = {int(traj.alive[k, 0].sum())}"
+    return f"{head}    ({traj.subset_note})" if traj.is_subset else head
 
 
 def _render_frames_3d(scene: Scene, indices: np.ndarray, width_px: int, progress: Callable[[int, int], None] | None) -> Iterator[np.ndarray]:
@@ -216,13 +218,16 @@ def write_animation(
 ) -> Path:
     """Write the animation of batch member ``member`` to ``path`` (``.mp4`` or ``.gif``), atomically.
 
+    With ``config.simulation.record_agents = k`` it draws agents ``0 … k−1``
+    (what ``trajectory.nc`` keeps) and says "k of N agents recorded" in each title.
+
     Parameters
     ----------
     path : str or Path
         Output file; its suffix picks the format.
     traj : Trajectory
     config : ScenarioConfig, optional
-        Used by layers that need it (failure mode, features).
+        Used by layers that need it (failure mode, features, ``simulation.record_agents``).
     member : int
     fps : int
         Frames per second of the video, 1–60.
@@ -244,6 +249,8 @@ def write_animation(
         raise InputError(f"animation file must end in one of {['.' + f for f in ANIMATION_FORMATS]}; got {path.name!r}")
     if not 1 <= fps <= 60:
         raise InputError(f"fps must be in [1, 60]; got {fps}")
+    if config is not None:
+        traj = traj.recorded(config.simulation.record_agents)
     scene = Scene.of(traj, config, member=member)
     if width_px is None:
         three_d = scene.traj.q.shape[-1] == 3

@@ -31,7 +31,14 @@ class Trajectory:
     stride : int
     events : list of dict
         Supervisor events (failures, detections, scaling, …), each with
-        ``time_s``, ``batch`` and ``kind``.
+        ``time_s``, ``batch`` and ``kind``; agent indices in them count the whole swarm.
+    agent_index : ndarray of int64, shape (N,), or None
+        Index in the whole swarm of each agent held (strictly increasing); None:
+        the trajectory holds every agent, ``0 … N−1``.
+    swarm_size : int or None
+        Agents of the whole swarm that ran (None: N, every agent is held). A
+        trajectory that holds fewer (:attr:`is_subset`: ``simulation.record_agents``
+        or a figure sample) keeps ``n_agents`` and ``spacing`` of the whole swarm.
     """
 
     t: np.ndarray
@@ -47,6 +54,70 @@ class Trajectory:
     dt: float
     stride: int
     events: list[dict] = field(default_factory=list)
+    agent_index: np.ndarray | None = None
+    swarm_size: int | None = None
+
+    def __post_init__(self) -> None:
+        held = int(self.q.shape[2])
+        if self.agent_index is None:
+            if self.swarm_size is not None and self.swarm_size != held:
+                raise InputError(f"swarm_size = {self.swarm_size} needs agent_index (the trajectory holds {held} agents)")
+            return
+        index = np.asarray(self.agent_index)
+        swarm = held if self.swarm_size is None else int(self.swarm_size)
+        if index.shape != (held,) or (held and (index[0] < 0 or index[-1] >= swarm)) or np.any(np.diff(index) <= 0):
+            raise InputError(f"agent_index must hold {held} strictly increasing indices in [0, {swarm - 1}]; got shape {index.shape}")
+
+    @property
+    def n_swarm(self) -> int:
+        """Agents of the whole swarm that ran (the N of ``agents.n``)."""
+        return int(self.q.shape[2]) if self.swarm_size is None else int(self.swarm_size)
+
+    @property
+    def held_agents(self) -> np.ndarray:
+        """Index in the whole swarm of each agent held, shape (N,)."""
+        return np.arange(self.q.shape[2], dtype=np.int64) if self.agent_index is None else np.asarray(self.agent_index, dtype=np.int64)
+
+    @property
+    def is_subset(self) -> bool:
+        """Whether the trajectory holds fewer agents than the swarm had."""
+        return int(self.q.shape[2]) < self.n_swarm
+
+    @property
+    def subset_note(self) -> str:
+        """``"K of N agents recorded"`` for a subset, else ``""`` (for titles and summaries)."""
+        return f"{self.q.shape[2]} of {self.n_swarm} agents recorded" if self.is_subset else ""
+
+    def require_whole_swarm(self, what: str) -> None:
+        """Refuse a trajectory that holds only some of the agents, for ``what`` (a metric or figure needing all of them).
+
+        Raises
+        ------
+        InputError
+            Naming ``what`` and how many agents are held.
+        """
+        if self.is_subset:
+            raise InputError(
+                f"{what} needs every agent; this trajectory holds {self.q.shape[2]} of the swarm's {self.n_swarm} agents "
+                "(simulation.record_agents or a sample): take it from metrics.json, which `flockform run` computes from every agent"
+            )
+
+    def recorded(self, record_agents: int | None) -> "Trajectory":
+        """The agents kept in ``trajectory.nc`` under ``simulation.record_agents = k``: agents ``0 … k−1``.
+
+        Returns ``self`` when ``record_agents`` is None or ``self`` already holds a subset.
+
+        Parameters
+        ----------
+        record_agents : int or None
+            k, ``1 <= k <= N``.
+        """
+        if record_agents is None or self.is_subset:
+            return self
+        k, n = int(record_agents), int(self.q.shape[2])
+        if not 1 <= k <= n:
+            raise InputError(f"simulation.record_agents must be in [1, agents.n = {n}]; got {record_agents}")
+        return self if k == n else self.agents(np.arange(k))
 
     @property
     def batch_size(self) -> int:
@@ -98,17 +169,21 @@ class Trajectory:
             dt=self.dt,
             stride=self.stride,
             events=[{**e, "batch": 0} for e in self.events if e.get("batch") == index],
+            agent_index=self.agent_index,
+            swarm_size=self.swarm_size,
         )
 
 
     def agents(self, index: np.ndarray) -> "Trajectory":
         """The same frames restricted to the agents ``index`` (for drawing a sample of a huge swarm).
 
-        ``n_agents`` (N of eq. 8) and ``spacing`` keep the whole swarm's values.
+        ``n_agents`` (N of eq. 8) and ``spacing`` keep the whole swarm's values;
+        :attr:`agent_index` and :attr:`swarm_size` say which agents of the swarm are held.
 
         Parameters
         ----------
         index : ndarray of int, shape (K,)
+            Strictly increasing positions in this trajectory's agent axis.
         """
         index = np.asarray(index, dtype=np.int64)
         return Trajectory(
@@ -125,6 +200,8 @@ class Trajectory:
             dt=self.dt,
             stride=self.stride,
             events=list(self.events),
+            agent_index=self.held_agents[index],
+            swarm_size=self.n_swarm,
         )
 
 

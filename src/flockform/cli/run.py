@@ -249,6 +249,9 @@ def run(
     scaling = cfg.scaling is not None and cfg.scaling.enabled
     for m in metrics:
         typer.echo(summary_line(m, scaling=scaling))
+    kept = cfg.simulation.record_agents
+    if kept is not None and kept < cfg.agents.n:
+        typer.echo(f"trajectory.nc: {kept} of {cfg.agents.n} agents recorded (simulation.record_agents); metrics use every agent")
     typer.echo(f"run directory: {out}")
     if diverged:
         where = ", ".join(f"seed {m['seed']} at t = {m['diverged_at_s']:g} s (agent {m['diverged_agent']})" for m in diverged[:3])

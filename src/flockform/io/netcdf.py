@@ -14,9 +14,11 @@ n_agents      time, member                    N of eq. 8 in force
 param_<name>  member                          every :class:`~flockform.params.BatchParams` field
 ============  ==============================  ==========================================
 
-Coordinates: ``time`` (s), ``seed`` on ``member``, ``agent`` index and
-``space`` names. Attributes hold ``dt``, ``stride``, the supervisor events
-(JSON), and whatever the caller adds (the run directory adds the resolved
+Coordinates: ``time`` (s), ``seed`` on ``member``, ``agent`` (each held
+agent's index in the whole swarm) and ``space`` names. Attributes hold ``dt``,
+``stride``, ``swarm_agents`` (agents of the swarm that ran; more than the
+``agent`` dimension when only a subset was kept, ``simulation.record_agents``),
+the supervisor events (JSON), and whatever the caller adds (the run directory adds the resolved
 config as TOML and the flockform version). The file is written through
 xarray with the h5netcdf engine, compressed, and atomically.
 """
@@ -90,13 +92,14 @@ def trajectory_to_dataset(traj: Trajectory, seeds: Sequence[int] | None = None, 
         coords={
             "time": ("time", np.asarray(traj.t, dtype=float), {"units": "s"}),
             "seed": ("member", np.asarray(seeds, dtype=np.int64)),
-            "agent": ("agent", np.arange(N)),
+            "agent": ("agent", traj.held_agents, {"long_name": "index of the agent in the whole swarm"}),
             "space": ("space", list(_SPACE[:D])),
         },
         attrs={
             "title": "flockform trajectory",
             "dt": float(traj.dt),
             "stride": int(traj.stride),
+            "swarm_agents": int(traj.n_swarm),
             "events": json.dumps(traj.events, default=_json_default),
             **(attrs or {}),
         },
@@ -125,6 +128,12 @@ def dataset_to_trajectory(ds) -> Trajectory:
     if not (isinstance(events, list) and all(isinstance(e, dict) for e in events)):
         raise InputError("the events attribute must be a JSON list of objects")
     params = BatchParams(**{f.name: np.asarray(ds[f"param_{f.name}"].values, dtype=float) for f in fields(BatchParams)})
+    held = int(ds.sizes["agent"])
+    swarm = int(ds.attrs.get("swarm_agents", held))
+    index = np.asarray(ds["agent"].values, dtype=np.int64) if "agent" in ds.coords else np.arange(held)
+    if swarm < held:
+        raise InputError(f"the swarm_agents attribute ({swarm}) is below the {held} agents held")
+    subset = swarm > held or not np.array_equal(index, np.arange(held))
     return Trajectory(
         t=np.asarray(ds["time"].values, dtype=float),
         q=np.asarray(ds["q"].values, dtype=float),
@@ -139,6 +148,8 @@ def dataset_to_trajectory(ds) -> Trajectory:
         dt=float(ds.attrs["dt"]),
         stride=int(ds.attrs["stride"]),
         events=events,
+        agent_index=index if subset else None,
+        swarm_size=swarm if subset else None,
     )
 
 

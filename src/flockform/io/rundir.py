@@ -322,6 +322,11 @@ def begin_run(out: str | Path, cfg: ScenarioConfig, seeds: Sequence[int], argv: 
 def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: Sequence[int], metrics: Sequence[dict]) -> None:
     """Write ``trajectory.nc`` and ``metrics.json`` into ``out``.
 
+    ``trajectory.nc`` keeps the agents ``simulation.record_agents`` names
+    (:meth:`~flockform.trajectory.Trajectory.recorded`: agents ``0 … k−1``, default
+    every agent); ``metrics`` are written as given (``flockform run`` computes them
+    from every agent).
+
     Parameters
     ----------
     out : str | Path
@@ -332,7 +337,7 @@ def save_results(out: str | Path, cfg: ScenarioConfig, traj: Trajectory, seeds: 
     """
     out = Path(out)
     attrs = {"flockform_version": __version__, "scenario": cfg.name, "config_toml": config_to_toml(cfg)}
-    save_trajectory(out / RUN_FILES["trajectory"], traj, seeds, attrs)
+    save_trajectory(out / RUN_FILES["trajectory"], traj.recorded(cfg.simulation.record_agents), seeds, attrs)
     _write_json(out / RUN_FILES["metrics"], metrics_document(metrics, seeds))
 
 
@@ -392,10 +397,16 @@ def _first_difference(a: Any, b: Any, prefix: str = "") -> str | None:
 
 def _check_consistent(path: Path, cfg: ScenarioConfig, traj: Trajectory, seeds: list[int], attrs: dict, meta: dict, metrics: list) -> None:
     """Raise :class:`RunDirError` when the files of a run directory do not belong together."""
-    T, B, N, D = traj.q.shape
+    import numpy as np
+
+    T, B, K, D = traj.q.shape
+    N = traj.n_swarm
     tname, cname = RUN_FILES["trajectory"], RUN_FILES["config"]
     if (cfg.agents.n, cfg.agents.dim) != (N, D):
         raise RunDirError(f"{path}: {cname} (agents.n = {cfg.agents.n}, agents.dim = {cfg.agents.dim}) does not match {tname} ({N} agents in {D}-D)")
+    k = cfg.simulation.record_agents
+    if K != (N if k is None else k) or (traj.is_subset and not np.array_equal(traj.held_agents, np.arange(K))):
+        raise RunDirError(f"{path}: {cname} (simulation.record_agents = {k}) does not match {tname} (agents {traj.held_agents[:5].tolist()}… of {N} held, {K} in all)")
     stored = attrs.get("config_toml")
     if isinstance(stored, str):
         try:

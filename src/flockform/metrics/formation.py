@@ -256,6 +256,7 @@ def fitness_eq15(traj: Trajectory, window: tuple[float, float] | None = None, ru
         whose alive agents hold a non-finite position in the window: a blown-up
         run is the worst possible score, never a good one.
     """
+    traj.require_whole_swarm("fitness_eq15")
     mask = _window_mask(traj.t, window)
     q = traj.q[mask]
     alive = traj.alive[mask]
@@ -285,6 +286,7 @@ def distance_rmse(traj: Trajectory, rule: AdjacencyRule = "angular") -> tuple[np
         ``sqrt(mean_i (‖q_i − q_r‖ − d_L)²)`` and
         ``sqrt(mean_i (d_i − d)²)`` with adjacent distances by ``rule``.
     """
+    traj.require_whole_swarm("distance_rmse")
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
     dl = leader_distances(traj.q, q_r, traj.alive)
     adj = adjacent_distances(traj.q, traj.alive, rule, q_r)
@@ -361,6 +363,7 @@ def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
     -------
     ndarray, shape (B,)
     """
+    traj.require_whole_swarm("min_inter_agent_distance")
     return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 
@@ -383,6 +386,7 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
     -------
     ndarray of bool, shape (T, B)
     """
+    traj.require_whole_swarm("formed_mask")
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
         raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
     q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
@@ -459,6 +463,7 @@ def relative_speed_max(traj: Trajectory) -> np.ndarray:
     traj : Trajectory
         Shapes (T, B, N, D).
     """
+    traj.require_whole_swarm("relative_speed_max")
     rel = np.linalg.norm(traj.p - traj.leader_p[:, None, None, :], axis=-1)
     rel = np.where(traj.alive, rel, -np.inf)
     out = rel.max(axis=-1)

@@ -283,6 +283,7 @@ def ring_metrics(
     hold_s : float, optional
         Hold window of ``settled``, s.
     """
+    traj.require_whole_swarm("ring_metrics")
     fr = ring_frames(traj, plan)
     d = plan.spacing
     complete = fr.complete(plan)

@@ -15,6 +15,7 @@ matplotlib is imported only when plotting.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -52,6 +53,8 @@ __all__ = [
     "FIGURE_MAX_AGENTS",
     "WHOLE_SWARM_FIGURES",
     "figure_sample",
+    "FigureScenes",
+    "figure_scenes",
 ]
 
 #: Beyond this many agents, :func:`write_figures` draws an evenly spaced
@@ -85,6 +88,56 @@ def figure_sample(n_agents: int, max_agents: int | None = None) -> np.ndarray | 
     return np.unique(np.linspace(0, n_agents - 1, max_agents).round().astype(np.int64))
 
 
+@dataclass(frozen=True)
+class FigureScenes:
+    """What the figures of one batch member draw.
+
+    Attributes
+    ----------
+    whole : Scene or None
+        Every agent, for :data:`WHOLE_SWARM_FIGURES`; None when the trajectory
+        holds only some agents (read back from a run with ``simulation.record_agents``).
+    drawn : Scene
+        The recorded agents (``simulation.record_agents``), an evenly spaced
+        sample of them beyond :data:`FIGURE_MAX_AGENTS`, for the other figures.
+    note : str
+        The line added to their titles ("" when every agent is drawn).
+    """
+
+    whole: Scene | None
+    drawn: Scene
+    note: str
+
+
+def figure_scenes(traj: Trajectory, config: ScenarioConfig | None = None, member: int = 0, seed: int | None = None) -> FigureScenes:
+    """The scenes the figures of batch member ``member`` draw, and the title note that says so.
+
+    Figures other than :data:`WHOLE_SWARM_FIGURES` draw the agents that
+    ``trajectory.nc`` keeps (``config.simulation.record_agents``: agents
+    ``0 … k−1``), so a figure drawn while running equals the one drawn from the
+    run directory; beyond :data:`FIGURE_MAX_AGENTS` of them, an evenly spaced sample.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        B members; every agent, or the subset a run directory holds.
+    config : ScenarioConfig, optional
+    member : int, optional
+    seed : int, optional
+    """
+    scene = Scene.of(traj, config, member=member, seed=seed)
+    k = config.simulation.record_agents if config is not None else None
+    kept = scene.traj.recorded(k)
+    sample = figure_sample(kept.q.shape[2])
+    drawn = kept if sample is None else kept.agents(sample)
+    parts = []
+    if kept.is_subset:
+        parts.append(f"{kept.subset_note} (simulation.record_agents)")
+    if sample is not None:
+        parts.append(f"{sample.size} of {kept.q.shape[2]}{' recorded' if kept.is_subset else ''} agents shown (evenly spaced indices)")
+    return FigureScenes(None if scene.traj.is_subset else scene, Scene(drawn, config, seed), "; ".join(parts))
+
+
 def write_figures(
     out: str | Path,
     traj: Trajectory,
@@ -99,9 +152,12 @@ def write_figures(
     ``out/<name>_seed<seed>.<fmt>``. Figures whose ``applies(config)`` is
     false are skipped.
 
-    Beyond :data:`FIGURE_MAX_AGENTS` agents, every figure but those in
-    :data:`WHOLE_SWARM_FIGURES` draws an evenly spaced sample of the agents
-    and says so in its title.
+    Every figure but those in :data:`WHOLE_SWARM_FIGURES` draws the agents
+    ``simulation.record_agents`` keeps, an evenly spaced sample of them beyond
+    :data:`FIGURE_MAX_AGENTS`, and says so in its title (:func:`figure_scenes`).
+    The whole-swarm figures need every agent: given a trajectory that holds
+    only some (a run directory read back), they are left out by default and
+    refused when named.
 
     Parameters
     ----------
@@ -124,22 +180,25 @@ def write_figures(
     unknown = [n for n in chosen if n not in FIGURES]
     if unknown:
         raise InputError(f"unknown figure(s) {unknown}; available: {list(FIGURES)}")
+    if traj.is_subset:
+        if names is None:
+            chosen = [n for n in chosen if n not in WHOLE_SWARM_FIGURES]
+        else:
+            for n in chosen:
+                if n in WHOLE_SWARM_FIGURES:
+                    traj.require_whole_swarm(f"the {n} figure")
     chosen = [n for n in chosen if FIGURES[n].applies is None or FIGURES[n].applies(config)]
     out = Path(out)
     paths: list[Path] = []
-    n_agents = traj.q.shape[2]
-    sample = figure_sample(n_agents)
     for b, seed in enumerate(seeds):
-        scene = Scene.of(traj, config, member=b, seed=seed)
-        sampled = scene if sample is None else Scene(scene.traj.agents(sample), config, seed)
+        scenes = figure_scenes(traj, config, member=b, seed=seed)
         suffix = "" if traj.batch_size == 1 else f"_seed{seed}"
         for name in chosen:
             spec = FIGURES[name]
             fig, ax = new_figure(spec.size)
             whole = name in WHOLE_SWARM_FIGURES
-            spec.draw(ax, scene if whole else sampled)
-            if sample is not None and not whole:
-                ax.set_title(f"{ax.get_title()}\n{sample.size} of {n_agents} agents shown (evenly spaced indices)", fontsize="small")
+            spec.draw(ax, scenes.whole if whole else scenes.drawn)
+            if scenes.note and not whole:
+                ax.set_title(f"{ax.get_title()}\n{scenes.note}", fontsize="small")
             paths += save_figure(fig, out / f"{name}{suffix}", formats)
     return paths
-

@@ -54,6 +54,7 @@ def plot_spacing(ax: Axes, scene: Scene) -> None:
     scene : Scene
     """
     traj = scene.traj
+    traj.require_whole_swarm("the spacing figure")
     adj = adjacent_distances(traj.q[:, 0], traj.alive[:, 0], "shortest")
     shown = np.unique(np.linspace(0, adj.shape[1] - 1, min(adj.shape[1], _MAX_CURVES)).round().astype(int))
     ax.plot(traj.t, adj[:, shown], color="tab:blue", linewidth=0.9, alpha=0.7)

@@ -163,19 +163,36 @@ def _png(fig) -> str:
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _run_figures(run: Run, member: int) -> list[tuple[str, str]]:
-    """``(name, base64 PNG)`` of every figure ``flockform run`` draws for member ``member``."""
-    from ..plots import FIGURES, Scene
+def _run_figures(run: Run, member: int) -> list[tuple[str, str | None, str]]:
+    """``(name, base64 PNG or None, caption note)`` of every figure ``flockform run`` draws for member ``member``.
+
+    The figures draw what :func:`flockform.plots.figure_scenes` gives. A run that
+    recorded a subset of its agents (``simulation.record_agents``) cannot redraw
+    the whole-swarm figures from its file: the PNG ``flockform run`` drew from
+    every agent is embedded from ``figures/`` instead, or None when it is missing.
+    """
+    from ..plots import FIGURES, WHOLE_SWARM_FIGURES, figure_scenes
     from ..plots.base import new_figure
 
-    scene = Scene.of(run.trajectory, run.config, member=member, seed=run.seeds[member])
+    seed = run.seeds[member]
+    scenes = figure_scenes(run.trajectory, run.config, member=member, seed=seed)
+    suffix = "" if len(run.seeds) == 1 else f"_seed{seed}"
     out = []
     for name, spec in FIGURES.items():
         if spec.applies is not None and not spec.applies(run.config):
             continue
+        whole = name in WHOLE_SWARM_FIGURES
+        if whole and scenes.whole is None:
+            png = run.path / "figures" / f"{name}{suffix}.png"
+            data = base64.b64encode(png.read_bytes()).decode("ascii") if png.is_file() else None
+            out.append((name, data, f"drawn from all {run.trajectory.n_swarm} agents by flockform run" if data else
+                        f"not drawn: it needs every agent and trajectory.nc holds {run.trajectory.subset_note}"))
+            continue
         fig, ax = new_figure(spec.size, dpi=100)
-        spec.draw(ax, scene)
-        out.append((name, _png(fig)))
+        spec.draw(ax, scenes.whole if whole else scenes.drawn)
+        if scenes.note and not whole:
+            ax.set_title(f"{ax.get_title()}\n{scenes.note}", fontsize="small")
+        out.append((name, _png(fig), "" if whole else scenes.note))
     return out
 
 
@@ -183,6 +200,7 @@ def _overlay_figure(runs: Sequence[Run], max_members: int) -> str:
     """Leader-distance RMSE, adjacent-distance RMSE and the smallest inter-agent distance, overlaid.
 
     The first ``max_members`` seeds of each run (the seeds that get figures and viewers).
+    Runs whose trajectory holds a subset of the agents are left out (these curves need every agent).
     """
     from matplotlib.figure import Figure
 
@@ -190,6 +208,8 @@ def _overlay_figure(runs: Sequence[Run], max_members: int) -> str:
     axes = fig.subplots(1, 3)
     for run in runs:
         traj = run.trajectory
+        if traj.is_subset:
+            continue
         idx = frame_indices(len(traj.t), PLOT_FRAMES)
         shown = min(len(run.seeds), max_members)
         sub = _frames(traj, idx, shown)
@@ -250,6 +270,11 @@ def _run_section(run: Run, index: int, max_frames: int, max_members: int) -> str
     if not run.complete:
         parts.append("<p class='unavailable'>This run did not finish (meta.json does not say complete).</p>")
     parts.append("<pre class='ff-summary'>" + escape("\n".join(_summary_lines(run))) + "</pre>")
+    traj = run.trajectory
+    if traj.is_subset:
+        parts.append(f"<p class='meta'>trajectory.nc holds {escape(traj.subset_note)} (simulation.record_agents): the metrics "
+                     "come from every agent (metrics.json); the figures and the viewer show the recorded agents, except "
+                     "spacing and rmse, which flockform run drew from every agent.</p>")
     columns, rows = comparison_rows([run])
     parts.append("<h3>Metrics</h3>" + _table(columns[2:], [r[2:] for r in rows]))
     shown = list(range(min(len(run.seeds), max_members)))
@@ -259,12 +284,17 @@ def _run_section(run: Run, index: int, max_frames: int, max_members: int) -> str
     for b in shown:
         seed = run.seeds[b]
         parts.append(f"<h3>Seed {seed}</h3>")
-        for name, data in _run_figures(run, b):
-            parts.append(f"<figure><img alt='{escape(name)} seed {seed}' src='data:image/png;base64,{data}'>"
-                         f"<figcaption>{escape(name)} (seed {seed})</figcaption></figure>")
+        for name, data, note in _run_figures(run, b):
+            caption = f"{escape(name)} (seed {seed}{'; ' + escape(note) if note else ''})"
+            if data is None:
+                parts.append(f"<p class='unavailable'>{caption}</p>")
+            else:
+                parts.append(f"<figure><img alt='{escape(name)} seed {seed}' src='data:image/png;base64,{data}'>"
+                             f"<figcaption>{caption}</figcaption></figure>")
         pid = f"ff-run-{index}-{b}"
         payload = dumps_finite(run_viewer_payload(run, b, max_frames), separators=(",", ":")).replace("</", "<\\/")
-        parts.append(f"<h4>Viewer: {escape(cfg.name)}, seed {seed}</h4><div class='ff-viewer' data-payload='{pid}'></div>"
+        shows = f" ({escape(traj.subset_note)})" if traj.is_subset else ""
+        parts.append(f"<h4>Viewer: {escape(cfg.name)}, seed {seed}{shows}</h4><div class='ff-viewer' data-payload='{pid}'></div>"
                      f"<script type='application/json' id='{pid}'>{payload}</script>")
     parts.append("<h3>Provenance</h3>" + _table(("key", "value"), _meta_rows(run)))
     parts.append(f"<details><summary>Configuration (config.toml)</summary><pre>{escape(config_to_toml(cfg))}</pre></details>")
@@ -297,12 +327,15 @@ def render_run_report(runs: Sequence[Run], command: str = "", max_frames: int = 
     parts = []
     if n_members > 1:
         columns, rows = comparison_rows(runs)
+        partial = [r.path.name for r in runs if r.trajectory.is_subset]
+        left_out = (f" Left out: {escape(', '.join(partial))}, whose trajectory.nc holds only some agents "
+                    "(simulation.record_agents); their metrics are in the table.") if partial else ""
         links = "".join(f"<li><a href='#run-{i}'>{escape(r.path.name)}</a> ({escape(r.config.name)})</li>" for i, r in enumerate(runs))
         parts.append("<section id='comparison'><h2>Comparison</h2>" + _table(columns, rows)
                      + f"<figure><img alt='overlaid metrics' src='data:image/png;base64,{_overlay_figure(runs, max_members)}'>"
                      f"<figcaption>Every run (its first {max_members} seeds at most) on shared axes: leader-distance RMSE, "
                      "adjacent-distance RMSE (angular neighbours) and the smallest distance between two alive agents."
-                     "</figcaption></figure>"
+                     f"{left_out}</figcaption></figure>"
                      f"<ul>{links}</ul></section>")
     parts += [_run_section(r, i, max_frames, max_members) for i, r in enumerate(runs)]
     title = "flockform report: " + ", ".join(r.config.name for r in runs)

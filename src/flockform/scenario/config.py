@@ -8,7 +8,7 @@ A scenario file has these tables (every key optional unless noted)::
 
     [model]        law = "robust" (default) | "paper" | "authors", alpha_sigmoid, leader_sigmoid, beta_velocity,
                    failure_timing (flockform.law; docs/authors.md)
-    [simulation]   t_final, dt, integrator, record_every, backend
+    [simulation]   t_final, dt, integrator, record_every, record_agents, backend
     [agents]       n, dim, init = "normal", init_std   (the annulus start is rings.init)
     [initial]      kind = "normal" | "uniform" | "file" | "inline", path, velocities_path, positions,
                    velocities (flockform.initial)
@@ -88,6 +88,9 @@ class SimulationConfig(BaseModel):
     dt: float = Field(0.1, gt=0, le=1.0, description="sampling time in s, 0 < dt <= 1")
     integrator: Literal[INTEGRATORS] = Field("euler", description=f"time integration of eq. 3: {' | '.join(INTEGRATORS)}")
     record_every: int = Field(1, ge=1, description="keep every k-th step, k >= 1")
+    record_agents: int | None = Field(
+        None, ge=1, description="trajectory.nc keeps agents 0 … k−1, 1 <= k <= agents.n (default: every agent)"
+    )
     backend: Literal[BACKENDS] = Field("auto", description=f"how the α term is evaluated: {' | '.join(BACKENDS)}")
 
 
@@ -259,6 +262,8 @@ class CoreConfig(BaseModel):
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
                     raise InputError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
+        if sim.record_agents is not None and sim.record_agents > self.agents.n:
+            raise InputError(f"simulation.record_agents must be in [1, agents.n = {self.agents.n}]; got {sim.record_agents}")
         if self.failures.count > self.agents.n - 3:
             raise InputError(f"failures.count must be <= agents.n - 3 = {self.agents.n - 3}; got {self.failures.count}")
         for _, agent in self.failures.events:
