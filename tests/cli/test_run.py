@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import tomllib
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -124,6 +125,30 @@ def test_animate_command(tmp_path, capsys):
     assert "animation.gif" in json.loads((out / "meta.json").read_text())["files"]
 
 
+def test_run_records_an_agent_subset_end_to_end(tmp_path, capsys):
+    """--set simulation.record_agents=3: trajectory.nc holds agents 0-2, metrics and the whole-swarm figures every agent."""
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert run_main(["run", "polygon-failures", "--out", str(full), "--no-figures", *FAST], capsys)[0] == 0
+    code, stdout, err = run_main(["run", "polygon-failures", "--out", str(part), "--animate", "--format", "gif", "--report",
+                                  "--set", "simulation.record_agents=3", *FAST], capsys)
+    assert code == 0, err
+    assert "trajectory.nc: 3 of 8 agents recorded" in stdout
+    assert json.loads((part / "metrics.json").read_text()) == json.loads((full / "metrics.json").read_text())
+    a, b = load_run(full).trajectory, load_run(part).trajectory
+    assert b.q.shape[2] == 3 and b.n_swarm == 8 and b.subset_note == "3 of 8 agents recorded"
+    assert np.array_equal(b.q, a.q[:, :, :3]) and np.array_equal(b.p, a.p[:, :, :3])
+    for name in ("trajectories", "leader_distances", "spacing", "rmse", "final_formation"):
+        assert (part / "figures" / f"{name}.png").is_file(), name
+    html = (part / "report.html").read_text()
+    assert "3 of 8 agents recorded" in html and "drawn from all 8 agents by flockform run" in html
+    assert (part / "animation.gif").read_bytes()[:6] == b"GIF89a"
+    code, _, err = run_main(["animate", str(part), "--format", "gif", "--max-frames", "4"], capsys)
+    assert code == 0, err
+    code, _, err = run_main(["report", str(part), str(full), "--out", str(tmp_path / "both.html")], capsys)
+    assert code == 0, err
+    assert "Left out: part" in (tmp_path / "both.html").read_text()
+
+
 def test_plot_functions_command(tmp_path):
     result = CliRunner().invoke(app, ["plot-functions", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
@@ -153,6 +178,10 @@ BAD_CONFIGS = [
     (["--set", "shape.kappa=2.5"], "shape.kappa: Input should be less than 2; got 2.5"),
     (["--set", "gains.c1_alpha=fast"], "gains.c1_alpha: Input should be a valid number"),
     (["--set", "failures.count=6"], "failures.count must be <= agents.n - 3 = 5; got 6"),
+    (["--set", "simulation.record_agents=0"], "simulation.record_agents: Input should be greater than or equal to 1; got 0"),
+    (["--set", "simulation.record_agents=9"], "simulation.record_agents must be in [1, agents.n = 8]; got 9"),
+    (["--set", "simulation.record_agents=2.5"], "simulation.record_agents: Input should be a valid integer"),
+    (["--set", "simulation.record_agents=true"], "simulation.record_agents: must be a number, not a boolean"),
     (["--set", "leader.velocity=[1]"], "leader.velocity: List should have at least 2 items"),
     (["--set", "failures.window=[0, inf]"], "failures.window[1]: must be a finite number; got inf"),
     (["--set", "failures.count=0", "--set", "failures.events=[[nan, 1]]"], "failures.events[0][0]: must be a finite number; got nan"),

@@ -188,3 +188,45 @@ def test_dumps_finite_writes_standard_json():
 
     text = dumps_finite({"a": float("nan"), "b": [np.float32("inf"), np.float64(1.5)], "c": np.int64(3)})
     assert json.loads(text) == {"a": None, "b": [None, 1.5], "c": 3.0}
+
+
+# ---------------------------------------------------------------- simulation.record_agents
+def test_record_agents_keeps_the_first_k_agents_and_every_agents_metrics(tmp_path, two_seed_result):
+    """write_run with simulation.record_agents = 3: trajectory.nc holds agents 0-2 of the same run, metrics unchanged."""
+    import xarray as xr
+
+    r = two_seed_result
+    cfg = r.config.model_copy(update={"simulation": r.config.simulation.model_copy(update={"record_agents": 3})})
+    write_run(tmp_path / "part", cfg, r.trajectory, r.seeds, r.metrics)
+    write_run(tmp_path / "full", r.config, r.trajectory, r.seeds, r.metrics)
+    part, full = load_run(tmp_path / "part"), load_run(tmp_path / "full")
+    assert part.metrics == full.metrics == r.metrics
+    assert part.trajectory.q.shape == (len(r.trajectory.t), 2, 3, 2)
+    for name in ("q", "p", "alive"):
+        np.testing.assert_array_equal(getattr(part.trajectory, name), getattr(r.trajectory, name)[:, :, :3], err_msg=name)
+    for name in ("n_agents", "spacing", "d_L", "leader_q"):  # the whole swarm's series stay
+        np.testing.assert_array_equal(getattr(part.trajectory, name), getattr(r.trajectory, name), err_msg=name)
+    assert part.trajectory.n_swarm == 8 and part.trajectory.is_subset and not full.trajectory.is_subset
+    assert part.trajectory.held_agents.tolist() == [0, 1, 2] and part.trajectory.events == r.trajectory.events
+    ds = xr.load_dataset(tmp_path / "part" / "trajectory.nc", engine="h5netcdf")
+    assert ds.attrs["swarm_agents"] == 8 and ds["agent"].values.tolist() == [0, 1, 2]
+    assert xr.load_dataset(tmp_path / "full" / "trajectory.nc", engine="h5netcdf").attrs["swarm_agents"] == 8
+    assert (tmp_path / "part" / "trajectory.nc").stat().st_size < (tmp_path / "full" / "trajectory.nc").stat().st_size
+
+
+def test_any_agent_subset_round_trips_through_netcdf(tmp_path, two_seed_result):
+    sub = two_seed_result.trajectory.agents(np.array([1, 4, 6]))
+    save_trajectory(tmp_path / "t.nc", sub, [4, 7])
+    back, _, _ = load_trajectory(tmp_path / "t.nc")
+    assert back.held_agents.tolist() == [1, 4, 6] and back.n_swarm == 8
+    np.testing.assert_array_equal(back.q, two_seed_result.trajectory.q[:, :, [1, 4, 6]])
+
+
+def test_load_run_refuses_a_config_whose_record_agents_does_not_match(tmp_path, two_seed_result):
+    r = two_seed_result
+    cfg = r.config.model_copy(update={"simulation": r.config.simulation.model_copy(update={"record_agents": 3})})
+    write_run(tmp_path / "run", cfg, r.trajectory, r.seeds, r.metrics)
+    text = (tmp_path / "run" / "config.toml").read_text().replace("record_agents = 3", "record_agents = 4")
+    (tmp_path / "run" / "config.toml").write_text(text)
+    with pytest.raises(ValueError, match="record_agents"):
+        load_run(tmp_path / "run")

@@ -197,6 +197,34 @@ def test_figures_of_a_huge_swarm_draw_a_sample_and_say_so(tmp_path, monkeypatch)
     assert "agents shown" not in titles["rmse"]  # computed from every agent
 
 
+def test_figures_of_a_subset_run_say_k_of_n_recorded(tmp_path, monkeypatch):
+    """record_agents = 60 of 80, figures sample 20: titles say both; spacing and rmse use every agent while running."""
+    import flockform.plots as plots
+
+    monkeypatch.setattr(plots, "FIGURE_MAX_AGENTS", 20)
+    N = 80
+    res = run_scenario("polygon-failures", overrides={"agents.n": N, "failures.count": 0, "simulation.t_final": 0.3, "shape.d_L": 30.0})
+    cfg = res.config.model_copy(update={"simulation": res.config.simulation.model_copy(update={"record_agents": 60})})
+    drawn = {}
+    real_draw = {name: spec.draw for name, spec in plots.FIGURES.items()}
+    for name in ("trajectories", "spacing"):
+        monkeypatch.setitem(plots.FIGURES, name, plots.FigureSpec(
+            lambda ax, sc, name=name: (drawn.__setitem__(name, sc.traj), real_draw[name](ax, sc))[1], plots.FIGURES[name].size))
+    titles = {}
+    real_save = plots.save_figure
+    monkeypatch.setattr(plots, "save_figure", lambda fig, stem, formats: titles.__setitem__(stem.name, fig.axes[0].get_title()) or real_save(fig, stem, formats))
+    plots.write_figures(tmp_path, res.trajectory, cfg, formats=("png",))
+    assert "60 of 80 agents recorded (simulation.record_agents); 20 of 60 recorded agents shown" in titles["trajectories"]
+    assert "recorded" not in titles["rmse"] and "recorded" not in titles["spacing"]
+    assert drawn["spacing"].q.shape[2] == N and not drawn["spacing"].is_subset  # every agent
+    assert drawn["trajectories"].held_agents.max() < 60 and drawn["trajectories"].q.shape[2] == 20
+    sub = res.trajectory.recorded(60)  # what a run directory holds
+    paths = plots.write_figures(tmp_path / "back", sub, cfg, formats=("png",))
+    assert {p.stem for p in paths} == {"trajectories", "leader_distances", "final_formation"}
+    with pytest.raises(ValueError, match="the rmse figure needs every agent"):
+        plots.write_figures(tmp_path / "back", sub, cfg, formats=("png",), names=["rmse"])
+
+
 # ---------------------------------------------------------------- 3-D animation
 
 
