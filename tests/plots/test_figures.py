@@ -299,3 +299,12 @@ def test_plane_in_cube_by_hand():
     np.testing.assert_allclose(hexagon.sum(axis=1), 0.0, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(np.roll(hexagon, 1, axis=0) - hexagon, axis=1), np.sqrt(2.0))
     assert plane_in_cube(np.array([0.0, 0.0, 5.0]), np.array([0.0, 0.0, 1.0]), np.zeros(3), 1.0) is None
+
+
+def test_animation_of_a_subset_says_k_of_n_recorded(result):
+    from flockform.animation import _title
+
+    sub = result.trajectory.recorded(3)
+    alive = int(sub.alive[-1, 0].sum())
+    assert _title(sub, -1).endswith(f"alive = {alive}    (3 of {result.trajectory.q.shape[2]} agents recorded)")
+    assert "recorded" not in _title(result.trajectory, -1)

@@ -98,3 +98,20 @@ def test_report_bad_input_exits_2(tmp_path, runs, capsys):
     assert main(["report", str(poly), str(poly), "--out", str(tmp_path / "r.html")]) == 2
     assert "twice" in capsys.readouterr().err
     assert not (tmp_path / "r.html").exists()
+
+
+def test_report_of_a_subset_run_without_figures_says_what_it_cannot_draw(tmp_path):
+    """A run with simulation.record_agents and no figures/: spacing and rmse are named as not drawable, not redrawn from 3 agents."""
+    from flockform import run_scenario
+    from flockform.io import write_run
+    from flockform.report.run_report import render_run_report
+
+    res = run_scenario("polygon-failures", overrides={"simulation.t_final": 1.0, "simulation.record_agents": 3})
+    write_run(tmp_path / "part", res.config, res.trajectory, res.seeds, res.metrics)
+    run = load_run(tmp_path / "part")
+    html = render_run_report([run])
+    assert "trajectory.nc holds 3 of 8 agents recorded" in html
+    for name in ("spacing", "rmse"):
+        assert f"{name} (seed 1; not drawn: it needs every agent and trajectory.nc holds 3 of 8 agents recorded)" in html
+    assert "trajectories (seed 1; 3 of 8 agents recorded (simulation.record_agents))" in html
+    assert len(run_viewer_payload(run, 0)["alive"][0]) == 3
