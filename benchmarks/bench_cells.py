@@ -59,6 +59,19 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
+
+def best_thread_time(f, repeats: int, warm_up: bool = False) -> float:
+    """Smallest CPU time of this thread (``time.thread_time``, s) over ``repeats`` calls of ``f``, after one untimed call if ``warm_up``."""
+    if warm_up:
+        f()
+    times = []
+    for _ in range(repeats):
+        t0 = time.thread_time()
+        f()
+        times.append(time.thread_time() - t0)
+    return min(times)
+
+
 def load() -> str:
     return "%.1f %.1f %.1f" % os.getloadavg()
 
@@ -181,12 +194,7 @@ def breakdown(sizes, repeats: int) -> None:
         return bad
 
     def best(f) -> float:
-        c = []
-        for _ in range(repeats):
-            c0 = time.thread_time()
-            f()
-            c.append(time.thread_time() - c0)
-        return min(c)
+        return best_thread_time(f, repeats)
 
     print(f"breakdown, one thread, CPU time per step (thread_time, best of {repeats} replays of the recorded frames)")
     for n in sizes:
@@ -288,13 +296,7 @@ def pair_cost(sizes, cell_n: int, repeats: int) -> None:
         return out
 
     def best(f) -> float:
-        f()
-        c = []
-        for _ in range(repeats):
-            c0 = time.thread_time()
-            f()
-            c.append(time.thread_time() - c0)
-        return min(c)
+        return best_thread_time(f, repeats, warm_up=True)
 
     def pairs_in(q, r) -> int:
         diff = q[:, None] - q[None]
