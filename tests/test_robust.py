@@ -103,7 +103,8 @@ def test_fused_and_numba_equal_reference_under_the_robust_law():
         num = simulate(state, params, leader, terms=default_terms("numba", ROBUST), leader_feedforward=True, euler_lookahead=True, **kw)
         closest = np.empty(B)
         got = simulate_fused(state, params, leader, law=ROBUST, closest_pair_after=1.0, closest_pair_out=closest, **kw)
-        cells = simulate_fused(state, params, leader, law=ROBUST, pair_search="cells", **kw)
+        closest_cells = np.empty(B)
+        cells = simulate_fused(state, params, leader, law=ROBUST, pair_search="cells", closest_pair_after=1.0, closest_pair_out=closest_cells, **kw)
         for run in (num, got, cells):
             np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=1e-10)
             np.testing.assert_allclose(run.p, ref.p, rtol=0, atol=1e-10)
@@ -111,6 +112,9 @@ def test_fused_and_numba_equal_reference_under_the_robust_law():
         late = ref.t >= 1.0 - 1e-9
         expect = pairwise_distances(ref.q[late]).min(axis=(0, 2, 3))
         np.testing.assert_allclose(closest, expect, rtol=1e-12)
+        # the cell list's closest pair is the all-pairs one on the same states (the two runs differ by round-off)
+        late_cells = pairwise_distances(cells.q[late]).min(axis=(0, 2, 3))
+        np.testing.assert_allclose(closest_cells, late_cells, rtol=1e-12)
 
 
 def test_closest_pair_arguments_go_together():

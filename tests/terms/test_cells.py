@@ -9,7 +9,7 @@ from flockform.engine.fused import simulate_fused
 from flockform.engine.reference import simulate
 from flockform.scenario import runner
 from flockform.terms.alpha_numba import NumbaAlphaTerm, NumbaGammaTerm
-from flockform.terms.cells import build_cells, cell_hash, neighbour_pairs
+from flockform.terms.cells import build_cells, cell_hash, cell_work, closest_pair_sq, neighbour_pairs
 from flockform.terms.control import AlphaTerm, GammaTerm, StepContext
 from flockform.terms.kernels import CELL_MIN_N, ramp_bump
 from flockform.supervisors.failures import FailureSchedule
@@ -55,6 +55,50 @@ def test_neighbour_pairs_equal_brute_force(dim, layout):
     got = [tuple(x) for x in pairs.tolist()]
     assert len(got) == len(set(got))
     assert set(got) == expected
+
+
+def brute_closest_sq(q, sensed):
+    """Smallest ``Σ_k (q_jk − q_ik)²`` over sensed pairs i < j, by testing all of them (in that arithmetic)."""
+    idx = np.flatnonzero(sensed)
+    best = np.inf
+    for a, i in enumerate(idx):
+        for j in idx[a + 1 :]:
+            sq = 0.0
+            for k in range(q.shape[1]):
+                sq += (q[j, k] - q[i, k]) ** 2
+            best = min(best, sq)
+    return best
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("layout", ["uniform", "clustered", "spread", "far-apart"])
+def test_closest_pair_equals_brute_force_bit_for_bit(dim, layout):
+    rng = np.random.default_rng(dim * 7 + len(layout))
+    n = 150
+    if layout == "uniform":
+        q = rng.uniform(0.0, 10.0, (n, dim))
+    elif layout == "clustered":
+        q = np.concatenate([rng.normal(0.0, 0.3, (n - 20, dim)), rng.uniform(-50, 50, (20, dim))])
+    elif layout == "spread":  # the grid must widen its cells
+        q = rng.uniform(-1e6, 1e6, (n, dim))
+    else:  # no pair within the first side: the side is doubled many times
+        q = 40.0 * np.stack(np.meshgrid(*[np.arange(6.0)] * dim), axis=-1).reshape(-1, dim)[:n]
+        q += rng.uniform(0.0, 1.0, q.shape)
+    sensed = rng.random(q.shape[0]) > 0.2
+    work, slices = cell_work(q.shape[0], 2 * q.shape[0]), np.empty((2, 27), dtype=np.int64)
+    for cutoff in (0.05, 1.0, 7.0):
+        sq, side = closest_pair_sq(q, sensed, cutoff, 2 * q.shape[0], work, slices)
+        assert sq == brute_closest_sq(q, sensed)
+        assert sq < side * side and side >= cutoff
+
+
+def test_closest_pair_of_fewer_than_two_or_non_finite():
+    work, slices = cell_work(5, 64), np.empty((2, 27), dtype=np.int64)
+    q = np.arange(10.0).reshape(5, 2)
+    one = np.array([False, True, False, False, False])
+    assert closest_pair_sq(q, one, 1.0, 64, work, slices)[0] == np.inf
+    q[3, 1] = np.nan
+    assert np.isnan(closest_pair_sq(q, np.ones(5, dtype=bool), 1.0, 64, work, slices)[0])
 
 
 def test_build_cells_sorts_every_sensed_agent_once():

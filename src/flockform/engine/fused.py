@@ -33,7 +33,7 @@ from ..params import BatchParams
 from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
-from ..terms.cells import build_cells_into, cell_work, default_max_cells
+from ..terms.cells import build_cells_into, cell_work, closest_pair_sq, default_max_cells
 from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
 from ..trajectory import Trajectory
 
@@ -186,7 +186,9 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     Parameters
     ----------
     q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent
-        As in :func:`_run` (the closest pair, when tracked, tests every pair: O(N²) per step).
+        As in :func:`_run`. The closest pair, when tracked, comes from cell lists on ``q``
+        (:func:`flockform.terms.cells.closest_pair_sq`, side r or larger until a pair is found; every
+        pair when a position is not finite): the all-pairs minimum bit for bit.
     max_cells : int
     n_chunks : int
         Agent chunks of the γ and update region (see :func:`flockform.terms.alpha_numba.chunks_for`).
@@ -212,6 +214,8 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
     chunk_bad = np.empty(n_chunks, dtype=np.int64)
     chunk = (n + n_chunks - 1) // n_chunks
     work = cell_work(n, max_cells)
+    work_q = cell_work(n, max_cells)  # the closest pair's cell list, on q (the α one is on q + look p)
+    slices = np.empty((2, 27), dtype=np.int64)
     for b in range(n_batch):
         for i in range(n):
             perm[i] = i
@@ -220,6 +224,7 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                 p[i, d] = p0[b, i, d]
         c = coeffs[b]
         closest = np.inf
+        side = c[I_R_CUT]
         for k in range(n_steps + 1):
             if slots[k] >= 0:
                 for a in range(n):
@@ -227,7 +232,15 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
                         rec_q[slots[k], b, perm[a], d] = q[a, d]
                         rec_p[slots[k], b, perm[a], d] = p[a, d]
             if pair_from >= 0 and k >= pair_from:
-                closest = _closest_pair_sq(q, closest)
+                sq, side = closest_pair_sq(q, sensed, side, max_cells, work_q, slices)
+                if np.isnan(sq):  # non-finite positions: every pair, as the reference
+                    closest = _closest_pair_sq(q, closest)
+                    side = c[I_R_CUT]
+                else:
+                    if sq < closest:
+                        closest = sq
+                    if sq < 0.25 * side * side:  # start the next step's search at half the side
+                        side = max(c[I_R_CUT], 0.5 * side)
             if k == n_steps:
                 break
             if div_step[b] >= 0:  # diverged: frozen at its last finite state

@@ -33,7 +33,7 @@ from numba import njit
 
 from ..jitcache import JIT_CACHE
 
-__all__ = ["build_cells", "build_cells_into", "cell_work", "hashed_slots", "neighbour_pairs", "neighbour_slices", "default_max_cells", "cell_coords", "cell_hash"]
+__all__ = ["build_cells", "build_cells_into", "cell_work", "closest_pair_sq", "closest_pair_sq_cells", "hashed_slots", "neighbour_pairs", "neighbour_slices", "default_max_cells", "cell_coords", "cell_hash"]
 
 
 def default_max_cells(n: int) -> int:
@@ -294,6 +294,94 @@ def cell_coords(c, dims):
     x = c % dims[0]
     rest = c // dims[0]
     return x, rest % dims[1], rest // dims[1]
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def closest_pair_sq_cells(q, sensed, cutoff, max_cells, work, slices):
+    """Smallest squared distance between two sensed agents closer than ``cutoff``, from a cell list.
+
+    Every candidate pair (agents in the same or adjacent cells of side
+    ``cutoff``) is tested once, as in :func:`flockform.terms.kernels._cell_rows`
+    (the candidates after it in slot order), with the arithmetic of an
+    all-pairs scan (``Σ_k (q_jk − q_ik)²``; the sign of a difference does not
+    change its square). When some pair is closer than ``cutoff`` it is
+    among the candidates, so the result is the all-pairs minimum bit for bit.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, D), D in {2, 3}
+    sensed : ndarray of bool, shape (N,)
+    cutoff : float
+        Cell side (> 0).
+    max_cells : int
+    work : tuple of ndarray
+        From :func:`cell_work` for N agents.
+    slices : ndarray of int64, shape (2, >= 27)
+        Scratch for :func:`neighbour_slices`.
+
+    Returns
+    -------
+    float
+        The smallest squared distance; ``-1.0`` when no pair is closer than
+        ``cutoff``; NaN when a position or ``cutoff`` is not finite.
+    """
+    ok, order, cell_of, starts, dims, coords, hashed = build_cells_into(q, sensed, cutoff, max_cells, work)
+    if not ok or not np.isfinite(cutoff):
+        return np.nan
+    dim = q.shape[1]
+    best = np.inf
+    n_s = 0
+    for a in range(order.shape[0]):
+        if a == 0 or coords[a, 0] != coords[a - 1, 0] or coords[a, 1] != coords[a - 1, 1] or coords[a, 2] != coords[a - 1, 2]:
+            n_s = neighbour_slices(coords[a, 0], coords[a, 1], coords[a, 2], dim, starts, dims, hashed, slices[0], slices[1])
+        i = order[a]
+        for s in range(n_s):
+            for b in range(max(slices[0, s], a + 1), slices[1, s]):  # each pair once: (x − y)² = (y − x)²
+                j = order[b]
+                sq = 0.0
+                for k in range(dim):
+                    sq += (q[j, k] - q[i, k]) ** 2
+                if sq < best:
+                    best = sq
+    if not best < cutoff * cutoff:
+        return -1.0
+    return best
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
+def closest_pair_sq(q, sensed, cutoff, max_cells, work, slices):
+    """Smallest squared distance between two sensed agents, from cell lists of growing side.
+
+    :func:`closest_pair_sq_cells` with side ``cutoff``, doubled until some
+    pair is closer than the side; exact (the all-pairs minimum bit for bit).
+
+    Parameters
+    ----------
+    q, sensed, max_cells, work, slices
+        As in :func:`closest_pair_sq_cells`.
+    cutoff : float
+        First cell side (> 0).
+
+    Returns
+    -------
+    sq : float
+        The smallest squared distance; ``inf`` with fewer than two sensed
+        agents; NaN when a position is not finite or the side overflows (the
+        caller then tests every pair).
+    side : float
+        The side at which it was found.
+    """
+    m = 0
+    for i in range(q.shape[0]):
+        m += sensed[i]
+    if m < 2:
+        return np.inf, cutoff
+    side = cutoff
+    while True:
+        sq = closest_pair_sq_cells(q, sensed, side, max_cells, work, slices)
+        if sq >= 0.0 or np.isnan(sq):
+            return sq, side
+        side *= 2.0
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
