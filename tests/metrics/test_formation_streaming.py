@@ -74,3 +74,26 @@ def test_min_inter_agent_distance_is_inf_without_pairs():
     alive[:, 0, 0] = True
     assert min_inter_agent_distance(_traj(q, alive))[0] == np.inf
     assert metrics.TREE_MIN_N > 5
+
+
+def test_per_frame_metrics_in_frame_blocks_equal_one_block(monkeypatch):
+    """formed_mask and relative_speed_max give the same arrays whatever the block of frames (one frame, a few, all)."""
+    from flockform.geometry import polygon_spacing
+
+    rng = np.random.default_rng(3)
+    T, B, N = 23, 3, 12
+    angle = 2 * np.pi * np.arange(N) / N
+    ring = 5.0 * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    q = ring + rng.normal(0.0, 0.02, (T, B, N, 2)) * (np.arange(T)[:, None, None, None] % 3 == 0)
+    alive = np.ones((T, B, N), dtype=bool)
+    alive[15:, 1, 4] = False
+    traj = _traj(q, alive)
+    traj = Trajectory(**{**vars(traj), "p": rng.normal(0.0, 0.01, q.shape), "d_L": np.full((T, B), 5.0), "spacing": np.full((T, B), float(polygon_spacing(N, 5.0)))})
+    whole_formed, whole_speed = metrics.formed_mask(traj), metrics.relative_speed_max(traj)
+    assert whole_formed.any() and not whole_formed.all()
+    for agent_frames in (1, 2 * B * N, 5 * B * N + 1):
+        monkeypatch.setattr(metrics, "FRAME_BLOCK_AGENT_FRAMES", agent_frames)
+        blocks = metrics.frame_blocks(traj)
+        assert [f.start for f in blocks] == list(range(0, T, max(1, agent_frames // (B * N))))
+        np.testing.assert_array_equal(metrics.formed_mask(traj), whole_formed)
+        np.testing.assert_array_equal(metrics.relative_speed_max(traj), whole_speed)

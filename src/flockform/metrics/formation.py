@@ -19,6 +19,8 @@ __all__ = [
     "AdjacencyRule",
     "ADJACENCY_RULES",
     "leader_distances",
+    "frame_blocks",
+    "FRAME_BLOCK_AGENT_FRAMES",
     "pairwise_distances",
     "adjacent_distances",
     "fitness_eq15",
@@ -367,6 +369,31 @@ def min_inter_agent_distance(traj: Trajectory) -> np.ndarray:
     return closest_pair_per_frame(traj.q, traj.alive).min(axis=0)
 
 
+#: Agent-frames (frames × members × agents) per block of the per-frame metrics:
+#: :func:`formed_mask` and :func:`relative_speed_max` work a block of frames at
+#: a time, so their temporaries stay a few MB at any run length (memory that
+#: is reused instead of fresh pages for every array of a long run).
+FRAME_BLOCK_AGENT_FRAMES = 1 << 17
+
+
+def frame_blocks(traj: Trajectory) -> list[slice]:
+    """Slices of consecutive frames of ``traj``, each of at most :data:`FRAME_BLOCK_AGENT_FRAMES` agent-frames (at least one frame).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Shapes (T, B, N, D).
+
+    Returns
+    -------
+    list of slice
+        Covering frames ``0 .. T − 1`` in order.
+    """
+    T, B, N = traj.q.shape[:3]
+    step = max(1, FRAME_BLOCK_AGENT_FRAMES // max(1, B * N))
+    return [slice(k, min(T, k + step)) for k in range(0, T, step)]
+
+
 def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float = 0.05) -> np.ndarray:
     """Whether the polygon is formed at each frame, shape (T, B).
 
@@ -389,13 +416,17 @@ def formed_mask(traj: Trajectory, radius_tol: float = 0.02, spacing_tol: float =
     traj.require_whole_swarm("formed_mask")
     if not (0 < radius_tol < 1 and 0 < spacing_tol < 1):
         raise InputError(f"radius_tol and spacing_tol must be in (0, 1); got {radius_tol}, {spacing_tol}")
-    q_r = np.broadcast_to(traj.leader_q[:, None, :], traj.q.shape[:2] + (traj.q.shape[-1],))
-    dl = leader_distances(traj.q, q_r, traj.alive)
-    adj = adjacent_distances(traj.q, traj.alive, "angular", q_r)
-    rad_ok = np.all(~traj.alive | (np.abs(dl - traj.d_L[..., None]) <= radius_tol * traj.d_L[..., None]), axis=-1)
-    gap_err = np.abs(adj - traj.spacing[..., None]) <= spacing_tol * traj.spacing[..., None]
-    gap_ok = np.all(np.isnan(adj) | gap_err, axis=-1)
-    return rad_ok & gap_ok
+    out = np.empty(traj.q.shape[:2], dtype=bool)
+    for f in frame_blocks(traj):
+        q, alive = traj.q[f], traj.alive[f]
+        q_r = np.broadcast_to(traj.leader_q[f, None, :], q.shape[:2] + (q.shape[-1],))
+        dl = leader_distances(q, q_r, alive)
+        adj = adjacent_distances(q, alive, "angular", q_r)
+        d_L, d = traj.d_L[f, :, None], traj.spacing[f, :, None]
+        rad_ok = np.all(~alive | (np.abs(dl - d_L) <= radius_tol * d_L), axis=-1)
+        gap_ok = np.all(np.isnan(adj) | (np.abs(adj - d) <= spacing_tol * d), axis=-1)
+        out[f] = rad_ok & gap_ok
+    return out
 
 
 def time_to_form(traj: Trajectory, after: float = 0.0, **tolerances) -> np.ndarray:
@@ -464,9 +495,10 @@ def relative_speed_max(traj: Trajectory) -> np.ndarray:
         Shapes (T, B, N, D).
     """
     traj.require_whole_swarm("relative_speed_max")
-    rel = np.linalg.norm(traj.p - traj.leader_p[:, None, None, :], axis=-1)
-    rel = np.where(traj.alive, rel, -np.inf)
-    out = rel.max(axis=-1)
+    out = np.empty(traj.q.shape[:2])
+    for f in frame_blocks(traj):
+        rel = np.linalg.norm(traj.p[f] - traj.leader_p[f, None, None, :], axis=-1)
+        out[f] = np.where(traj.alive[f], rel, -np.inf).max(axis=-1)
     return np.where(np.isfinite(out), out, np.nan)
 
 

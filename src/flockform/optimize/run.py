@@ -32,9 +32,9 @@ import os
 import pickle
 import socket
 import sys
-import threading
 import time
 import types
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -220,10 +220,12 @@ def load_checkpoint(run_dir: str | Path) -> dict:
 class _BackgroundWriter:
     """Write successive versions of one file atomically on a background thread, in order.
 
-    :meth:`submit` waits for the previous write, then starts the next
-    (:func:`atomic_write`, with its ``fsync``) on a new thread, so the caller
-    computes while the disk works. Leaving the ``with`` block waits for the
-    last write; a failed write raises there, or at the next :meth:`submit`.
+    :meth:`submit` waits for the previous write, then hands the next
+    (:func:`atomic_write`, with its ``fsync``) to one writer thread that lives
+    as long as the ``with`` block (a :class:`concurrent.futures.ThreadPoolExecutor`
+    of one worker: no thread is started per write), so the caller computes
+    while the disk works. Leaving the ``with`` block waits for the last write;
+    a failed write raises there, or at the next :meth:`submit`.
 
     Parameters
     ----------
@@ -232,41 +234,38 @@ class _BackgroundWriter:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self._thread: threading.Thread | None = None
-        self._error: BaseException | None = None
-
-    def _write(self, data: bytes) -> None:
-        try:
-            atomic_write(self.path, data)
-        except BaseException as err:  # noqa: BLE001 - re-raised in the caller's thread by wait()
-            self._error = err
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: Future | None = None
 
     def wait(self) -> None:
         """Block until the pending write is done; raise its error if it failed."""
-        if self._thread is not None:
-            self._thread.join()
-            self._thread = None
-        if self._error is not None:
-            err, self._error = self._error, None
-            raise err
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
 
     def submit(self, data: bytes) -> None:
         """Write ``data`` to the file once the previous write is done, without waiting for this one."""
         self.wait()
-        self._thread = threading.Thread(target=self._write, args=(data,), name="flockform-checkpoint")
-        self._thread.start()
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flockform-checkpoint")
+        self._pending = self._pool.submit(atomic_write, self.path, data)
 
     def __enter__(self) -> "_BackgroundWriter":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.wait()
-            return
         try:
-            self.wait()
-        except Exception:  # noqa: BLE001 - the exception already propagating is the one to report
-            pass
+            if exc_type is None:
+                self.wait()
+                return
+            try:
+                self.wait()
+            except Exception:  # noqa: BLE001 - the exception already propagating is the one to report
+                pass
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
 
 
 def _fresh(spec: RunSpec) -> dict:

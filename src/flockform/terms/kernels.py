@@ -442,9 +442,10 @@ def verlet_work(n, dim):
     Returns
     -------
     tuple
-        ``(li, lj, ref, info, ia, ib, sqb, cq, cp)``: the listed pairs ``(li[t], lj[t])``
+        ``(li, lj, ref, info, ia, ib, sqb, cq, cp, dqb)``: the listed pairs ``(li[t], lj[t])``
         (shape (capacity + 1,)), the positions the list was built on (shape (n, dim)),
-        ``info = [list length, valid]`` and the pair block of :data:`PAIR_BLOCK` entries.
+        ``info = [list length, valid]`` and the pair block of :data:`PAIR_BLOCK` entries
+        (``dqb``, shape (3, PAIR_BLOCK + 1): the blocks' ``q_j − q_i``).
         ``info[1] = 0`` (no valid list): the first call builds it.
     """
     cap = min(n * (n - 1) // 2, max(VERLET_MIN_CAPACITY, VERLET_PER_AGENT * n))
@@ -457,7 +458,95 @@ def verlet_work(n, dim):
     sqb = np.empty(PAIR_BLOCK + 1)
     cq = np.empty(PAIR_BLOCK + 1)
     cp = np.empty(PAIR_BLOCK + 1)
-    return li, lj, ref, info, ia, ib, sqb, cq, cp
+    dqb = np.empty((3, PAIR_BLOCK + 1))
+    return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb
+
+
+@njit(**_JIT)
+def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
+    """Add the α pair terms of the listed pairs ``(li[t], lj[t])``, ``t < nl``, to ``out`` (eq. 4).
+
+    The list is in the order ``(i, j > i)`` of :func:`alpha_member`. Per block
+    of :data:`PAIR_BLOCK` listed pairs: one pass gathers ``q_j − q_i`` and the
+    squared distances, :func:`pair_coefficients` evaluates the block (a pair
+    beyond ``r`` gets ``c_q = c_p = 0`` from ρ_h, eq. 6, so its term is a
+    zero), and one pass adds ``f = c_q (q_j − q_i) + c_p (p_j − p_i)`` to
+    ``out[i]`` and ``−f`` to ``out[j]``. ``out[i]`` is summed in registers
+    over its run of pairs: no pair of row i touches ``out[i]`` otherwise, so
+    every sum is :func:`alpha_member`'s, term by term in the same order (a
+    zero term can only turn a −0.0 into +0.0).
+    """
+    dim = q.shape[1]
+    if nl == 0:
+        return
+    a = li[0]
+    acc0 = out[a, 0]
+    acc1 = out[a, 1]
+    acc2 = out[a, 2] if dim == 3 else 0.0
+    for t0 in range(0, nl, PAIR_BLOCK):
+        m = min(nl, t0 + PAIR_BLOCK) - t0
+        if dim == 2:  # gather (vectorisable: one loop per dimension count)
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                d0 = q[j, 0] - q[i, 0]
+                d1 = q[j, 1] - q[i, 1]
+                dqb[0, x] = d0
+                dqb[1, x] = d1
+                sqb[x] = d0 * d0 + d1 * d1
+        else:
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                d0 = q[j, 0] - q[i, 0]
+                d1 = q[j, 1] - q[i, 1]
+                d2 = q[j, 2] - q[i, 2]
+                dqb[0, x] = d0
+                dqb[1, x] = d1
+                dqb[2, x] = d2
+                sqb[x] = d0 * d0 + d1 * d1 + d2 * d2
+        pair_coefficients(sqb, m, k, cq, cp)
+        if dim == 2:  # add up, in list order
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                if i != a:
+                    out[a, 0] = acc0
+                    out[a, 1] = acc1
+                    a = i
+                    acc0 = out[a, 0]
+                    acc1 = out[a, 1]
+                f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                acc0 += f0
+                acc1 += f1
+                out[j, 0] -= f0
+                out[j, 1] -= f1
+        else:
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                if i != a:
+                    out[a, 0] = acc0
+                    out[a, 1] = acc1
+                    out[a, 2] = acc2
+                    a = i
+                    acc0 = out[a, 0]
+                    acc1 = out[a, 1]
+                    acc2 = out[a, 2]
+                f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                f2 = cq[x] * dqb[2, x] + cp[x] * (p[j, 2] - p[i, 2])
+                acc0 += f0
+                acc1 += f1
+                acc2 += f2
+                out[j, 0] -= f0
+                out[j, 1] -= f1
+                out[j, 2] -= f2
+    out[a, 0] = acc0
+    out[a, 1] = acc1
+    if dim == 3:
+        out[a, 2] = acc2
 
 
 @njit(**_JIT)
@@ -466,10 +555,12 @@ def alpha_member_listed(q, p, c, out, skin, work):
 
     The same sums, bit for bit, found faster:
 
-    * the pairs are tested branch-free and the in-range ones evaluated in
-      blocks by :func:`pair_coefficients` (vectorised, bit-identical to
-      :func:`alpha_pair`), then added in the order ``(i, j > i)`` of
-      :func:`alpha_member`;
+    * the listed pairs are evaluated in blocks by :func:`_listed_sums`
+      (:func:`pair_coefficients`, vectorised and bit-identical to
+      :func:`alpha_pair`; a listed pair beyond ``r`` adds a zero) and added
+      in the order ``(i, j > i)`` of :func:`alpha_member`; without a list
+      (overflow) every pair is tested branch-free and the in-range ones are
+      evaluated the same way;
     * with ``skin > 0`` a *Verlet list* of the pairs within ``r + s``
       (``s = skin · r``) is kept in ``work``; while no agent has moved more than
       ``s / 2`` since it was built, every pair within ``r`` is in it (a pair's
@@ -493,7 +584,7 @@ def alpha_member_listed(q, p, c, out, skin, work):
         From :func:`verlet_work` (``n, dim`` of ``q``), kept between the steps of one member.
     """
     n, dim = q.shape
-    li, lj, ref, info, ia, ib, sqb, cq, cp = work
+    li, lj, ref, info, ia, ib, sqb, cq, cp, dqb = work
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
     cap = li.shape[0] - 1
@@ -552,52 +643,32 @@ def alpha_member_listed(q, p, c, out, skin, work):
             for i in range(n):
                 for d in range(dim):
                     ref[i, d] = q[i, d]
-    m = 0
     if listed:
-        nl = info[0]
-        t = 0
-        while t < nl:
-            stop = min(nl, t + PAIR_BLOCK - m)
-            for tt in range(t, stop):
-                i = li[tt]
-                jj = lj[tt]
-                d0 = q[jj, 0] - q[i, 0]
-                d1 = q[jj, 1] - q[i, 1]
+        _listed_sums(q, p, li, lj, info[0], k, sqb, cq, cp, dqb, out)
+        return
+    m = 0  # the list would exceed its capacity: test every pair
+    for i in range(n):
+        qi0 = q[i, 0]
+        qi1 = q[i, 1]
+        qi2 = q[i, 2] if dim == 3 else 0.0
+        j = i + 1
+        while j < n:
+            stop = min(n, j + PAIR_BLOCK - m)
+            for jj in range(j, stop):
+                d0 = q[jj, 0] - qi0
+                d1 = q[jj, 1] - qi1
                 sq = d0 * d0 + d1 * d1
                 if dim == 3:
-                    d2 = q[jj, 2] - q[i, 2]
+                    d2 = q[jj, 2] - qi2
                     sq += d2 * d2
                 ia[m] = i
                 ib[m] = jj
                 sqb[m] = sq
                 m += sq < r_sq
-            t = stop
+            j = stop
             if m == PAIR_BLOCK:
                 _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
                 m = 0
-    else:  # the list would exceed its capacity: test every pair
-        for i in range(n):
-            qi0 = q[i, 0]
-            qi1 = q[i, 1]
-            qi2 = q[i, 2] if dim == 3 else 0.0
-            j = i + 1
-            while j < n:
-                stop = min(n, j + PAIR_BLOCK - m)
-                for jj in range(j, stop):
-                    d0 = q[jj, 0] - qi0
-                    d1 = q[jj, 1] - qi1
-                    sq = d0 * d0 + d1 * d1
-                    if dim == 3:
-                        d2 = q[jj, 2] - qi2
-                        sq += d2 * d2
-                    ia[m] = i
-                    ib[m] = jj
-                    sqb[m] = sq
-                    m += sq < r_sq
-                j = stop
-                if m == PAIR_BLOCK:
-                    _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
-                    m = 0
     _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
 
 
