@@ -6,13 +6,18 @@ warm-up call in the same child (1 seed, 1 s: the JIT compile or cache load is
 not timed), and prints the child's wall time, user and system CPU time (the
 system time is mostly page faults of fresh memory) and the wall time per seed.
 With ``--baseline SRC`` the same case runs first with another checkout's
-``src`` folder, in the same command, and the ratio baseline / this is printed.
-The per-seed outcomes of the two must be identical (checked).
+``src`` folder (one job), in the same command, and the ratio baseline / this
+is printed; ``--jobs-baseline J`` instead times this code with ``J`` jobs
+first (``run_case(..., jobs=J)``: chunks of seeds in local processes; with
+more than one job the user and system times are the parent's only, since
+joblib's worker processes outlive the call). The per-seed
+outcomes of the two must be identical (checked).
 
 Usage::
 
     python benchmarks/bench_study.py --n 1000 --seeds 0:10 --t-final 300
     python benchmarks/bench_study.py --n 1000 --seeds 0:10 --t-final 300 --baseline /path/to/other/src
+    python benchmarks/bench_study.py --n 1000 --seeds 0:14 --t-final 300 --jobs-baseline 1 --jobs 2
 """
 
 from __future__ import annotations
@@ -30,12 +35,12 @@ CHILD = """
 import json, resource, sys, time
 import numpy as np
 from flockform.formed_study import case_config, run_case
-mode, n, integrator, speed, t_final, a, b = sys.argv[1:8]
+mode, n, integrator, speed, t_final, a, b, jobs = sys.argv[1:9]
 cfg = case_config(mode, int(n), integrator, float(speed), float(t_final))
 run_case(case_config(mode, int(n), integrator, float(speed), 1.0), [int(a)])
 r0 = resource.getrusage(resource.RUSAGE_SELF)
 t0 = time.perf_counter()
-tts, closest, nan = run_case(cfg, range(int(a), int(b)))
+tts, closest, nan = run_case(cfg, range(int(a), int(b)), jobs=int(jobs))
 wall = time.perf_counter() - t0
 r1 = resource.getrusage(resource.RUSAGE_SELF)
 print(json.dumps({"wall_s": wall, "user_s": r1.ru_utime - r0.ru_utime, "sys_s": r1.ru_stime - r0.ru_stime,
@@ -43,9 +48,9 @@ print(json.dumps({"wall_s": wall, "user_s": r1.ru_utime - r0.ru_utime, "sys_s": 
 """
 
 
-def _run(src: Path, args: argparse.Namespace, a: int, b: int) -> dict:
+def _run(src: Path, args: argparse.Namespace, a: int, b: int, jobs: int) -> dict:
     env = {**os.environ, "PYTHONPATH": str(src)}
-    cmd = [sys.executable, "-c", CHILD, args.mode, str(args.n), args.integrator, str(args.leader_speed), str(args.t_final), str(a), str(b)]
+    cmd = [sys.executable, "-c", CHILD, args.mode, str(args.n), args.integrator, str(args.leader_speed), str(args.t_final), str(a), str(b), str(jobs)]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -59,6 +64,8 @@ def main() -> None:
     parser.add_argument("--t-final", type=float, default=300.0)
     parser.add_argument("--seeds", default="0:10", help="START:END")
     parser.add_argument("--baseline", type=Path, help="another checkout's src folder, timed first in the same command")
+    parser.add_argument("--jobs", type=int, default=1, help="run_case's jobs; with --jobs-baseline, the baseline is this code with that many jobs")
+    parser.add_argument("--jobs-baseline", type=int, help="time this code with this many jobs first, as the baseline")
     args = parser.parse_args()
     a, b = (int(x) for x in args.seeds.split(":"))
     print(f"case: law {args.mode}, N = {args.n}, {args.integrator}, leader {args.leader_speed} m/s, T = {args.t_final} s, seeds {a}:{b}; "
@@ -66,11 +73,17 @@ def main() -> None:
     print("| code | wall s | user s | sys s | wall s per seed |")
     print("|---|---|---|---|---|")
     runs = []
-    for label, src in ([("baseline", args.baseline)] if args.baseline else []) + [("this", ROOT / "src")]:
-        r = _run(src, args, a, b)
+    plan = [("this", ROOT / "src", args.jobs)]
+    if args.baseline:
+        plan.insert(0, ("baseline", args.baseline, 1))
+    elif args.jobs_baseline is not None:
+        plan.insert(0, (f"this, jobs = {args.jobs_baseline}", ROOT / "src", args.jobs_baseline))
+        plan[-1] = (f"this, jobs = {args.jobs}", ROOT / "src", args.jobs)
+    for label, src, jobs in plan:
+        r = _run(src, args, a, b, jobs)
         runs.append(r)
         print(f"| {label} | {r['wall_s']:.2f} | {r['user_s']:.2f} | {r['sys_s']:.2f} | {r['wall_s'] / (b - a):.3f} |", flush=True)
-    if args.baseline:
+    if len(runs) == 2:
         same = runs[0]["outcome"] == runs[1]["outcome"]
         print(f"baseline / this: {runs[0]['wall_s'] / runs[1]['wall_s']:.2f}x wall; per-seed outcomes identical: {same}")
         if not same:

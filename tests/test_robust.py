@@ -145,6 +145,20 @@ def test_study_case_equals_a_plain_engine_run():
     assert r.seeds == 2 and r.settled == sum(v is not None for v in expect)
 
 
+@pytest.mark.parametrize("n", [6, 200])
+def test_study_case_outcomes_do_not_depend_on_chunks_or_jobs(monkeypatch, n):
+    from flockform import formed_study
+
+    cfg = case_config("robust", n, "semi-implicit", 0.0, t_final=7.0, record_every=5)
+    seeds = [0, 1, 2, 3, 4]
+    whole = run_case(cfg, seeds)
+    monkeypatch.setattr(formed_study, "_chunks", lambda s, *_: [s[i : i + 2] for i in range(0, len(s), 2)])
+    for jobs in (1, 2):
+        got = run_case(cfg, seeds, jobs=jobs)
+        for a, b in zip(got, whole):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_study_formed_cli_writes_table_plot_and_meta(tmp_path, capsys):
     out = tmp_path / "st"
     rc = main(["study", "formed", "--n", "4,6", "--seeds", "0:3", "--mode", "paper,robust", "--integrator", "euler", "--t-final", "8", "--out", str(out)])
@@ -172,7 +186,8 @@ def test_study_formed_failures_run_per_integrator(tmp_path):
 
 @pytest.mark.parametrize(
     ("args", "msg"),
-    [(["--n", "2"], "--n"), (["--seeds", "5:x"], "--seeds"), (["--mode", "fast"], "--mode"), (["--integrator", "rk4"], "--integrator"), (["--t-final", "1"], "--t-final")],
+    [(["--n", "2"], "--n"), (["--seeds", "5:x"], "--seeds"), (["--mode", "fast"], "--mode"), (["--integrator", "rk4"], "--integrator"), (["--t-final", "1"], "--t-final"),
+     (["--jobs", "0"], "--jobs")],
 )
 def test_study_formed_bad_input_exits_2_naming_the_option(tmp_path, capsys, args, msg):
     rc = main(["study", "formed", "--out", str(tmp_path / "x"), *args])

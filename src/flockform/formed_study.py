@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from dataclasses import asdict, dataclass, replace
 from typing import Callable, Sequence
 
@@ -205,8 +206,47 @@ def _chunks(seeds: Sequence[int], n: int, frames: int, budget_bytes: float = 1.5
     return [seeds[i : i + size] for i in range(0, len(seeds), size)]
 
 
-def run_case(cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = SettleTolerances(), progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _run_chunk(cfg: ScenarioConfig, chunk: Sequence[int], tol: SettleTolerances, threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`run_case` of one chunk of seeds (one fused batch), optionally on ``threads`` numba threads."""
+    from .engine.fused import simulate_fused  # numba's import is slow
+    from .scenario.runner import build_leader, initial_state
+
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    sim = cfg.simulation
+    n = cfg.agents.n
+    d = float(polygon_spacing(n, cfg.shape.d_L))
+    B = len(chunk)
+    state = initial_state(cfg, list(chunk))
+    params = BatchParams.from_params(cfg.controller_params, batch=B)
+    closest = np.empty(B)
+    traj = simulate_fused(
+        state,
+        params,
+        build_leader(cfg.leader),
+        t_final=sim.t_final,
+        dt=sim.dt,
+        integrator=sim.integrator,
+        formation=Formation.uniform(B, cfg.shape.d_L, n),
+        record_every=sim.record_every,
+        law=cfg.model.options,
+        closest_pair_after=SAFETY_AFTER_S,
+        closest_pair_out=closest,
+    )
+    finite = np.isfinite(traj.q).all(axis=(0, 2, 3)) & np.isfinite(traj.p).all(axis=(0, 2, 3))
+    return np.where(finite, time_to_settle(traj, tol), np.nan), np.where(finite, closest / d, np.nan), ~finite
+
+
+def run_case(
+    cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = SettleTolerances(), progress: Callable[[int], None] | None = None, jobs: int = 1,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Simulate one case for every seed with the fused kernel; per-seed outcomes.
+
+    The seeds run in chunks (one fused batch each, its frames within about
+    150 MB). Every batch member is integrated on its own, so a seed's outcome
+    does not depend on the chunk it runs in, nor on ``jobs``.
 
     Parameters
     ----------
@@ -216,6 +256,13 @@ def run_case(cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = 
     tol : SettleTolerances
     progress : callable, optional
         ``progress(k)`` after each chunk of ``k`` seeds.
+    jobs : int
+        Chunks run at once in local processes (joblib), each on
+        ``cpus // jobs`` numba threads; 1 (default) runs them here, one after
+        another. Below :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents
+        from :data:`flockform.terms.kernels.CELL_MIN_N` on, the cell-list
+        kernel runs a member on one thread, so ``jobs = 2`` uses both cores of
+        a 2-core machine.
 
     Returns
     -------
@@ -226,40 +273,25 @@ def run_case(cfg: ScenarioConfig, seeds: Sequence[int], tol: SettleTolerances = 
     nan : ndarray of bool, shape (S,)
         A non-finite position or velocity at some frame.
     """
-    from .engine.fused import simulate_fused  # numba's import is slow
-    from .scenario.runner import build_leader, initial_state
-
     sim = cfg.simulation
-    n = cfg.agents.n
     frames = int(round(sim.t_final / sim.dt)) // sim.record_every + 2
-    d = float(polygon_spacing(n, cfg.shape.d_L))
-    leader = build_leader(cfg.leader)
-    out_t, out_c, out_n = [], [], []
-    for chunk in _chunks(list(seeds), n, frames):
-        B = len(chunk)
-        state = initial_state(cfg, chunk)
-        params = BatchParams.from_params(cfg.controller_params, batch=B)
-        closest = np.empty(B)
-        traj = simulate_fused(
-            state,
-            params,
-            leader,
-            t_final=sim.t_final,
-            dt=sim.dt,
-            integrator=sim.integrator,
-            formation=Formation.uniform(B, cfg.shape.d_L, n),
-            record_every=sim.record_every,
-            law=cfg.model.options,
-            closest_pair_after=SAFETY_AFTER_S,
-            closest_pair_out=closest,
-        )
-        finite = np.isfinite(traj.q).all(axis=(0, 2, 3)) & np.isfinite(traj.p).all(axis=(0, 2, 3))
-        out_t.append(np.where(finite, time_to_settle(traj, tol), np.nan))
-        out_c.append(np.where(finite, closest / d, np.nan))
-        out_n.append(~finite)
-        if progress is not None:
-            progress(B)
-    return np.concatenate(out_t), np.concatenate(out_c), np.concatenate(out_n)
+    chunks = _chunks(list(seeds), cfg.agents.n, frames)
+    if jobs == 1 or len(chunks) == 1:
+        parts = []
+        for chunk in chunks:
+            parts.append(_run_chunk(cfg, chunk, tol))
+            if progress is not None:
+                progress(len(chunk))
+    else:
+        from joblib import Parallel, delayed
+
+        threads = max(1, (os.cpu_count() or 1) // max(1, jobs))
+        parts = []
+        for chunk, part in zip(chunks, Parallel(n_jobs=jobs, return_as="generator")(delayed(_run_chunk)(cfg, c, tol, threads) for c in chunks)):
+            parts.append(part)
+            if progress is not None:
+                progress(len(chunk))
+    return tuple(np.concatenate([part[k] for part in parts]) for k in range(3))
 
 
 def failures_config(mode: str, record_every: int = 5, integrator: str = "semi-implicit") -> ScenarioConfig:

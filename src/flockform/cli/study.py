@@ -65,6 +65,7 @@ def formed_command(
     t_final: float = typer.Option(30.0, "--t-final", help="simulated time per run in s, > 5 (the run must be settled at its end)"),
     failures: bool = typer.Option(False, "--failures/--no-failures", help="also run polygon-failures (N = 8, five failures) per law and integrator"),
     out: Path = typer.Option(Path("runs/study-formed"), "--out", help="output folder for formed.csv, formed.md, formed.png and study.json"),
+    jobs: int = typer.Option(1, "--jobs", help="local processes running chunks of seeds at once, 1 to 64 (the numbers do not depend on it)"),
 ) -> None:
     """Settled rate (95 % Wilson CI), time to settle and closest pair per law, N, integrator and leader speed."""
     from .. import __version__
@@ -81,6 +82,8 @@ def formed_command(
     speeds = _list(leader_speed, "leader-speed", float)
     if not 5.0 < t_final <= 1e4:
         raise BadInput(f"--t-final must be in (5, 10000] s; got {t_final}")
+    if not 1 <= jobs <= 64:
+        raise BadInput(f"--jobs must be in [1, 64]; got {jobs}")
     out = ensure_dir(out)
     tol = SettleTolerances()
     results: list[CaseResult] = []
@@ -91,7 +94,7 @@ def formed_command(
                 for k in ns:
                     t0 = time.time()
                     cfg = case_config(m, k, integ, v, t_final)
-                    tts, closest, nan = run_case(cfg, seed_list, tol)
+                    tts, closest, nan = run_case(cfg, seed_list, tol, jobs=jobs)
                     case = dict(mode=m, n=k, integrator=integ, leader_speed=v, t_final=t_final)
                     r = CaseResult.from_runs(case, tts, closest, nan)
                     results.append(r)
@@ -116,6 +119,7 @@ def formed_command(
         "modes": modes, "integrators": integrators, "leader_speeds": speeds, "t_final": t_final, "dt": 0.1,
         "tolerances": asdict(tol),
         "failures": fail_rows,
+        "jobs": jobs,
         "wall_s": round(time.time() - started, 1),
     }
     atomic_write_text(out / "study.json", json.dumps(meta, indent=2) + "\n")
