@@ -154,7 +154,9 @@ def test_study_case_outcomes_do_not_depend_on_chunks_or_jobs(monkeypatch, n):
     whole = run_case(cfg, seeds)
     monkeypatch.setattr(formed_study, "_chunks", lambda s, *_: [s[i : i + 2] for i in range(0, len(s), 2)])
     for jobs in (1, 2):
-        got = run_case(cfg, seeds, jobs=jobs)
+        ticks = []
+        got = run_case(cfg, seeds, jobs=jobs, progress=ticks.append)
+        assert ticks == [2, 2, 1]
         for a, b in zip(got, whole):
             np.testing.assert_array_equal(a, b)
 

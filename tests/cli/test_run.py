@@ -296,6 +296,10 @@ def test_progress_bar_only_for_long_tasks():
         assert ("sim" in buf.getvalue()) is expect_shown
     with pytest.raises(ValueError, match="delay_s"):
         DelayedProgress("x", delay_s=-1)
+    buf = io.StringIO()
+    with DelayedProgress("study", delay_s=0.0, console=Console(file=buf, force_terminal=True, width=80), unit="seeds") as bar:
+        bar(2, 5)
+    assert "2/5 seeds" in buf.getvalue()
 
 
 def test_keyboard_interrupt_exits_130_without_traceback(monkeypatch, capsys):

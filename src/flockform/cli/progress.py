@@ -24,12 +24,15 @@ class DelayedProgress:
     delay_s : float, >= 0
     console : rich.console.Console, optional
         Default: a console on stderr.
+    unit : str
+        What is counted, shown after the count ("steps", "seeds", ...).
     """
 
-    def __init__(self, description: str, delay_s: float = 2.0, console: Console | None = None) -> None:
+    def __init__(self, description: str, delay_s: float = 2.0, console: Console | None = None, unit: str = "steps") -> None:
         if delay_s < 0:
             raise InputError(f"delay_s must be >= 0; got {delay_s}")
         self.description = description
+        self.unit = unit
         self.delay_s = float(delay_s)
         self.console = console or Console(stderr=True)
         self._start = 0.0
@@ -45,7 +48,7 @@ class DelayedProgress:
             if time.perf_counter() - self._start < self.delay_s:
                 return
             self._bar = Progress(
-                TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} steps"),
+                TextColumn("{task.description}"), BarColumn(), TextColumn(f"{{task.completed}}/{{task.total}} {self.unit}"),
                 TimeElapsedColumn(), TimeRemainingColumn(), console=self.console, transient=True,
             )
             self._bar.start()

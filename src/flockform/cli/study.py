@@ -72,6 +72,7 @@ def formed_command(
     from ..formed_study import STUDY_INTEGRATORS, CaseResult, case_config, plot_results, results_csv, results_markdown, run_case, run_failures_case
     from ..metrics.formation import SettleTolerances
     from ..plots.base import save_figure
+    from .progress import DelayedProgress
 
     ns = _list(n, "n", int)
     if min(ns) < 3:
@@ -94,7 +95,14 @@ def formed_command(
                 for k in ns:
                     t0 = time.time()
                     cfg = case_config(m, k, integ, v, t_final)
-                    tts, closest, nan = run_case(cfg, seed_list, tol, jobs=jobs)
+                    with DelayedProgress(f"{m} N={k} {integ} v={v:g}", unit="seeds") as bar:
+                        done = [0]
+
+                        def tick(count: int) -> None:
+                            done[0] += count
+                            bar(done[0], len(seed_list))
+
+                        tts, closest, nan = run_case(cfg, seed_list, tol, progress=tick, jobs=jobs)
                     case = dict(mode=m, n=k, integrator=integ, leader_speed=v, t_final=t_final)
                     r = CaseResult.from_runs(case, tts, closest, nan)
                     results.append(r)
