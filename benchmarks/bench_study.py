@@ -2,8 +2,9 @@
 
 Runs :func:`flockform.formed_study.run_case` for one case (law, N,
 integrator, leader speed, T) on a range of seeds in a child process, after a
-warm-up call in the same child (1 seed, 1 s: the JIT compile or cache load is
-not timed), and prints the child's wall time, user and system CPU time (the
+warm-up in the same child (1 s of one seed and of two seeds, so that the
+kernels of one member and of a batch are both loaded: the JIT compile or
+cache load is not timed), and prints the child's wall time, user and system CPU time (the
 system time is mostly page faults of fresh memory) and the wall time per seed.
 With ``--baseline SRC`` the same case runs first with another checkout's
 ``src`` folder (one job), in the same command, and the ratio baseline / this
@@ -37,10 +38,12 @@ import numpy as np
 from flockform.formed_study import case_config, run_case
 mode, n, integrator, speed, t_final, a, b, jobs = sys.argv[1:9]
 cfg = case_config(mode, int(n), integrator, float(speed), float(t_final))
-run_case(case_config(mode, int(n), integrator, float(speed), 1.0), [int(a)])
+warm = case_config(mode, int(n), integrator, float(speed), 1.0)
+run_case(warm, [int(a)])
+run_case(warm, [int(a), int(a) + 1])
 r0 = resource.getrusage(resource.RUSAGE_SELF)
 t0 = time.perf_counter()
-tts, closest, nan = run_case(cfg, range(int(a), int(b)), jobs=int(jobs))
+tts, closest, nan = run_case(cfg, range(int(a), int(b)), **({"jobs": int(jobs)} if int(jobs) != 1 else {}))  # older trees have no jobs
 wall = time.perf_counter() - t0
 r1 = resource.getrusage(resource.RUSAGE_SELF)
 print(json.dumps({"wall_s": wall, "user_s": r1.ru_utime - r0.ru_utime, "sys_s": r1.ru_stime - r0.ru_stime,

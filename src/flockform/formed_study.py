@@ -259,10 +259,8 @@ def run_case(
     jobs : int
         Chunks run at once in local processes (joblib), each on
         ``cpus // jobs`` numba threads; 1 (default) runs them here, one after
-        another. Below :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents
-        from :data:`flockform.terms.kernels.CELL_MIN_N` on, the cell-list
-        kernel runs a member on one thread, so ``jobs = 2`` uses both cores of
-        a 2-core machine.
+        another. Each chunk already spreads its members over the threads, so
+        ``jobs > 1`` pays mainly where chunks are few or uneven.
 
     Returns
     -------

@@ -302,3 +302,31 @@ def test_fused_cell_loop_freezes_a_diverging_member_like_the_reference():
     np.testing.assert_allclose(got.q[:6], ref.q[:6], rtol=0, atol=TOL)  # dense swarm: round-off grows, compare 5 steps
     np.testing.assert_array_equal(got.q[-1, 1], got.q[-2, 1])  # frozen
     np.testing.assert_array_equal(ref.q[-1, 1], ref.q[-2, 1])
+
+
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_loop_over_members_equals_one_member_at_a_time(dim, integrator):
+    """A batch below PARALLEL_MIN_N spreads its members over the threads: each member's numbers are its single run's, bit for bit."""
+    from dataclasses import fields
+
+    from flockform.law import LAWS, LawOptions
+
+    B, N = 3, 60
+    params = varied_params(B)
+    state = State.random_normal(B, N, dim, std=3.0, seed=dim)
+    leader = StationaryThenConstant(np.zeros(dim), np.full(dim, 0.4), t0=0.5)
+    formation = Formation(d_L=np.full(B, 5.0), n_agents=np.full(B, N))
+    law = LAWS["robust"] if integrator == "euler" else LawOptions()
+    kw = dict(t_final=2.0, integrator=integrator, record_every=3, pair_search="cells", law=law, closest_pair_after=0.5)
+    closest = np.empty(B)
+    batch = simulate_fused(state, params, leader, formation=formation, closest_pair_out=closest, **kw)
+    for b in range(B):
+        one = np.empty(1)
+        single = simulate_fused(
+            State(q=state.q[b : b + 1], p=state.p[b : b + 1], alive=state.alive[b : b + 1]), type(params)(**{f.name: getattr(params, f.name)[b : b + 1] for f in fields(params)}), leader,
+            formation=Formation(d_L=np.full(1, 5.0), n_agents=np.full(1, N)), closest_pair_out=one, **kw,
+        )
+        np.testing.assert_array_equal(batch.q[:, b], single.q[:, 0])
+        np.testing.assert_array_equal(batch.p[:, b], single.p[:, 0])
+        assert closest[b] == one[0]

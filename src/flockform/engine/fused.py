@@ -161,6 +161,133 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
         min_pair[b] = math.sqrt(closest)
 
 
+@njit(error_model="numpy", inline="always")
+def _cells_work(n, dim, max_cells, n_chunks, n_slices):
+    """Work arrays of one member of :func:`_cells_member` (allocated once per call of a driver, or per member)."""
+    return (
+        np.ones(n, dtype=np.bool_),  # sensed
+        np.empty((n, dim)),  # q
+        np.empty((n, dim)),  # p
+        np.empty((n, dim)),  # qs
+        np.empty((n, dim)),  # ps
+        np.empty((n, dim)),  # us
+        np.empty((n, dim)),  # qa: the positions the α and γ terms read (q + look p), by row
+        np.empty((n, dim)),  # qas: the same in the new cell order
+        np.zeros((n_slices, n, dim)),  # spill: all zero between steps (rows are reset where they are read)
+        np.zeros(n_slices, dtype=np.int64),  # reach
+        np.empty(n, dtype=np.int64),  # perm
+        np.empty(n, dtype=np.int64),  # perm_s
+        np.empty(n_chunks, dtype=np.int64),  # chunk_bad
+        cell_work(n, max_cells),  # the α cell list, on q + look p
+        cell_work(n, max_cells),  # the closest pair's cell list, on q
+        np.empty((2, 27), dtype=np.int64),  # slices of the closest-pair search
+    )
+
+
+@njit(error_model="numpy", inline="always")
+def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, w):
+    """Integrate member ``b`` of :func:`_run_cells` (inlined into both drivers; its ``prange`` loops
+    spread agents over threads in :func:`_run_cells` and run serially in :func:`_run_cells_members`)."""
+    n_batch, n, dim = q0.shape
+    n_steps = slots.shape[0] - 1
+    sensed, q, p, qs, ps, us, qa, qas, spill, reach, perm, perm_s, chunk_bad, work, work_q, slices = w
+    width = (n + n_slices - 1) // n_slices
+    chunk = (n + n_chunks - 1) // n_chunks
+    for i in range(n):
+        perm[i] = i
+        for d in range(dim):
+            q[i, d] = q0[b, i, d]
+            p[i, d] = p0[b, i, d]
+    c = coeffs[b]
+    closest = np.inf
+    side = c[I_R_CUT]
+    for k in range(n_steps + 1):
+        if slots[k] >= 0:
+            for a in range(n):
+                for d in range(dim):
+                    rec_q[slots[k], b, perm[a], d] = q[a, d]
+                    rec_p[slots[k], b, perm[a], d] = p[a, d]
+        if pair_from >= 0 and k >= pair_from:
+            sq, side = closest_pair_sq(q, sensed, side, max_cells, work_q, slices)
+            if np.isnan(sq):  # non-finite positions: every pair, as the reference
+                closest = _closest_pair_sq(q, closest)
+                side = c[I_R_CUT]
+            else:
+                if sq < closest:
+                    closest = sq
+                if sq < 0.25 * side * side:  # start the next step's search at half the side
+                    side = max(c[I_R_CUT], 0.5 * side)
+        if k == n_steps:
+            break
+        if div_step[b] >= 0:  # diverged: frozen at its last finite state
+            continue
+        for a in prange(n):
+            for d in range(dim):
+                qa[a, d] = q[a, d] + look * p[a, d]
+        ok, order, cell_s, starts, dims, coords, hashed = build_cells_into(qa, sensed, c[I_R_CUT], max_cells, work)
+        if ok:
+            for a in prange(n):  # gather into the new cell order
+                j = order[a]
+                perm_s[a] = perm[j]
+                for d in range(dim):
+                    qs[a, d] = q[j, d]
+                    ps[a, d] = p[j, d]
+                    qas[a, d] = qa[j, d]
+        else:  # non-finite positions: every pair, one thread, as the reference
+            for a in range(n):
+                perm_s[a] = perm[a]
+                for d in range(dim):
+                    qs[a, d] = q[a, d]
+                    ps[a, d] = p[a, d]
+                    qas[a, d] = qa[a, d]
+                    us[a, d] = 0.0
+            alpha_member(qas, ps, sensed, c, us)
+        if ok:
+            for t in prange(n_slices):  # α, each pair once
+                a0 = min(n, t * width)
+                reach[t] = _cell_rows(qas, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
+        for t in prange(n_chunks):
+            a0 = t * chunk
+            a1 = min(n, a0 + chunk)
+            if ok:
+                for a in range(a0, a1):
+                    last = min(n_slices - 1, a // width)
+                    for s in range(last + 1):
+                        if a < reach[s]:
+                            for d in range(dim):
+                                us[a, d] += spill[s, a, d]
+                                spill[s, a, d] = 0.0
+            gamma_rows(qas, ps, leader_q[k], leader_p[k], c, us, a0, a1)
+            first = n
+            for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3
+                flag = False
+                for d in range(dim):
+                    ud = us[a, d] + leader_dv[k, d] / dt
+                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+                        pn = ps[a, d] + dt * ud
+                        qn = qs[a, d] + dt * pn
+                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+                        qn = qs[a, d] + dt * ps[a, d]
+                        pn = ps[a, d] + dt * ud
+                    q[a, d] = qn
+                    p[a, d] = pn
+                    if not (abs(qn) <= bound and abs(pn) <= bound):
+                        flag = True
+                if flag and perm_s[a] < first:
+                    first = perm_s[a]
+            chunk_bad[t] = first
+        bad = n
+        for t in range(n_chunks):
+            bad = min(bad, chunk_bad[t])
+        if bad < n:  # freeze at the current state (the gathered rows)
+            div_step[b] = k + 1
+            div_agent[b] = bad
+            q, qs = qs, q
+            p, ps = ps, p
+        perm, perm_s = perm_s, perm
+    min_pair[b] = math.sqrt(closest)
+
+
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
 def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices):
     """As :func:`_run`, with the α pairs from a cell list and the agents spread over threads.
@@ -197,119 +324,24 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
         results depend on it (round-off), not on the number of threads.
     """
     n_batch, n, dim = q0.shape
-    n_steps = slots.shape[0] - 1
-    sensed = np.ones(n, dtype=np.bool_)
-    q = np.empty((n, dim))
-    p = np.empty((n, dim))
-    qs = np.empty((n, dim))
-    ps = np.empty((n, dim))
-    us = np.empty((n, dim))
-    qa = np.empty((n, dim))  # the positions the α and γ terms read (q + look p), by row
-    qas = np.empty((n, dim))  # the same in the new cell order
-    spill = np.zeros((n_slices, n, dim))  # all zero between steps: rows are reset where they are read
-    reach = np.zeros(n_slices, dtype=np.int64)
-    width = (n + n_slices - 1) // n_slices
-    perm = np.empty(n, dtype=np.int64)
-    perm_s = np.empty(n, dtype=np.int64)
-    chunk_bad = np.empty(n_chunks, dtype=np.int64)
-    chunk = (n + n_chunks - 1) // n_chunks
-    work = cell_work(n, max_cells)
-    work_q = cell_work(n, max_cells)  # the closest pair's cell list, on q (the α one is on q + look p)
-    slices = np.empty((2, 27), dtype=np.int64)
+    w = _cells_work(n, dim, max_cells, n_chunks, n_slices)
     for b in range(n_batch):
-        for i in range(n):
-            perm[i] = i
-            for d in range(dim):
-                q[i, d] = q0[b, i, d]
-                p[i, d] = p0[b, i, d]
-        c = coeffs[b]
-        closest = np.inf
-        side = c[I_R_CUT]
-        for k in range(n_steps + 1):
-            if slots[k] >= 0:
-                for a in range(n):
-                    for d in range(dim):
-                        rec_q[slots[k], b, perm[a], d] = q[a, d]
-                        rec_p[slots[k], b, perm[a], d] = p[a, d]
-            if pair_from >= 0 and k >= pair_from:
-                sq, side = closest_pair_sq(q, sensed, side, max_cells, work_q, slices)
-                if np.isnan(sq):  # non-finite positions: every pair, as the reference
-                    closest = _closest_pair_sq(q, closest)
-                    side = c[I_R_CUT]
-                else:
-                    if sq < closest:
-                        closest = sq
-                    if sq < 0.25 * side * side:  # start the next step's search at half the side
-                        side = max(c[I_R_CUT], 0.5 * side)
-            if k == n_steps:
-                break
-            if div_step[b] >= 0:  # diverged: frozen at its last finite state
-                continue
-            for a in prange(n):
-                for d in range(dim):
-                    qa[a, d] = q[a, d] + look * p[a, d]
-            ok, order, cell_s, starts, dims, coords, hashed = build_cells_into(qa, sensed, c[I_R_CUT], max_cells, work)
-            if ok:
-                for a in prange(n):  # gather into the new cell order
-                    j = order[a]
-                    perm_s[a] = perm[j]
-                    for d in range(dim):
-                        qs[a, d] = q[j, d]
-                        ps[a, d] = p[j, d]
-                        qas[a, d] = qa[j, d]
-            else:  # non-finite positions: every pair, one thread, as the reference
-                for a in range(n):
-                    perm_s[a] = perm[a]
-                    for d in range(dim):
-                        qs[a, d] = q[a, d]
-                        ps[a, d] = p[a, d]
-                        qas[a, d] = qa[a, d]
-                        us[a, d] = 0.0
-                alpha_member(qas, ps, sensed, c, us)
-            if ok:
-                for t in prange(n_slices):  # α, each pair once
-                    a0 = min(n, t * width)
-                    reach[t] = _cell_rows(qas, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
-            for t in prange(n_chunks):
-                a0 = t * chunk
-                a1 = min(n, a0 + chunk)
-                if ok:
-                    for a in range(a0, a1):
-                        last = min(n_slices - 1, a // width)
-                        for s in range(last + 1):
-                            if a < reach[s]:
-                                for d in range(dim):
-                                    us[a, d] += spill[s, a, d]
-                                    spill[s, a, d] = 0.0
-                gamma_rows(qas, ps, leader_q[k], leader_p[k], c, us, a0, a1)
-                first = n
-                for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3
-                    flag = False
-                    for d in range(dim):
-                        ud = us[a, d] + leader_dv[k, d] / dt
-                        if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                            pn = ps[a, d] + dt * ud
-                            qn = qs[a, d] + dt * pn
-                        else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
-                            qn = qs[a, d] + dt * ps[a, d]
-                            pn = ps[a, d] + dt * ud
-                        q[a, d] = qn
-                        p[a, d] = pn
-                        if not (abs(qn) <= bound and abs(pn) <= bound):
-                            flag = True
-                    if flag and perm_s[a] < first:
-                        first = perm_s[a]
-                chunk_bad[t] = first
-            bad = n
-            for t in range(n_chunks):
-                bad = min(bad, chunk_bad[t])
-            if bad < n:  # freeze at the current state (the gathered rows)
-                div_step[b] = k + 1
-                div_agent[b] = bad
-                q, qs = qs, q
-                p, ps = ps, p
-            perm, perm_s = perm_s, perm
-        min_pair[b] = math.sqrt(closest)
+        _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, w)
+
+
+@njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
+def _run_cells_members(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices):
+    """:func:`_run_cells` with the *members* spread over threads, each member's agents on one thread.
+
+    For batches of several members at sizes where one member's step is too
+    short to share (below :data:`flockform.terms.kernels.PARALLEL_MIN_N`
+    agents). Every loop of a member runs in the same order as in
+    :func:`_run_cells` (none of them is a reduction across threads), so the
+    results are the same bit for bit.
+    """
+    n_batch, n, dim = q0.shape
+    for b in prange(n_batch):
+        _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, _cells_work(n, dim, max_cells, n_chunks, n_slices))
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -377,8 +409,9 @@ def simulate_fused(
     pair_search : {"auto", "all", "cells"}
         ``all`` tests every pair (batch members over threads), ``cells`` uses a
         cell list (agents over threads from
-        :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents on, one thread
-        below); ``auto`` picks ``cells`` from
+        :data:`flockform.terms.kernels.PARALLEL_MIN_N` agents on; below, the
+        members of a batch over threads and a single member on one thread);
+        ``auto`` picks ``cells`` from
         :data:`flockform.terms.kernels.CELL_MIN_N` agents on.
     law : LawOptions
         Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
@@ -439,7 +472,10 @@ def simulate_fused(
     div_agent = np.full(B, -1, dtype=np.int64)
     n_threads = numba.get_num_threads()
     n_slices = spill_slices()
-    numba.set_num_threads(n_threads if parallel and not (use_cells and N < PARALLEL_MIN_N) else 1)
+    # The cell list below PARALLEL_MIN_N agents: one member's step is too short to share, so a batch
+    # spreads its members over the threads instead (the same numbers; _run_cells_members).
+    by_member = use_cells and N < PARALLEL_MIN_N and B >= 2
+    numba.set_num_threads(n_threads if parallel and (by_member or not (use_cells and N < PARALLEL_MIN_N)) else 1)
     args = (
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),
@@ -458,9 +494,11 @@ def simulate_fused(
     )
     # Members are handed to the threads one at a time (dynamic scheduling): their costs differ
     # (a diverged member is frozen, a forming one rebuilds its pair list more often).
-    chunksize = numba.set_parallel_chunksize(0 if use_cells else 1)
+    chunksize = numba.set_parallel_chunksize(0 if use_cells and not by_member else 1)
     try:
-        if use_cells:
+        if by_member:
+            _run_cells_members(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
+        elif use_cells:
             _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
         else:
             _run(*args, DIVERGENCE_BOUND, div_step, div_agent, float(verlet_skin))
