@@ -343,6 +343,28 @@ def _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill):
 
 
 @njit(**_JIT)
+def _collect_candidates(q, a, qa0, qa1, qa2, b0, b1, r_sq, ia, ib, sqb, m):
+    """Append the candidates ``b0 .. b1 − 1`` of agent ``a`` (at ``(qa0, qa1, qa2)``) that lie within the pre-test range to the block.
+
+    Branch-free: every candidate is written at slot ``m`` and ``m`` advances
+    only for ``‖q_b − q_a‖² < r_sq``. Returns the new ``m``.
+    """
+    dim = q.shape[1]
+    for bb in range(b0, b1):
+        d0 = q[bb, 0] - qa0
+        d1 = q[bb, 1] - qa1
+        sq = d0 * d0 + d1 * d1
+        if dim == 3:
+            d2 = q[bb, 2] - qa2
+            sq += d2 * d2
+        ia[m] = a
+        ib[m] = bb
+        sqb[m] = sq
+        m += sq < r_sq
+    return m
+
+
+@njit(**_JIT)
 def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
     """α sums of the cell-sorted agents ``a0 .. a1 − 1``, each pair evaluated once (half shell).
 
@@ -407,17 +429,7 @@ def _cell_rows(qs, ps, coords, starts, dims, hashed, c, a0, a1, own, spill):
             b1 = hi_s[s]
             while b < b1:
                 stop = min(b1, b + PAIR_BLOCK - m)
-                for bb in range(b, stop):  # collect, branch-free
-                    d0 = qs[bb, 0] - qa0
-                    d1 = qs[bb, 1] - qa1
-                    sq = d0 * d0 + d1 * d1
-                    if dim == 3:
-                        d2 = qs[bb, 2] - qa2
-                        sq += d2 * d2
-                    ia[m] = a
-                    ib[m] = bb
-                    sqb[m] = sq
-                    m += sq < r_sq
+                m = _collect_candidates(qs, a, qa0, qa1, qa2, b, stop, r_sq, ia, ib, sqb, m)
                 b = stop
                 if m == PAIR_BLOCK:
                     _flush_pairs(qs, ps, ia, ib, sqb, m, k, cq, cp, own, spill)
@@ -654,17 +666,7 @@ def alpha_member_listed(q, p, c, out, skin, work):
         j = i + 1
         while j < n:
             stop = min(n, j + PAIR_BLOCK - m)
-            for jj in range(j, stop):
-                d0 = q[jj, 0] - qi0
-                d1 = q[jj, 1] - qi1
-                sq = d0 * d0 + d1 * d1
-                if dim == 3:
-                    d2 = q[jj, 2] - qi2
-                    sq += d2 * d2
-                ia[m] = i
-                ib[m] = jj
-                sqb[m] = sq
-                m += sq < r_sq
+            m = _collect_candidates(q, i, qi0, qi1, qi2, j, stop, r_sq, ia, ib, sqb, m)
             j = stop
             if m == PAIR_BLOCK:
                 _flush_pairs(q, p, ia, ib, sqb, m, k, cq, cp, out, out)
