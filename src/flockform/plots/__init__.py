@@ -108,6 +108,27 @@ class FigureScenes:
     drawn: Scene
     note: str
 
+    def draw(self, name: str, dpi: int = 150):
+        """Figure ``name`` of :data:`FIGURES` drawn from the scene it needs, with :attr:`note` under its title.
+
+        Parameters
+        ----------
+        name : str
+            A key of :data:`FIGURES`; a whole-swarm figure needs :attr:`whole`.
+        dpi : int, optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        spec = FIGURES[name]
+        fig, ax = new_figure(spec.size, dpi=dpi)
+        whole = name in WHOLE_SWARM_FIGURES
+        spec.draw(ax, self.whole if whole else self.drawn)
+        if self.note and not whole:
+            ax.set_title(f"{ax.get_title()}\n{self.note}", fontsize="small")
+        return fig
+
 
 def figure_scenes(traj: Trajectory, config: ScenarioConfig | None = None, member: int = 0, seed: int | None = None) -> FigureScenes:
     """The scenes the figures of batch member ``member`` draw, and the title note that says so.
@@ -194,11 +215,5 @@ def write_figures(
         scenes = figure_scenes(traj, config, member=b, seed=seed)
         suffix = "" if traj.batch_size == 1 else f"_seed{seed}"
         for name in chosen:
-            spec = FIGURES[name]
-            fig, ax = new_figure(spec.size)
-            whole = name in WHOLE_SWARM_FIGURES
-            spec.draw(ax, scenes.whole if whole else scenes.drawn)
-            if scenes.note and not whole:
-                ax.set_title(f"{ax.get_title()}\n{scenes.note}", fontsize="small")
-            paths += save_figure(fig, out / f"{name}{suffix}", formats)
+            paths += save_figure(scenes.draw(name), out / f"{name}{suffix}", formats)
     return paths

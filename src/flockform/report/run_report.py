@@ -172,7 +172,6 @@ def _run_figures(run: Run, member: int) -> list[tuple[str, str | None, str]]:
     every agent is embedded from ``figures/`` instead, or None when it is missing.
     """
     from ..plots import FIGURES, WHOLE_SWARM_FIGURES, figure_scenes
-    from ..plots.base import new_figure
 
     seed = run.seeds[member]
     scenes = figure_scenes(run.trajectory, run.config, member=member, seed=seed)
@@ -188,11 +187,7 @@ def _run_figures(run: Run, member: int) -> list[tuple[str, str | None, str]]:
             out.append((name, data, f"drawn from all {run.trajectory.n_swarm} agents by flockform run" if data else
                         f"not drawn: it needs every agent and trajectory.nc holds {run.trajectory.subset_note}"))
             continue
-        fig, ax = new_figure(spec.size, dpi=100)
-        spec.draw(ax, scenes.whole if whole else scenes.drawn)
-        if scenes.note and not whole:
-            ax.set_title(f"{ax.get_title()}\n{scenes.note}", fontsize="small")
-        out.append((name, _png(fig), "" if whole else scenes.note))
+        out.append((name, _png(scenes.draw(name, dpi=100)), "" if whole else scenes.note))
     return out
 
 
