@@ -191,6 +191,7 @@ def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_imp
     n_batch, n, dim = q0.shape
     n_steps = slots.shape[0] - 1
     sensed, q, p, qs, ps, us, qa, qas, spill, reach, perm, perm_s, chunk_bad, work, work_q, slices = w
+    dv = np.empty(dim)  # the leader's velocity increment per step, / dt (feedforward)
     width = (n + n_slices - 1) // n_slices
     chunk = (n + n_chunks - 1) // n_chunks
     for i in range(n):
@@ -246,6 +247,8 @@ def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_imp
             for t in prange(n_slices):  # α, each pair once
                 a0 = min(n, t * width)
                 reach[t] = _cell_rows(qas, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
+        for d in range(dim):
+            dv[d] = leader_dv[k, d] / dt
         for t in prange(n_chunks):
             a0 = t * chunk
             a1 = min(n, a0 + chunk)
@@ -262,7 +265,7 @@ def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_imp
             for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3
                 flag = False
                 for d in range(dim):
-                    ud = us[a, d] + leader_dv[k, d] / dt
+                    ud = us[a, d] + dv[d]
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
                         pn = ps[a, d] + dt * ud
                         qn = qs[a, d] + dt * pn
@@ -474,8 +477,9 @@ def simulate_fused(
     n_slices = spill_slices()
     # The cell list below PARALLEL_MIN_N agents: one member's step is too short to share, so a batch
     # spreads its members over the threads instead (the same numbers; _run_cells_members).
-    by_member = use_cells and N < PARALLEL_MIN_N and B >= 2
-    numba.set_num_threads(n_threads if parallel and (by_member or not (use_cells and N < PARALLEL_MIN_N)) else 1)
+    small_cells = use_cells and N < PARALLEL_MIN_N
+    by_member = small_cells and B >= 2
+    numba.set_num_threads(n_threads if parallel and not (small_cells and not by_member) else 1)
     args = (
         np.ascontiguousarray(initial.q, dtype=np.float64),
         np.ascontiguousarray(initial.p, dtype=np.float64),
