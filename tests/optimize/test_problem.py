@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from flockform.scenario.config import ConfigError, parse_config
 from flockform.metrics.formation import fitness_eq15
@@ -22,7 +23,7 @@ def small(number: int = 4, **extra):
 
 
 @pytest.mark.parametrize("number, n_free", [(1, 11), (2, 7), (3, 8), (4, 4)])
-def test_builtin_scenarios_match_design_section_10(number, n_free):
+def test_builtin_scenarios_match_the_papers_optimisation_setup(number, n_free):
     cfg = get_config(f"optimize-{number}")
     opt = cfg.optimize
     assert len(opt.free) == n_free
@@ -187,3 +188,28 @@ def test_warm_up_compiles_every_kernel_the_evaluations_call():
     assert out["fused_evaluated"] == out["fused_warm"]
     assert len(out["numpy_warm"]) > len(out["fused_evaluated"])  # the numba backend's own kernels
     assert out["numpy_evaluated"] == out["numpy_warm"]
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_decode_batch_equals_the_validated_decode(number):
+    from dataclasses import fields
+
+    from flockform.optimize.problem import decode_batch
+    from flockform.params import BatchParams
+
+    cfg = get_config(f"optimize-{number}")
+    prob = FormationProblem(cfg, kernel="numpy")
+    X = np.random.default_rng(number).uniform(*prob.bounds(), size=(9, len(cfg.optimize.free)))
+    fast = decode_batch(X, prob.names, cfg.controller_params, repeat=3)
+    slow = BatchParams.from_params([c for c in decode(X, prob.names, cfg.controller_params) for _ in range(3)])
+    for f in fields(BatchParams):
+        np.testing.assert_array_equal(getattr(fast, f.name), getattr(slow, f.name), err_msg=f.name)
+    if "a" in prob.names:  # the unordered pair is sorted as decode sorts it
+        assert np.all(fast.a <= fast.b) and np.any(X[:, prob.names.index("a")] > X[:, prob.names.index("b")])
+
+
+def test_fitness_outside_the_box_is_validated_row_by_row():
+    prob = FormationProblem(small(), kernel="numpy")
+    x = np.array([[8.1, 2.3, 6.5, -1.0]])  # c2_gamma < 0 is no valid gain
+    with pytest.raises(ValidationError, match="c2_gamma"):
+        prob.fitness(x)

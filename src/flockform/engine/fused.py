@@ -104,6 +104,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
     for b in prange(n_batch):
         q = q0[b].copy()
         p = p0[b].copy()
+        q_next = np.empty((n, dim))  # the step is written here and swapped in when it is finite
+        p_next = np.empty((n, dim))
         u = np.empty((n, dim))
         qa = np.empty((n, dim))
         work = verlet_work(n, dim)
@@ -122,42 +124,39 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
             if div_step[b] >= 0:  # diverged: frozen at its last finite state
                 continue
             u[:] = 0.0
-            for i in range(n):
-                for d in range(dim):
-                    qa[i, d] = q[i, d] + look * p[i, d]
-            alpha_member_listed(qa, p, c, u, skin, work)
-            gamma_rows_into(qa, p, leader_q[k], leader_p[k], c, u, 0, n, g)
-            bad = -1
+            sensed = q
+            if look != 0.0:
+                for i in range(n):
+                    for d in range(dim):
+                        qa[i, d] = q[i, d] + look * p[i, d]
+                sensed = qa
+            alpha_member_listed(sensed, p, c, u, skin, work)
+            gamma_rows_into(sensed, p, leader_q[k], leader_p[k], c, u, 0, n, g)
             for d in range(dim):
                 dv[d] = leader_dv[k, d] / dt
+            bad = -1
             for i in range(n):
                 for d in range(dim):
-                    u[i, d] += dv[d]
-            for i in range(n):
-                for d in range(dim):
+                    ud = u[i, d] + dv[d]
                     if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                        p_new = p[i, d] + dt * u[i, d]
+                        p_new = p[i, d] + dt * ud
                         q_new = q[i, d] + dt * p_new
                     else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
                         q_new = q[i, d] + dt * p[i, d]
-                        p_new = p[i, d] + dt * u[i, d]
+                        p_new = p[i, d] + dt * ud
                     if not (abs(q_new) <= bound and abs(p_new) <= bound):
                         bad = i
                         break
+                    q_next[i, d] = q_new
+                    p_next[i, d] = p_new
                 if bad >= 0:
                     break
             if bad >= 0:
                 div_step[b] = k + 1
                 div_agent[b] = bad
                 continue
-            for i in range(n):
-                for d in range(dim):
-                    if semi_implicit:
-                        p[i, d] += dt * u[i, d]
-                        q[i, d] += dt * p[i, d]
-                    else:
-                        q[i, d] += dt * p[i, d]
-                        p[i, d] += dt * u[i, d]
+            q, q_next = q_next, q
+            p, p_next = p_next, p
         min_pair[b] = math.sqrt(closest)
 
 

@@ -161,9 +161,11 @@ def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
             vals = _shortest_frame_tree(qf, af)
             out[idx][: vals.size] = vals
         return out
-    dist = pairwise_distances(q, alive)
     iu = np.triu_indices(n, k=1)
-    flat = np.sort(dist[..., iu[0], iu[1]], axis=-1)[..., :n]
+    diff = q[..., iu[1], :] - q[..., iu[0], :]  # the pairs i < j of pairwise_distances, and only those
+    upper = np.sqrt(np.einsum("...d,...d->...", diff, diff))
+    upper = np.where(alive[..., iu[0]] & alive[..., iu[1]], upper, np.inf)
+    flat = np.sort(upper, axis=-1)[..., :n]
     n_alive = alive.sum(axis=-1)
     keep = np.arange(n) < n_alive[..., None]
     # with two agents there is one pair only: the polygon has one side.

@@ -8,6 +8,7 @@ scores every member with eq. 15 (:func:`flockform.metrics.formation.fitness_eq15
 from __future__ import annotations
 
 import time
+from dataclasses import fields
 from typing import Literal
 
 import numpy as np
@@ -25,7 +26,7 @@ from . import KERNELS
 from .settings import OptimizeConfig
 from ..errors import InputError
 
-__all__ = ["Kernel", "KERNELS", "FormationProblem", "decode", "resolve_kernel", "simulate_batch"]
+__all__ = ["Kernel", "KERNELS", "FormationProblem", "decode", "decode_batch", "resolve_kernel", "simulate_batch"]
 
 Kernel = Literal[KERNELS]
 
@@ -73,6 +74,42 @@ def decode(X: np.ndarray, names: list[str], base: ControllerParams) -> list[Cont
             hi = np.maximum(X[:, col[first]], X[:, col[second]])
             X[:, col[first]], X[:, col[second]] = lo, hi
     return [base.with_vector(row, names) for row in X]
+
+
+def decode_batch(X: np.ndarray, names: list[str], base: ControllerParams, repeat: int = 1) -> BatchParams:
+    """Candidate rows straight to :class:`BatchParams`, each row ``repeat`` times in a row.
+
+    The same arrays as ``BatchParams.from_params`` of :func:`decode` (every
+    row repeated), without a parameter object per row: the optimiser's loop
+    decodes a population every generation. For rows inside a validated
+    ``[optimize]`` box nothing is lost: the box lies inside each field's range
+    and the pairs of eq. 5 are free together (``OptimizeConfig``) and sorted as
+    in :func:`decode`. Rows outside the box must go through :func:`decode`
+    (:meth:`FormationProblem.fitness` does so).
+
+    Parameters
+    ----------
+    X : ndarray, shape (P, len(names))
+    names : list of str
+    base : ControllerParams
+    repeat : int
+        Copies of each row (the tuning starts of one candidate).
+
+    Returns
+    -------
+    BatchParams
+        Arrays of shape (P · repeat,).
+    """
+    X = np.array(X, dtype=float, ndmin=2)
+    col = {n: i for i, n in enumerate(names)}
+    for first, second in (("a", "b"), ("a_L", "b_L")):
+        if first in col and second in col:
+            lo = np.minimum(X[:, col[first]], X[:, col[second]])
+            hi = np.maximum(X[:, col[first]], X[:, col[second]])
+            X[:, col[first]], X[:, col[second]] = lo, hi
+    flat = {**base.gains.model_dump(), **base.shape.model_dump()}
+    values = {f.name: X[:, col[f.name]] if f.name in col else np.full(X.shape[0], float(flat[f.name])) for f in fields(BatchParams)}
+    return BatchParams(**{name: np.repeat(v, repeat) for name, v in values.items()})
 
 
 def simulate_batch(state: State, params: BatchParams, cfg: ScenarioConfig, *, record_every: int, kernel: str) -> Trajectory:
@@ -185,10 +222,14 @@ class FormationProblem(Problem):
         """Rows of ``X`` (shape (P, n_var)) as parameter objects; see :func:`decode`."""
         return decode(X, self.names, self.cfg.controller_params)
 
-    def _scores(self, candidates: list[ControllerParams], start: State) -> np.ndarray:
-        """Eq. 15 of every (candidate, start) pair, shape (P, K)."""
-        P, K = len(candidates), start.batch_size
-        params = BatchParams.from_params([c for c in candidates for _ in range(K)])
+    def _scores(self, X: np.ndarray, start: State) -> np.ndarray:
+        """Eq. 15 of every (candidate, start) pair, shape (P, K), for the rows of ``X`` (shape (P, n_var))."""
+        X = np.array(X, dtype=float, ndmin=2)
+        P, K = X.shape[0], start.batch_size
+        if np.all((X >= self.xl) & (X <= self.xu)):
+            params = decode_batch(X, self.names, self.cfg.controller_params, repeat=K)
+        else:  # validated row by row: a point outside the box may be no valid parameter set
+            params = BatchParams.from_params([c for c in self.decode(X) for _ in range(K)])
         state = State.at_rest(np.tile(start.q, (P, 1, 1)))
         opt = self.cfg.optimize
         record_every = 1 if opt.fitness_window is not None else max(self.n_steps, 1)
@@ -200,7 +241,7 @@ class FormationProblem(Problem):
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness of each candidate, shape (P,): eq. 15, averaged over the K tuning starts."""
-        return self._scores(self.decode(X), self._starts).mean(axis=1)
+        return self._scores(X, self._starts).mean(axis=1)
 
     def _evaluate(self, X, out, *args, **kwargs):
         out["F"] = self.fitness(X)[:, None]
