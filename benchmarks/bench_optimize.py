@@ -10,6 +10,12 @@ Measures, in one process on this machine:
    than 500 are run, the 500-iteration time is extrapolated and labelled so;
 3. the Table 1 estimate: 12 such runs, serial.
 
+Of the run, ``run_kernel_s`` is the time spent inside the compiled
+all-pairs kernel (``flockform.engine.fused._run``, timed around each call)
+and ``run_outside_kernel_s`` the rest: decoding, eq. 15, pymoo's
+bookkeeping, the checkpoints. The script can time another tree's code:
+``PYTHONPATH=OTHER/src python benchmarks/bench_optimize.py``.
+
 The load average is printed too: on a shared machine other processes slow every number.
 ``targets`` are issue 6's (60 s per run, 15 min for Table 1), ``targets_issue_16`` issue 16's
 (10 s per run, 3 min for the real ``flockform optimize --table1`` command, which this script does not run).
@@ -32,6 +38,7 @@ import numba
 import numpy as np
 
 from flockform import __version__
+from flockform.engine import fused as fused_engine
 from flockform.optimize.problem import FormationProblem
 from flockform.optimize.run import make_spec, run_optimization
 from flockform.scenario.builtin import get_config
@@ -72,10 +79,24 @@ def main() -> None:
     numba.set_num_threads(threads)
 
     spec = make_spec(args.algorithm, scenario, seed=0, iterations=args.iterations, kernel="fused")
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        result = run_optimization(spec, tmp)
-        run_s = time.perf_counter() - t0
+    kernel = fused_engine._run
+    in_kernel = [0.0]
+
+    def timed_kernel(*kernel_args):
+        start = time.perf_counter()
+        try:
+            return kernel(*kernel_args)
+        finally:
+            in_kernel[0] += time.perf_counter() - start
+
+    fused_engine._run = timed_kernel
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            result = run_optimization(spec, tmp)
+            run_s = time.perf_counter() - t0
+    finally:
+        fused_engine._run = kernel
     full_run = run_s * FULL_ITERATIONS / args.iterations
     label = "measured" if args.iterations == FULL_ITERATIONS else f"extrapolated from {args.iterations} iterations"
     report = {
@@ -95,6 +116,8 @@ def main() -> None:
         "kernel_threads": threads,
         "run_iterations": args.iterations,
         "run_s": round(run_s, 2),
+        "run_kernel_s": round(in_kernel[0], 2),
+        "run_outside_kernel_s": round(run_s - in_kernel[0], 2),
         "full_run_500_s": round(full_run, 1),
         "full_run_label": label,
         "table1_serial_estimate_s": round(12 * full_run, 0),

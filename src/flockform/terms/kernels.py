@@ -267,7 +267,7 @@ def alpha_member(q, p, sensed, c, out):
 PAIR_BLOCK = 256
 
 
-@njit(**_JIT)
+@njit(inline='always', **_JIT)
 def pair_coefficients(sqb, m, k, cq, cp):
     """:func:`alpha_pair` for ``m`` squared distances at once: ``cq[j], cp[j]`` of ``sqb[j]``, ``j < m``.
 
@@ -474,7 +474,7 @@ def verlet_work(n, dim):
     return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb
 
 
-@njit(**_JIT)
+@njit(inline='always', **_JIT)
 def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
     """Add the α pair terms of the listed pairs ``(li[t], lj[t])``, ``t < nl``, to ``out`` (eq. 4).
 
