@@ -267,7 +267,7 @@ def alpha_member(q, p, sensed, c, out):
 PAIR_BLOCK = 256
 
 
-@njit(inline='always', **_JIT)
+@njit(**_JIT)
 def pair_coefficients(sqb, m, k, cq, cp):
     """:func:`alpha_pair` for ``m`` squared distances at once: ``cq[j], cp[j]`` of ``sqb[j]``, ``j < m``.
 
