@@ -11,6 +11,7 @@ Usage::
 
     python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...]
         [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace] [--closest-windows T1,T2,...]
+        [--close-passes T_END]
     python scripts/robust_n1000.py --combine SEEDS.csv [SEEDS.csv ...] [--table-out DIR]
 
 ``--out`` writes one row per seed (seed, time_to_settle_s, closest_pair_ratio,
@@ -24,8 +25,14 @@ p90 time to settle, closest pair, runs below 0.5 d, NaN runs) and, with
 in each window [T, T + 5 s] (one run per window, each tracking the closest
 pair from T on with the fused kernel).
 
-``--trace`` prints, every 25 s, each seed's largest angular gap (× d), largest
-relative radius error and fastest speed relative to the leader.
+``--close-passes T_END`` records every step up to ``T_END`` and prints, for
+each seed, every pair that comes closer than 0.5 d after 5 s (first step
+only): time, distance, both agents' distances to the leader at the start and
+then, and their relative speed.
+
+``--trace`` prints, every 25 s, each seed's largest angular gap (× d), the
+number of gaps wider than the α range r, the largest relative radius error and
+the fastest speed relative to the leader.
 
 e.g. ``python scripts/robust_n1000.py 1000 semi-implicit 1000000:1000016 300 model.c2_gamma_tangential=0.05``
 """
@@ -69,7 +76,11 @@ def trace(cfg, seeds) -> None:
         print(f"seed {seed}")
         for j, t in enumerate(tr.t):
             err = np.abs(radius[j, b] - cfg.shape.d_L).max() / cfg.shape.d_L
-            print(f"  t={t:5.0f} s  largest gap {np.nanmax(gaps[j, b]) / d:7.2f} d  radius error {100 * err:.4f} %  fastest {speed[j, b]:.4f} m/s")
+            wide = int(np.sum(gaps[j, b] > cfg.shape.kappa * d))
+            print(
+                f"  t={t:5.0f} s  largest gap {np.nanmax(gaps[j, b]) / d:7.2f} d  gaps wider than r: {wide:4d}  "
+                f"radius error {100 * err:.4f} %  fastest {speed[j, b]:.4f} m/s"
+            )
 
 
 def closest_windows(cfg, seeds, starts) -> None:
@@ -92,6 +103,42 @@ def closest_windows(cfg, seeds, starts) -> None:
         )
         for seed, c in zip(seeds, closest):
             print(f"seed {seed}: closest pair in [{start:g}, {end:g}] s = {c / d:.3f} d", flush=True)
+
+
+def close_passes(cfg, seeds, t_end: float) -> None:
+    """Print every pair of each seed closer than 0.5 d between 5 s and ``t_end`` (first step of each pair)."""
+    from scipy.spatial import cKDTree
+
+    from flockform.engine.fused import simulate_fused
+    from flockform.formation import Formation
+    from flockform.params import BatchParams
+    from flockform.scenario.runner import build_leader, initial_state
+
+    n, sim = cfg.agents.n, cfg.simulation
+    d = float(polygon_spacing(n, cfg.shape.d_L))
+    B = len(seeds)
+    tr = simulate_fused(
+        initial_state(cfg, seeds), BatchParams.from_params(cfg.controller_params, batch=B), build_leader(cfg.leader),
+        t_final=t_end, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, n),
+        record_every=1, law=cfg.model.options,
+    )
+    radius = np.linalg.norm(tr.q - tr.leader_q[:, None, None, :], axis=-1)
+    for b, seed in enumerate(seeds):
+        seen = set()
+        for k in np.flatnonzero(tr.t >= 5.0 - 1e-9):
+            for i, j in cKDTree(tr.q[k, b]).query_pairs(0.5 * d, output_type="ndarray"):
+                if (i, j) in seen:
+                    continue
+                seen.add((i, j))
+                gap = np.linalg.norm(tr.q[k, b, i] - tr.q[k, b, j]) / d
+                speed = np.linalg.norm(tr.p[k, b, i] - tr.p[k, b, j])
+                print(
+                    f"seed {seed}: t = {tr.t[k]:5.1f} s, agents {i} and {j} at {gap:.3f} d; to the leader "
+                    f"{radius[0, b, i]:.2f} and {radius[0, b, j]:.2f} m at the start, {radius[k, b, i]:.4f} and "
+                    f"{radius[k, b, j]:.4f} m then; relative speed {speed:.3f} m/s",
+                    flush=True,
+                )
+        print(f"seed {seed}: {len(seen)} pairs closer than 0.5 d in [5, {t_end:g}] s", flush=True)
 
 
 def write_seeds(path: str, case: dict, seeds, tts, closest, nan) -> None:
@@ -141,6 +188,7 @@ def main() -> None:
     ap.add_argument("--out")
     ap.add_argument("--trace", action="store_true")
     ap.add_argument("--closest-windows", metavar="T1,T2,...")
+    ap.add_argument("--close-passes", type=float, metavar="T_END")
     args = ap.parse_args()
     if args.combine:
         combine(args.combine, args.table_out)
@@ -153,6 +201,9 @@ def main() -> None:
     seeds = list(range(lo, hi))
     if args.trace:
         trace(cfg, seeds)
+        return
+    if args.close_passes is not None:
+        close_passes(cfg, seeds, args.close_passes)
         return
     if args.closest_windows:
         closest_windows(cfg, seeds, [float(t) for t in args.closest_windows.split(",")])
