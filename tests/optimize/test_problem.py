@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
 from flockform.scenario.config import ConfigError, parse_config
 from flockform.metrics.formation import fitness_eq15
-from flockform.optimize.problem import FormationProblem, decode
-from flockform.params import ControllerParams
+from flockform.optimize.problem import FormationProblem, decode, decode_batch
+from flockform.params import BatchParams, ControllerParams
 from flockform.scenario.runner import run_scenario
 from flockform.scenario.builtin import get_config, scenario_data
 
@@ -192,11 +194,6 @@ def test_warm_up_compiles_every_kernel_the_evaluations_call():
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4])
 def test_decode_batch_equals_the_validated_decode(number):
-    from dataclasses import fields
-
-    from flockform.optimize.problem import decode_batch
-    from flockform.params import BatchParams
-
     cfg = get_config(f"optimize-{number}")
     prob = FormationProblem(cfg, kernel="numpy")
     X = np.random.default_rng(number).uniform(*prob.bounds(), size=(9, len(cfg.optimize.free)))

@@ -474,7 +474,7 @@ def verlet_work(n, dim):
     return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb
 
 
-@njit(inline='always', **_JIT)
+@njit(inline="always", **_JIT)
 def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
     """Add the α pair terms of the listed pairs ``(li[t], lj[t])``, ``t < nl``, to ``out`` (eq. 4).
 
