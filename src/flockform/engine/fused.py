@@ -57,6 +57,15 @@ def _closest_pair_sq(q, closest):
     return closest
 
 
+@njit(error_model="numpy", inline="always")
+def _euler_candidate(qv, pv, ud, dt, semi_implicit):
+    """One component of eq. 3's step: ``(q_new, p_new)`` from ``q, p`` and the acceleration ``ud``."""
+    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
+        p_new = pv + dt * ud
+        return qv + dt * p_new, p_new
+    return qv + dt * pv, pv + dt * ud  # explicit Euler: q ← q + dt p_old; p ← p + dt u
+
+
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True, nogil=True)
 def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
@@ -137,13 +146,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
             bad = -1
             for i in range(n):
                 for d in range(dim):
-                    ud = u[i, d] + dv[d]
-                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                        p_new = p[i, d] + dt * ud
-                        q_new = q[i, d] + dt * p_new
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
-                        q_new = q[i, d] + dt * p[i, d]
-                        p_new = p[i, d] + dt * ud
+                    q_new, p_new = _euler_candidate(q[i, d], p[i, d], u[i, d] + dv[d], dt, semi_implicit)
                     if not (abs(q_new) <= bound and abs(p_new) <= bound):
                         bad = i
                         break
@@ -264,13 +267,7 @@ def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_imp
             for a in range(a0, a1):  # α + γ of row a is us[a]; form the candidate state of eq. 3
                 flag = False
                 for d in range(dim):
-                    ud = us[a, d] + dv[d]
-                    if semi_implicit:  # p ← p + dt u; q ← q + dt p_new
-                        pn = ps[a, d] + dt * ud
-                        qn = qs[a, d] + dt * pn
-                    else:  # explicit Euler: q ← q + dt p_old; p ← p + dt u
-                        qn = qs[a, d] + dt * ps[a, d]
-                        pn = ps[a, d] + dt * ud
+                    qn, pn = _euler_candidate(qs[a, d], ps[a, d], us[a, d] + dv[d], dt, semi_implicit)
                     q[a, d] = qn
                     p[a, d] = pn
                     if not (abs(qn) <= bound and abs(pn) <= bound):
