@@ -66,6 +66,14 @@ def decode(X: np.ndarray, names: list[str], base: ControllerParams) -> list[Cont
     -------
     list of ControllerParams, length P
     """
+    return [base.with_vector(row, names) for row in _sorted_pairs(X, names)]
+
+
+def _sorted_pairs(X: np.ndarray, names: list[str]) -> np.ndarray:
+    """A float copy of ``X`` (shape (P, len(names))) with each free pair of eq. 5 sorted: ``a <= b``, ``a_L <= b_L``.
+
+    The pairs are free together (``OptimizeConfig``).
+    """
     X = np.array(X, dtype=float, ndmin=2)
     col = {n: i for i, n in enumerate(names)}
     for first, second in (("a", "b"), ("a_L", "b_L")):
@@ -73,7 +81,7 @@ def decode(X: np.ndarray, names: list[str], base: ControllerParams) -> list[Cont
             lo = np.minimum(X[:, col[first]], X[:, col[second]])
             hi = np.maximum(X[:, col[first]], X[:, col[second]])
             X[:, col[first]], X[:, col[second]] = lo, hi
-    return [base.with_vector(row, names) for row in X]
+    return X
 
 
 def decode_batch(X: np.ndarray, names: list[str], base: ControllerParams, repeat: int = 1) -> BatchParams:
@@ -100,13 +108,8 @@ def decode_batch(X: np.ndarray, names: list[str], base: ControllerParams, repeat
     BatchParams
         Arrays of shape (P · repeat,).
     """
-    X = np.array(X, dtype=float, ndmin=2)
+    X = _sorted_pairs(X, names)
     col = {n: i for i, n in enumerate(names)}
-    for first, second in (("a", "b"), ("a_L", "b_L")):
-        if first in col and second in col:
-            lo = np.minimum(X[:, col[first]], X[:, col[second]])
-            hi = np.maximum(X[:, col[first]], X[:, col[second]])
-            X[:, col[first]], X[:, col[second]] = lo, hi
     flat = {**base.gains.model_dump(), **base.shape.model_dump()}
     values = {f.name: X[:, col[f.name]] if f.name in col else np.full(X.shape[0], float(flat[f.name])) for f in fields(BatchParams)}
     return BatchParams(**{name: np.repeat(v, repeat) for name, v in values.items()})
