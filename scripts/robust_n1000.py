@@ -52,21 +52,25 @@ from flockform.geometry import polygon_spacing
 from flockform.metrics.formation import adjacent_distances, leader_distances, relative_speed_max
 
 
-def trace(cfg, seeds) -> None:
-    """Print the largest gap, radius error and relative speed of each seed every 25 s."""
+def run_fused(cfg, seeds, t_final: float, record_every: int, **extra):
+    """The study's case ``cfg`` for ``seeds`` with the fused kernel up to ``t_final``; ``extra`` goes to ``simulate_fused``."""
     from flockform.engine.fused import simulate_fused
     from flockform.formation import Formation
     from flockform.params import BatchParams
     from flockform.scenario.runner import build_leader, initial_state
 
-    n, sim = cfg.agents.n, cfg.simulation
-    every = int(round(25.0 / sim.dt))
-    B = len(seeds)
-    tr = simulate_fused(
+    sim, B = cfg.simulation, len(seeds)
+    return simulate_fused(
         initial_state(cfg, seeds), BatchParams.from_params(cfg.controller_params, batch=B), build_leader(cfg.leader),
-        t_final=sim.t_final, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, n),
-        record_every=every, law=cfg.model.options,
+        t_final=t_final, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, cfg.agents.n),
+        record_every=record_every, law=cfg.model.options, **extra,
     )
+
+
+def trace(cfg, seeds) -> None:
+    """Print the largest gap, radius error and relative speed of each seed every 25 s."""
+    n, sim = cfg.agents.n, cfg.simulation
+    tr = run_fused(cfg, seeds, sim.t_final, int(round(25.0 / sim.dt)))
     d = float(polygon_spacing(n, cfg.shape.d_L))
     q_r = np.broadcast_to(tr.leader_q[:, None, :], tr.q.shape[:2] + (tr.q.shape[-1],))
     radius = leader_distances(tr.q, q_r, tr.alive)
@@ -85,22 +89,12 @@ def trace(cfg, seeds) -> None:
 
 def closest_windows(cfg, seeds, starts) -> None:
     """Print each seed's closest pair (× d) in every window [T, T + 5 s] of ``starts``."""
-    from flockform.engine.fused import simulate_fused
-    from flockform.formation import Formation
-    from flockform.params import BatchParams
-    from flockform.scenario.runner import build_leader, initial_state
-
     n, sim = cfg.agents.n, cfg.simulation
     d = float(polygon_spacing(n, cfg.shape.d_L))
-    B = len(seeds)
     for start in starts:
         end = min(start + 5.0, sim.t_final)
-        closest = np.empty(B)
-        simulate_fused(
-            initial_state(cfg, seeds), BatchParams.from_params(cfg.controller_params, batch=B), build_leader(cfg.leader),
-            t_final=end, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, n),
-            record_every=int(round(end / sim.dt)), law=cfg.model.options, closest_pair_after=start, closest_pair_out=closest,
-        )
+        closest = np.empty(len(seeds))
+        run_fused(cfg, seeds, end, int(round(end / sim.dt)), closest_pair_after=start, closest_pair_out=closest)
         for seed, c in zip(seeds, closest):
             print(f"seed {seed}: closest pair in [{start:g}, {end:g}] s = {c / d:.3f} d", flush=True)
 
@@ -109,19 +103,8 @@ def close_passes(cfg, seeds, t_end: float) -> None:
     """Print every pair of each seed closer than 0.5 d between 5 s and ``t_end`` (first step of each pair)."""
     from scipy.spatial import cKDTree
 
-    from flockform.engine.fused import simulate_fused
-    from flockform.formation import Formation
-    from flockform.params import BatchParams
-    from flockform.scenario.runner import build_leader, initial_state
-
-    n, sim = cfg.agents.n, cfg.simulation
-    d = float(polygon_spacing(n, cfg.shape.d_L))
-    B = len(seeds)
-    tr = simulate_fused(
-        initial_state(cfg, seeds), BatchParams.from_params(cfg.controller_params, batch=B), build_leader(cfg.leader),
-        t_final=t_end, dt=sim.dt, integrator=sim.integrator, formation=Formation.uniform(B, cfg.shape.d_L, n),
-        record_every=1, law=cfg.model.options,
-    )
+    d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
+    tr = run_fused(cfg, seeds, t_end, 1)
     radius = np.linalg.norm(tr.q - tr.leader_q[:, None, None, :], axis=-1)
     for b, seed in enumerate(seeds):
         seen = set()
