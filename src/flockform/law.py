@@ -72,6 +72,10 @@ class LawOptions:
     #: Euler every position that enters u (agents' and leader's) is the one
     #: after the step, ``q + dt p``; ignored under semi-implicit Euler.
     euler_lookahead: bool = False
+    #: Hole filling of the robust mode (docs/robust.md, "Hole filling"): the
+    #: gain ``c_h`` (m/s²) of :class:`flockform.terms.holes.HoleFillingTerm`;
+    #: 0 is off (the paper's law). 2-D, single circle only.
+    hole_filling: float = 0.0
 
 
 #: Names of the deviations, in the order of the docs (the paper-or-authors
@@ -79,7 +83,7 @@ class LawOptions:
 DEVIATIONS: tuple[str, ...] = ("alpha_sigmoid", "leader_sigmoid", "beta_velocity", "failure_timing")
 
 #: The robust mode's own options (not paper-or-authors switches).
-ROBUST_OPTIONS: tuple[str, ...] = ("c2_gamma_tangential", "alpha_unit_repulsion", "leader_feedforward", "euler_lookahead")
+ROBUST_OPTIONS: tuple[str, ...] = ("c2_gamma_tangential", "alpha_unit_repulsion", "leader_feedforward", "euler_lookahead", "hole_filling")
 
 #: The laws ``model.law`` accepts. Add a law here (one entry).
 LAWS: dict[str, LawOptions] = {
@@ -114,6 +118,7 @@ class ModelConfig(BaseModel):
     alpha_unit_repulsion: bool | None = Field(None, description="α repulsion along the unit vector, scaled to the polygon spacing (robust law: true)")
     leader_feedforward: bool | None = Field(None, description="add the leader's velocity increment per step (robust law: true)")
     euler_lookahead: bool | None = Field(None, description="under explicit Euler, evaluate u at the positions after the step, q + dt p (robust law: true)")
+    hole_filling: float | None = Field(None, ge=0, le=10, description="gain c_h (m/s²) of the hole-filling rule, 0 <= value <= 10, 0 = off; 2-D single circle only (robust law: 0.005 from N = 200 agents on in 2-D, else 0)")
 
     @field_validator("law")
     @classmethod

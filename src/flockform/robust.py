@@ -31,7 +31,14 @@ measured and argued in docs/robust.md:
   integrator): under explicit Euler eq. 4 is evaluated at the positions after
   the step, ``q + dt p``, which every agent knows before the step; the closed
   loop is then the semi-implicit scheme one step later
-  (:func:`flockform.engine.reference.lookahead_context`).
+  (:func:`flockform.engine.reference.lookahead_context`);
+* hole filling (``model.hole_filling``, rule of N in
+  :func:`robust_hole_filling`): from N = 200 agents on (2-D), an agent on the
+  circle whose next agent around the leader is farther than the α range r
+  slides into that hole at ``c_h = 0.005`` m/s²
+  (:class:`flockform.terms.holes.HoleFillingTerm`). A large ring that forms
+  in pieces keeps holes that no α force crosses; below N = 200 the ring's α
+  pressure closes them and the rule is off.
 
 Every other value is the paper's. The bundle fills only the keys a scenario
 does not set itself: ``[gains] c2_gamma = 8`` in a robust scenario wins.
@@ -44,7 +51,17 @@ from typing import Any
 
 from .params import ShapeParams
 
-__all__ = ["ROBUST_VALUES", "ALPHA_STIFFNESS", "robust_defaults", "robust_c1_alpha", "robust_c2_gamma_tangential", "apply_law_defaults"]
+__all__ = [
+    "ROBUST_VALUES",
+    "ALPHA_STIFFNESS",
+    "HOLE_FILLING_GAIN",
+    "HOLE_FILLING_MIN_N",
+    "robust_defaults",
+    "robust_c1_alpha",
+    "robust_c2_gamma_tangential",
+    "robust_hole_filling",
+    "apply_law_defaults",
+]
 
 #: The gain and shape values of the robust mode, by table and key (c1α comes
 #: from :func:`robust_c1_alpha`).
@@ -55,6 +72,36 @@ ROBUST_VALUES: dict[str, dict[str, float]] = {
 
 #: K of the c1α rule of :func:`robust_c1_alpha`.
 ALPHA_STIFFNESS = 30.0
+
+
+#: c_h of the hole-filling rule (m/s²) where :func:`robust_hole_filling` turns it on.
+HOLE_FILLING_GAIN = 0.005
+
+#: The robust mode fills holes from this many agents on.
+HOLE_FILLING_MIN_N = 200
+
+
+def robust_hole_filling(n: int, dim: int = 2) -> float:
+    """The robust mode's rule of N for the hole-filling gain: ``c_h = 0.005`` m/s² for N >= 200 in 2-D, else 0.
+
+    A hole of a ring, a gap wider than the α range r, is closed by the α
+    pressure of the other gaps, which are then narrower than d by about
+    ``0.2 d / N`` each: at N <= 100 that closes it (every target of
+    docs/robust.md at N <= 100 is met without the rule); at N = 1000 it does
+    not within 300 s, and the rule closes it (docs/robust.md, "Hole filling").
+    The rule is defined about the leader in the plane, so it is off in 3-D.
+
+    Parameters
+    ----------
+    n : int, >= 2
+    dim : int
+        ``agents.dim``.
+
+    Returns
+    -------
+    float
+    """
+    return HOLE_FILLING_GAIN if (n >= HOLE_FILLING_MIN_N and dim == 2) else 0.0
 
 
 def robust_c2_gamma_tangential(n: int) -> float:
@@ -115,7 +162,9 @@ def apply_law_defaults(data: Any, default_n: int = 8) -> Any:
     :class:`flockform.law.ModelConfig`). Keys the table already sets are kept;
     c1α, unless given, follows :func:`robust_c1_alpha` for the table's
     ``agents.n`` and shape values, and ``model.c2_gamma_tangential``, unless
-    given, follows :func:`robust_c2_gamma_tangential`. Anything that is not a table is returned
+    given, follows :func:`robust_c2_gamma_tangential`, and
+    ``model.hole_filling``, unless given, :func:`robust_hole_filling` (with
+    ``agents.dim``). Anything that is not a table is returned
     unchanged for the validator to reject.
 
     Parameters
@@ -151,6 +200,9 @@ def apply_law_defaults(data: Any, default_n: int = 8) -> Any:
         return out  # the validator names a bad n
     if n >= 2 and isinstance(model, dict) and "c2_gamma_tangential" not in model:
         out["model"] = {**model, "c2_gamma_tangential": robust_c2_gamma_tangential(n)}
+    dim = agents.get("dim", 2)
+    if n >= 2 and isinstance(model, dict) and "hole_filling" not in model and "rings" not in out and dim in (2, 3):
+        out["model"] = {**out.get("model", model), "hole_filling": robust_hole_filling(n, int(dim))}
     if "c1_alpha" not in out["gains"]:
         shape = {name: field.default for name, field in ShapeParams.model_fields.items()} | out["shape"]
         try:

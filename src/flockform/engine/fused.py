@@ -34,7 +34,8 @@ from ..state import State
 from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells_into, cell_work, closest_pair_sq, default_max_cells
-from ..terms.kernels import CELL_MIN_N, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
+from ..terms.holes_numba import hole_filling_rows
+from ..terms.kernels import CELL_MIN_N, I_HOLE_C, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -141,6 +142,8 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
                 sensed = qa
             alpha_member_listed(sensed, p, c, u, skin, work)
             gamma_rows_into(sensed, p, leader_q[k], leader_p[k], c, u, 0, n, g)
+            if c[I_HOLE_C] > 0.0:  # the robust law's hole filling (flockform.terms.holes)
+                hole_filling_rows(sensed, leader_q[k], c, u)
             for d in range(dim):
                 dv[d] = leader_dv[k, d] / dt
             bad = -1
@@ -249,6 +252,8 @@ def _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_imp
             for t in prange(n_slices):  # α, each pair once
                 a0 = min(n, t * width)
                 reach[t] = _cell_rows(qas, ps, coords, starts, dims, hashed, c, a0, min(n, a0 + width), us, spill[t])
+        if c[I_HOLE_C] > 0.0:  # the robust law's hole filling (flockform.terms.holes), one thread
+            hole_filling_rows(qas, leader_q[k], c, us)
         for d in range(dim):
             dv[d] = leader_dv[k, d] / dt
         for t in prange(n_chunks):
@@ -415,7 +420,8 @@ def simulate_fused(
     law : LawOptions
         Its ``alpha_sigmoid``, ``leader_sigmoid`` and the robust options
         (``c2_gamma_tangential``, ``alpha_unit_repulsion``,
-        ``leader_feedforward``, ``euler_lookahead``) apply (the kernel has no β term and no failures).
+        ``leader_feedforward``, ``euler_lookahead``, ``hole_filling``) apply (the kernel has no β term
+        and no failures; ``hole_filling > 0`` needs D = 2).
     closest_pair_after : float, optional
         Track the smallest distance between two agents at every *step* (not
         only recorded frames) from this time on.
@@ -439,6 +445,8 @@ def simulate_fused(
     if not np.all(initial.alive):
         raise InputError("simulate_fused has no failures: every agent of initial.alive must be True")
     formation = resolve_formation(formation, params, B, N)
+    if law.hole_filling > 0 and D != 2:
+        raise InputError(f"law.hole_filling needs 2-D agents; got dimension {D}")
     if pair_search not in PAIR_SEARCHES:
         raise ValueError(f"pair_search must be one of {PAIR_SEARCHES}; got {pair_search!r}")
     use_cells = pair_search == "cells" or (pair_search == "auto" and N >= CELL_MIN_N)

@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..law import LawOptions
 from ..pairs import PAIR_BACKENDS, make_backend
 from .control import AlphaTerm, ControlTerm, GammaTerm, SingleCircleAction
+from .holes import HoleFillingTerm
 
 __all__ = ["ALPHA_BACKENDS", "BACKENDS", "DENSE_MAX_N", "DENSE_MAX_PAIRS", "default_terms", "resolve_backend"]
 
@@ -92,8 +93,9 @@ def default_terms(
         or ``"auto"`` for the choice of :func:`resolve_backend` (needs ``batch``
         and ``n_agents``).
     law : LawOptions
-        Its ``alpha_sigmoid``, ``leader_sigmoid``, ``alpha_unit_repulsion`` and
-        ``c2_gamma_tangential`` (:mod:`flockform.law`); the paper's law by default.
+        Its ``alpha_sigmoid``, ``leader_sigmoid``, ``alpha_unit_repulsion``,
+        ``c2_gamma_tangential`` and ``hole_filling`` (:mod:`flockform.law`);
+        the paper's law by default.
     batch, n_agents : int, optional
         B and N of the run, for ``auto``; with ``numba`` and ``N ≥ DENSE_MAX_N``
         the γ term is the compiled :class:`flockform.terms.alpha_numba.NumbaGammaTerm` too.
@@ -101,7 +103,8 @@ def default_terms(
     Returns
     -------
     tuple of ControlTerm
-        The α term, then the γ term.
+        The α term, then the γ term, then, when ``law.hole_filling > 0``, the
+        :class:`flockform.terms.holes.HoleFillingTerm`.
     """
     if backend == "auto":
         if batch is None or n_agents is None:
@@ -110,11 +113,12 @@ def default_terms(
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {BACKENDS}; got {backend!r}")
     gamma = GammaTerm(action=SingleCircleAction(sigmoid=law.leader_sigmoid), tangential=law.c2_gamma_tangential)
+    holes = (HoleFillingTerm(gain=law.hole_filling),) if law.hole_filling > 0 else ()
     if backend == "numba":
         from .alpha_numba import NumbaAlphaTerm, NumbaGammaTerm  # imported on demand: numba's import is slow
 
         alpha = NumbaAlphaTerm(sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion)
         if n_agents is not None and n_agents >= DENSE_MAX_N:
-            return (alpha, NumbaGammaTerm(action=gamma.action, tangential=gamma.tangential))
-        return (alpha, gamma)
-    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma)
+            return (alpha, NumbaGammaTerm(action=gamma.action, tangential=gamma.tangential), *holes)
+        return (alpha, gamma, *holes)
+    return (AlphaTerm(make_backend(backend), sigmoid=law.alpha_sigmoid, unit_repulsion=law.alpha_unit_repulsion), gamma, *holes)

@@ -71,7 +71,9 @@ I_INV_EPS, I_INV_R_ALPHA, I_INV_1MH, I_R_CUT, I_INV_ALPHA_W = range(20, 25)
 I_C2G_T = 25
 # Robust α repulsion gain g = d/sqrt(1 + ε d²) (<= 0: eq. 5's σ-gradient).
 I_REP_G = 26
-N_COEFFS = 27
+# Hole filling of the robust law (flockform.terms.holes): the gain c_h (0: off), d_L and the range r.
+I_HOLE_C, I_D_L, I_R = 27, 28, 29
+N_COEFFS = 30
 
 #: From this many agents on, the α kernels use the cell list instead of
 #: testing every pair (the crossover measured by ``benchmarks/bench_scale.py``).
@@ -138,6 +140,9 @@ def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarra
         I_C2G_T: -1.0 if law.c2_gamma_tangential is None else law.c2_gamma_tangential,
         I_REP_G: spacing / np.sqrt(1.0 + params.eps * spacing * spacing) if law.alpha_unit_repulsion else -1.0,
         I_INV_ALPHA_W: 1.0 / spacing if law.alpha_sigmoid == "authors" else 1.0,
+        I_HOLE_C: law.hole_filling,
+        I_D_L: d_L,
+        I_R: r,
     }
     out = np.empty((params.batch_size, N_COEFFS))
     for k, v in cols.items():
