@@ -19,7 +19,7 @@ from flockform.engine.fused import simulate_fused
 from flockform.formation import Formation
 from flockform.formed_study import CaseResult, case_config, failures_config, run_case, wilson_interval
 from flockform.law import LAWS, LawOptions
-from flockform.leader import StationaryThenConstant
+from flockform.leader import Stationary, StationaryThenConstant
 from flockform.metrics.formation import pairwise_distances
 from flockform.params import BatchParams, ControllerParams, ShapeParams
 from flockform.robust import robust_c1_alpha
@@ -115,6 +115,65 @@ def test_fused_and_numba_equal_reference_under_the_robust_law():
         # the cell list's closest pair is the all-pairs one on the same states (the two runs differ by round-off)
         late_cells = pairwise_distances(cells.q[late]).min(axis=(0, 2, 3))
         np.testing.assert_allclose(closest_cells, late_cells, rtol=1e-12)
+
+
+def _ring_with_holes(B: int, n: int, d_L: float, seed: int) -> State:
+    """``n`` of ``n + 12`` polygon places (12 empty, in holes), radius within 1 % of d_L, small velocities."""
+    rng = np.random.default_rng(seed)
+    q = np.empty((B, n, 2))
+    for b in range(B):
+        places = np.sort(rng.choice(n + 12, n, replace=False))
+        ang = 2 * np.pi * places / (n + 12) + rng.normal(0.0, 0.002, n)
+        rad = d_L * (1.0 + rng.uniform(-0.01, 0.01, n))
+        q[b] = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
+    return State(q=q, p=rng.normal(0.0, 0.02, (B, n, 2)), alive=np.ones((B, n), bool))
+
+
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+def test_fused_loops_equal_reference_with_hole_filling(integrator):
+    B, N = 2, 200
+    params = BatchParams.from_params([ControllerParams(shape=ShapeParams(b=10.0, b_L=10.0, d_L=dl)) for dl in (5.0, 6.0)])
+    state = _ring_with_holes(B, N, 5.0, seed=7)
+    state = State(q=state.q * np.array([1.0, 1.2])[:, None, None], p=state.p, alive=state.alive)
+    leader = StationaryThenConstant(np.zeros(2), np.array([0.2, 0.1]), t0=1.0)
+    law = replace(ROBUST, hole_filling=0.05)
+    kw = dict(t_final=3.0, dt=0.1, integrator=integrator, record_every=1)
+    ref = simulate(state, params, leader, terms=default_terms("dense", law), leader_feedforward=True, euler_lookahead=True, **kw)
+    off = simulate(state, params, leader, terms=default_terms("dense", ROBUST), leader_feedforward=True, euler_lookahead=True, **kw)
+    assert np.abs(ref.q[-1] - off.q[-1]).max() > 1e-3  # the rule acts
+    for search in ("all", "cells"):
+        got = simulate_fused(state, params, leader, law=law, pair_search=search, **kw)
+        np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(got.p, ref.p, rtol=0, atol=1e-10)
+    num = simulate(state, params, leader, terms=default_terms("numba", law, n_agents=N), leader_feedforward=True, euler_lookahead=True, **kw)
+    np.testing.assert_allclose(num.q, ref.q, rtol=0, atol=1e-10)
+    with pytest.raises(ValueError, match="hole_filling needs 2-D"):
+        simulate_fused(State.random_normal(1, 5, 3, seed=0), BatchParams.from_params(ControllerParams()), Stationary(np.zeros(3)), t_final=1.0, law=law)
+
+
+def test_hole_filling_rule_of_n():
+    from flockform.robust import HOLE_FILLING_GAIN, HOLE_FILLING_MIN_N, robust_hole_filling
+
+    assert (HOLE_FILLING_GAIN, HOLE_FILLING_MIN_N) == (0.005, 200)
+    assert [robust_hole_filling(n) for n in (3, 31, 100, 199, 200, 1000)] == [0.0] * 4 + [0.005] * 2
+    assert robust_hole_filling(1000, dim=3) == 0.0
+    assert parse_config({"agents": {"n": 1000}}).model.options.hole_filling == 0.005
+    assert parse_config({"agents": {"n": 100}}).model.options.hole_filling == 0.0
+    assert parse_config({"agents": {"n": 1000, "dim": 3}}).model.options.hole_filling == 0.0
+    assert parse_config({"agents": {"n": 1000}, "model": {"hole_filling": 0.0}}).model.options.hole_filling == 0.0
+    assert parse_config({"agents": {"n": 20}, "model": {"hole_filling": 0.01}}).model.options.hole_filling == 0.01
+    assert parse_config({"agents": {"n": 1000}, "model": {"law": "paper"}}).model.options.hole_filling == 0.0
+
+
+def test_hole_filling_bad_values_are_named():
+    from flockform.scenario.builtin import get_config
+
+    with pytest.raises(ConfigError, match=r"model.hole_filling.*0 <= value <= 10"):
+        parse_config({"model": {"hole_filling": -1.0}})
+    with pytest.raises(ConfigError, match=r"model.hole_filling must be 0 with agents.dim = 3"):
+        parse_config({"agents": {"n": 300, "dim": 3}, "model": {"hole_filling": 0.005}})
+    with pytest.raises(ConfigError, match=r"model.hole_filling must be 0 with agents.dim = 2 and a \[rings\] table"):
+        get_config("multi-circle-triangle", {"model.hole_filling": 0.005})
 
 
 def test_closest_pair_arguments_go_together():
