@@ -11,7 +11,7 @@ Usage::
 
     python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...]
         [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace] [--closest-windows T1,T2,...]
-        [--close-passes T_END]
+        [--close-passes T_END] [--arrival T_END]
     python scripts/robust_n1000.py --combine SEEDS.csv [SEEDS.csv ...] [--table-out DIR]
 
 ``--out`` writes one row per seed (seed, time_to_settle_s, closest_pair_ratio,
@@ -29,6 +29,10 @@ pair from T on with the fused kernel).
 each seed, every pair that comes closer than 0.5 d after 5 s (first step
 only): time, distance, both agents' distances to the leader at the start and
 then, and their relative speed.
+
+``--arrival T_END`` records every step up to ``T_END`` and prints, every
+0.5 s, the closest pair over the seeds, how many runs have a pair below
+0.5 d at that step, and the median of the runs' closest pairs (× d).
 
 ``--trace`` prints, every 25 s, each seed's largest angular gap (× d), the
 number of gaps wider than the α range r, the largest relative radius error and
@@ -157,6 +161,22 @@ def combine(paths, table_out: str | None) -> None:
         atomic_write_text(out / "formed.md", results_markdown([result]))
 
 
+def arrival(cfg, seeds, t_end: float) -> None:
+    """Print, every 0.5 s up to ``t_end``, the closest pair over the seeds, the runs with a pair below 0.5 d and the median closest pair (× d)."""
+    from scipy.spatial import cKDTree
+
+    d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
+    tr = run_fused(cfg, seeds, t_end, 1)
+    every = int(round(0.5 / cfg.simulation.dt))
+    for k in range(0, len(tr.t), every):
+        closest = np.array([cKDTree(tr.q[k, b]).query(tr.q[k, b], k=2)[0][:, 1].min() / d for b in range(len(seeds))])
+        print(
+            f"t = {tr.t[k]:5.1f} s: closest pair {closest.min():.3f} d, runs below 0.5 d {int(np.sum(closest < 0.5)):4d} of {len(seeds)}, "
+            f"median closest {np.median(closest):.3f} d",
+            flush=True,
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--combine", nargs="+", metavar="SEEDS.csv")
@@ -172,6 +192,7 @@ def main() -> None:
     ap.add_argument("--trace", action="store_true")
     ap.add_argument("--closest-windows", metavar="T1,T2,...")
     ap.add_argument("--close-passes", type=float, metavar="T_END")
+    ap.add_argument("--arrival", type=float, metavar="T_END")
     args = ap.parse_args()
     if args.combine:
         combine(args.combine, args.table_out)
@@ -187,6 +208,9 @@ def main() -> None:
         return
     if args.close_passes is not None:
         close_passes(cfg, seeds, args.close_passes)
+        return
+    if args.arrival is not None:
+        arrival(cfg, seeds, args.arrival)
         return
     if args.closest_windows:
         closest_windows(cfg, seeds, [float(t) for t in args.closest_windows.split(",")])

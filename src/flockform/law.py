@@ -72,7 +72,7 @@ class LawOptions:
     #: Euler every position that enters u (agents' and leader's) is the one
     #: after the step, ``q + dt p``; ignored under semi-implicit Euler.
     euler_lookahead: bool = False
-    #: Hole filling of the robust mode (docs/robust.md, "Hole filling"): the
+    #: Hole filling of the robust mode (docs/robust.md, "The method, argued", item 7): the
     #: gain ``c_h`` (m/s²) of :class:`flockform.terms.holes.HoleFillingTerm`;
     #: 0 is off (the paper's law). 2-D, single circle only.
     hole_filling: float = 0.0

@@ -88,7 +88,7 @@ def robust_hole_filling(n: int, dim: int = 2) -> float:
     pressure of the other gaps, which are then narrower than d by about
     ``0.2 d / N`` each: at N <= 100 that closes it (every target of
     docs/robust.md at N <= 100 is met without the rule); at N = 1000 it does
-    not within 300 s, and the rule closes it (docs/robust.md, "Hole filling").
+    not within 300 s, and the rule closes it (docs/robust.md, "The method, argued", item 7).
     The rule is defined about the leader in the plane, so it is off in 3-D.
 
     Parameters

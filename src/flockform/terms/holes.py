@@ -1,6 +1,6 @@
 """The hole-filling rule of the robust mode (``model.hole_filling``): agents on the circle slide into holes.
 
-Not in the paper (docs/robust.md, "Hole filling"). A large ring (N in the
+Not in the paper (docs/robust.md, "The method, argued", item 7). A large ring (N in the
 hundreds) forms in pieces: where two pieces meet, a gap wider than the α range
 r can stay open, because no α force acts across it and the ring's α pressure
 on it falls like 1/N. The rule, in 2-D about the leader q_r: order the sensed
