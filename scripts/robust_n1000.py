@@ -32,7 +32,8 @@ then, and their relative speed.
 
 ``--arrival T_END`` records every step up to ``T_END`` and prints, every
 0.5 s, the closest pair over the seeds, how many runs have a pair below
-0.5 d at that step, and the median of the runs' closest pairs (× d).
+0.5 d at that step, the median of the runs' closest pairs (× d), and how
+far the fastest agent moves relative to the leader in one step (× r).
 
 ``--trace`` prints, every 25 s, each seed's largest angular gap (× d), the
 number of gaps wider than the α range r, the largest relative radius error and
@@ -162,7 +163,7 @@ def combine(paths, table_out: str | None) -> None:
 
 
 def arrival(cfg, seeds, t_end: float) -> None:
-    """Print, every 0.5 s up to ``t_end``, the closest pair over the seeds, the runs with a pair below 0.5 d and the median closest pair (× d)."""
+    """Print, every 0.5 s up to ``t_end``, the closest pair over the seeds, the runs with a pair below 0.5 d, the median closest pair (× d) and the step length of the fastest agent (× r)."""
     from scipy.spatial import cKDTree
 
     d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
@@ -170,9 +171,10 @@ def arrival(cfg, seeds, t_end: float) -> None:
     every = int(round(0.5 / cfg.simulation.dt))
     for k in range(0, len(tr.t), every):
         closest = np.array([cKDTree(tr.q[k, b]).query(tr.q[k, b], k=2)[0][:, 1].min() / d for b in range(len(seeds))])
+        step = np.linalg.norm(tr.p[k] - tr.leader_p[k], axis=-1).max() * cfg.simulation.dt / (cfg.shape.kappa * d)
         print(
             f"t = {tr.t[k]:5.1f} s: closest pair {closest.min():.3f} d, runs below 0.5 d {int(np.sum(closest < 0.5)):4d} of {len(seeds)}, "
-            f"median closest {np.median(closest):.3f} d",
+            f"median closest {np.median(closest):.3f} d, fastest agent's step {step:.1f} r",
             flush=True,
         )
 
