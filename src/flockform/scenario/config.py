@@ -262,9 +262,10 @@ class CoreConfig(BaseModel):
             for k, point in enumerate(self.leader.points):
                 if len(point) != dim:
                     raise InputError(f"leader.points[{k}] must have agents.dim={dim} entries; got {len(point)}")
-        if self.model.options.hole_filling > 0 and (dim != 2 or getattr(self, "rings", None) is not None):
+        rings = getattr(self, "rings", None)
+        if self.model.options.hole_filling > 0 and (dim != 2 or rings is not None):
             raise InputError(
-                f"model.hole_filling must be 0 with agents.dim = {dim}{' and a [rings] table' if getattr(self, 'rings', None) is not None else ''}: "
+                f"model.hole_filling must be 0 with agents.dim = {dim}{' and a [rings] table' if rings is not None else ''}: "
                 f"the rule is defined for one circle in 2-D (allowed: 0 <= value <= 10 with agents.dim = 2 and no [rings]); got {self.model.hole_filling}"
             )
         if sim.record_agents is not None and sim.record_agents > self.agents.n:
