@@ -54,7 +54,7 @@ import numpy as np
 from flockform.formed_study import CaseResult, case_config, results_csv, results_markdown, run_case
 from flockform.io.atomic import atomic_write_text, ensure_dir
 from flockform.geometry import polygon_spacing
-from flockform.metrics.formation import adjacent_distances, leader_distances, relative_speed_max
+from flockform.metrics.formation import adjacent_distances, closest_pair_per_frame, leader_distances, relative_speed_max
 
 
 def run_fused(cfg, seeds, t_final: float, record_every: int, **extra):
@@ -164,13 +164,12 @@ def combine(paths, table_out: str | None) -> None:
 
 def arrival(cfg, seeds, t_end: float) -> None:
     """Print, every 0.5 s up to ``t_end``, the closest pair over the seeds, the runs with a pair below 0.5 d, the median closest pair (× d) and the step length of the fastest agent (× r)."""
-    from scipy.spatial import cKDTree
-
     d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
     tr = run_fused(cfg, seeds, t_end, 1)
     every = int(round(0.5 / cfg.simulation.dt))
-    for k in range(0, len(tr.t), every):
-        closest = np.array([cKDTree(tr.q[k, b]).query(tr.q[k, b], k=2)[0][:, 1].min() / d for b in range(len(seeds))])
+    frames = range(0, len(tr.t), every)
+    pairs = closest_pair_per_frame(tr.q[::every], tr.alive[::every]) / d  # (frames, seeds)
+    for closest, k in zip(pairs, frames):
         step = np.linalg.norm(tr.p[k] - tr.leader_p[k], axis=-1).max() * cfg.simulation.dt / (cfg.shape.kappa * d)
         print(
             f"t = {tr.t[k]:5.1f} s: closest pair {closest.min():.3f} d, runs below 0.5 d {int(np.sum(closest < 0.5)):4d} of {len(seeds)}, "
