@@ -201,7 +201,7 @@ def apply_law_defaults(data: Any, default_n: int = 8) -> Any:
     if n >= 2 and isinstance(model, dict) and "c2_gamma_tangential" not in model:
         out["model"] = {**model, "c2_gamma_tangential": robust_c2_gamma_tangential(n)}
     dim = agents.get("dim", 2)
-    if n >= 2 and isinstance(model, dict) and "hole_filling" not in model and "rings" not in out and dim in (2, 3):
+    if n >= 2 and isinstance(model, dict) and "hole_filling" not in model and dim in (2, 3):
         out["model"] = {**out.get("model", model), "hole_filling": robust_hole_filling(n, int(dim))}
     if "c1_alpha" not in out["gains"]:
         shape = {name: field.default for name, field in ShapeParams.model_fields.items()} | out["shape"]
