@@ -165,6 +165,24 @@ def test_hole_filling_rule_of_n():
     assert parse_config({"agents": {"n": 1000}, "model": {"law": "paper"}}).model.options.hole_filling == 0.0
 
 
+def test_large_ring_values_rule_of_n():
+    from flockform.robust import LARGE_RING_MIN_N, ROBUST_VALUES, robust_values
+
+    assert LARGE_RING_MIN_N == 200
+    assert robust_values(199) == ROBUST_VALUES
+    assert robust_values(200)["gains"] == {**ROBUST_VALUES["gains"], "c2_alpha": 2.5}
+    assert robust_values(200)["shape"] == {**ROBUST_VALUES["shape"], "b_L": 30.0}
+    robust_values(1000)["gains"]["c2_alpha"] = 0.0  # a fresh copy each call
+    assert robust_values(1000)["gains"]["c2_alpha"] == 2.5
+    for n, c2_alpha, b_L in ((8, 4.0, 10.0), (199, 4.0, 10.0), (200, 2.5, 30.0), (1000, 2.5, 30.0)):
+        cfg = parse_config({"agents": {"n": n}})
+        assert (cfg.gains.c2_alpha, cfg.shape.b_L) == (c2_alpha, b_L)
+    cfg = parse_config({"agents": {"n": 1000}, "gains": {"c2_alpha": 4.0}, "shape": {"b_L": 10.0}})
+    assert (cfg.gains.c2_alpha, cfg.shape.b_L) == (4.0, 10.0)  # the file's values win
+    paper = parse_config({"agents": {"n": 1000}, "model": {"law": "paper"}})
+    assert (paper.gains.c2_alpha, paper.shape.b_L) == (2.3, 3.0)
+
+
 def test_hole_filling_bad_values_are_named():
     from flockform.scenario.builtin import get_config
 

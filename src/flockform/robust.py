@@ -23,6 +23,12 @@ measured and argued in docs/robust.md:
   damped;
 * ``c2α = 4`` instead of 2.3 and ``c1γ = 6`` instead of 6.5 (eq. 4): more
   consensus damping for the α modes under explicit Euler;
+* from N = 200 on, the large-ring values :data:`LARGE_RING_VALUES`
+  (:func:`robust_values`): ``c2α = 2.5``, because the arrival of a large
+  ring stacks agents so close that the consensus term of eq. 4 sums c2α
+  over several neighbours and the step of eq. 3 barely damps their
+  relative velocity at c2α = 4; and ``b_L = 30``, which pushes an agent that
+  plunges through the ring back out harder;
 * the leader feedforward (``model.leader_feedforward``): every agent adds the
   leader's velocity change per step, so a formation at rest relative to the
   leader moves with it exactly under both schemes of eq. 3
@@ -53,10 +59,13 @@ from .params import ShapeParams
 
 __all__ = [
     "ROBUST_VALUES",
+    "LARGE_RING_VALUES",
+    "LARGE_RING_MIN_N",
     "ALPHA_STIFFNESS",
     "HOLE_FILLING_GAIN",
     "HOLE_FILLING_MIN_N",
     "robust_defaults",
+    "robust_values",
     "robust_c1_alpha",
     "robust_c2_gamma_tangential",
     "robust_hole_filling",
@@ -70,6 +79,16 @@ ROBUST_VALUES: dict[str, dict[str, float]] = {
     "shape": {"b": 10.0, "b_L": 10.0},
 }
 
+#: The values that replace :data:`ROBUST_VALUES`' from :data:`LARGE_RING_MIN_N`
+#: agents on (:func:`robust_values`).
+LARGE_RING_VALUES: dict[str, dict[str, float]] = {
+    "gains": {"c2_alpha": 2.5},
+    "shape": {"b_L": 30.0},
+}
+
+#: The robust mode uses :data:`LARGE_RING_VALUES` and fills holes from this many agents on.
+LARGE_RING_MIN_N = 200
+
 #: K of the c1α rule of :func:`robust_c1_alpha`.
 ALPHA_STIFFNESS = 30.0
 
@@ -77,8 +96,46 @@ ALPHA_STIFFNESS = 30.0
 #: c_h of the hole-filling rule (m/s²) where :func:`robust_hole_filling` turns it on.
 HOLE_FILLING_GAIN = 0.005
 
-#: The robust mode fills holes from this many agents on.
-HOLE_FILLING_MIN_N = 200
+#: The robust mode fills holes from this many agents on (:data:`LARGE_RING_MIN_N`).
+HOLE_FILLING_MIN_N = LARGE_RING_MIN_N
+
+
+def robust_values(n: int) -> dict[str, dict[str, float]]:
+    """The robust mode's gain and shape values for N agents, by table and key (a fresh copy).
+
+    :data:`ROBUST_VALUES` below N = 200; from N = 200 on, with
+    :data:`LARGE_RING_VALUES` over them (c2α = 2.5, b_L = 30). Measured and
+    argued in docs/robust.md ("The method, argued", item 8):
+
+    * The consensus part of eq. 4, ``Σ_j c2α a_ij (p_j − p_i)``, moves an
+      agent's velocity towards its neighbours'. The step of eq. 3 damps its
+      fastest mode, neighbours whose relative velocities alternate in sign,
+      by the factor ``1 − dt c2α λ_max`` per step (``λ_max`` the largest
+      eigenvalue of the Laplacian weighted by the ``a_ij`` of eq. 6), and
+      not at all from ``dt c2α λ_max = 2`` on. While a large ring arrives,
+      its agents stack in lanes and ``λ_max`` reaches 4–5: at c2α = 4 and
+      dt = 0.1 the factor comes near −1 and the lanes' relative velocities
+      turn into close passes; at c2α = 2.5 it stays above −0.35.
+    * An agent that arrives late and fast plunges through the formed ring;
+      b_L = 30 (instead of 10) pushes it back out harder (item 1), before it
+      meets the ring's agents a second time.
+
+    Below N = 200 every target was met with :data:`ROBUST_VALUES`, so those
+    values stay there.
+
+    Parameters
+    ----------
+    n : int
+
+    Returns
+    -------
+    dict
+    """
+    values = robust_defaults()
+    if n >= LARGE_RING_MIN_N:
+        for table, large in LARGE_RING_VALUES.items():
+            values[table].update(large)
+    return values
 
 
 def robust_hole_filling(n: int, dim: int = 2) -> float:
@@ -185,19 +242,19 @@ def apply_law_defaults(data: Any, default_n: int = 8) -> Any:
     law = model.get("law", "robust") if isinstance(model, dict) else None
     if law != "robust":
         return data
+    agents = data.get("agents", {})
+    try:
+        n = int(agents.get("n", default_n)) if isinstance(agents, dict) else None
+    except (TypeError, ValueError, OverflowError):
+        n = None  # the validator names a bad n
     out = dict(data)
-    for table, values in ROBUST_VALUES.items():
+    for table, values in robust_values(n if n is not None else default_n).items():
         given = out.get(table, {})
         if not isinstance(given, dict):
             return data
         out[table] = {**values, **given}
-    agents = out.get("agents", {})
-    if not isinstance(agents, dict):
+    if n is None:
         return out
-    try:
-        n = int(agents.get("n", default_n))
-    except (TypeError, ValueError, OverflowError):
-        return out  # the validator names a bad n
     if n >= 2 and isinstance(model, dict) and "c2_gamma_tangential" not in model:
         out["model"] = {**model, "c2_gamma_tangential": robust_c2_gamma_tangential(n)}
     dim = agents.get("dim", 2)
