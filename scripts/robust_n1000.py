@@ -11,7 +11,7 @@ Usage::
 
     python scripts/robust_n1000.py N INTEGRATOR START:END T_FINAL [KEY=VALUE ...]
         [--leader-speed V] [--record-every K] [--out SEEDS.csv] [--trace] [--closest-windows T1,T2,...]
-        [--close-passes T_END] [--arrival T_END]
+        [--close-passes T_END] [--arrival T_END] [--consensus-modes T_END]
     python scripts/robust_n1000.py --combine SEEDS.csv [SEEDS.csv ...] [--table-out DIR]
 
 ``--out`` writes one row per seed (seed, time_to_settle_s, closest_pair_ratio,
@@ -34,6 +34,13 @@ then, and their relative speed.
 0.5 s, the closest pair over the seeds, how many runs have a pair below
 0.5 d at that step, the median of the runs' closest pairs (× d), and how
 far the fastest agent moves relative to the leader in one step (× r).
+
+``--consensus-modes T_END`` prints, every 0.5 s up to ``T_END``, the median
+and the largest over the seeds of ``dt c2α λ_max``: ``λ_max`` is the largest
+eigenvalue of the Laplacian of the α neighbour graph weighted by the
+``a_ij = ρ_h(‖q_j − q_i‖_σ / r_α)`` of eq. 6, so ``1 − dt c2α λ_max`` is the
+factor by which one step of eq. 3 scales the fastest mode of the consensus
+term of eq. 4 (undamped from 2 on).
 
 ``--trace`` prints, every 25 s, each seed's largest angular gap (× d), the
 number of gaps wider than the α range r, the largest relative radius error and
@@ -178,6 +185,35 @@ def arrival(cfg, seeds, t_end: float) -> None:
         )
 
 
+def consensus_modes(cfg, seeds, t_end: float) -> None:
+    """Print, every 0.5 s up to ``t_end``, the median and largest ``dt c2α λ_max`` over the seeds (module docstring)."""
+    from scipy.sparse import coo_matrix, diags
+    from scipy.sparse.linalg import eigsh
+    from scipy.spatial import cKDTree
+
+    from flockform.potentials import rho_h, sigma_norm_scalar
+
+    n, shape, dt = cfg.agents.n, cfg.shape, cfg.simulation.dt
+    r = shape.kappa * float(polygon_spacing(n, shape.d_L))
+    r_alpha = float(sigma_norm_scalar(r, shape.eps))
+    tr = run_fused(cfg, seeds, t_end, int(round(0.5 / dt)))
+    print(f"c2α = {cfg.gains.c2_alpha:g}, dt = {dt:g}, {len(seeds)} seeds")
+    for k, t in enumerate(tr.t):
+        lam = np.zeros(len(seeds))
+        for b in range(len(seeds)):
+            q = tr.q[k, b]
+            pairs = cKDTree(q).query_pairs(r, output_type="ndarray")
+            if len(pairs) == 0:
+                continue
+            w = rho_h(sigma_norm_scalar(np.linalg.norm(q[pairs[:, 0]] - q[pairs[:, 1]], axis=1), shape.eps) / r_alpha, shape.h)
+            rows, cols = np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]]
+            adjacency = coo_matrix((np.r_[w, w], (rows, cols)), shape=(n, n)).tocsr()
+            laplacian = diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency
+            lam[b] = eigsh(laplacian, k=1, which="LA", return_eigenvectors=False)[0]
+        g = dt * cfg.gains.c2_alpha * lam
+        print(f"t = {t:5.1f} s: dt c2α λ_max median {np.median(g):.2f}, largest {g.max():.2f}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--combine", nargs="+", metavar="SEEDS.csv")
@@ -194,6 +230,7 @@ def main() -> None:
     ap.add_argument("--closest-windows", metavar="T1,T2,...")
     ap.add_argument("--close-passes", type=float, metavar="T_END")
     ap.add_argument("--arrival", type=float, metavar="T_END")
+    ap.add_argument("--consensus-modes", type=float, metavar="T_END")
     args = ap.parse_args()
     if args.combine:
         combine(args.combine, args.table_out)
@@ -212,6 +249,9 @@ def main() -> None:
         return
     if args.arrival is not None:
         arrival(cfg, seeds, args.arrival)
+        return
+    if args.consensus_modes is not None:
+        consensus_modes(cfg, seeds, args.consensus_modes)
         return
     if args.closest_windows:
         closest_windows(cfg, seeds, [float(t) for t in args.closest_windows.split(",")])
