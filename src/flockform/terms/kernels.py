@@ -459,15 +459,15 @@ def verlet_work(n, dim):
     Returns
     -------
     tuple
-        ``(lj, starts, ref, info, ia, ib, sqb, cq, cp, dqb)``: the listed pairs ``(i, lj[t])``
-        for ``starts[i] <= t < starts[i + 1]`` (shapes (capacity + 1,) and (n + 1,)), the positions the list was built on (shape (n, dim)),
+        ``(li, lj, ref, info, ia, ib, sqb, cq, cp, dqb)``: the listed pairs ``(li[t], lj[t])``
+        (shape (capacity + 1,)), the positions the list was built on (shape (n, dim)),
         ``info = [list length, valid]`` and the pair block of :data:`PAIR_BLOCK` entries
         (``dqb``, shape (3, PAIR_BLOCK + 1): the blocks' ``q_j − q_i``).
         ``info[1] = 0`` (no valid list): the first call builds it.
     """
     cap = min(n * (n - 1) // 2, max(VERLET_MIN_CAPACITY, VERLET_PER_AGENT * n))
+    li = np.empty(cap + 1, dtype=np.int64)
     lj = np.empty(cap + 1, dtype=np.int64)
-    starts = np.zeros(n + 1, dtype=np.int64)
     ref = np.empty((n, dim))
     info = np.zeros(2, dtype=np.int64)
     ia = np.empty(PAIR_BLOCK + 1, dtype=np.int64)
@@ -476,95 +476,94 @@ def verlet_work(n, dim):
     cq = np.empty(PAIR_BLOCK + 1)
     cp = np.empty(PAIR_BLOCK + 1)
     dqb = np.empty((3, PAIR_BLOCK + 1))
-    return lj, starts, ref, info, ia, ib, sqb, cq, cp, dqb
+    return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb
 
 
 @njit(inline="always", **_JIT)
-def _listed_sums(q, p, lj, starts, nl, k, sqb, cq, cp, dqb, out):
-    """Add the α pair terms of the listed pairs ``(i, lj[t])``, ``starts[i] <= t < starts[i + 1]``, ``t < nl``, to ``out`` (eq. 4).
+def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
+    """Add the α pair terms of the listed pairs ``(li[t], lj[t])``, ``t < nl``, to ``out`` (eq. 4).
 
-    The list is in the order ``(i, j > i)`` of :func:`alpha_member`, row by
-    row. Per block of :data:`PAIR_BLOCK` listed pairs, one row segment at a
-    time (row i's position and velocity held in registers): one pass gathers
-    ``q_j − q_i`` and the squared distances, :func:`pair_coefficients`
-    evaluates the block (a pair beyond ``r`` gets ``c_q = c_p = 0`` from
-    ρ_h, eq. 6, so its term is a zero), and one pass adds
-    ``f = c_q (q_j − q_i) + c_p (p_j − p_i)`` to ``out[i]`` and ``−f`` to
-    ``out[j]``. ``out[i]`` is summed in registers over the segment: no pair
-    of row i touches ``out[i]`` otherwise, so every sum is
-    :func:`alpha_member`'s, term by term in the same order (a zero term can
-    only turn a −0.0 into +0.0).
+    The list is in the order ``(i, j > i)`` of :func:`alpha_member`. Per block
+    of :data:`PAIR_BLOCK` listed pairs: one pass gathers ``q_j − q_i`` and the
+    squared distances, :func:`pair_coefficients` evaluates the block (a pair
+    beyond ``r`` gets ``c_q = c_p = 0`` from ρ_h, eq. 6, so its term is a
+    zero), and one pass adds ``f = c_q (q_j − q_i) + c_p (p_j − p_i)`` to
+    ``out[i]`` and ``−f`` to ``out[j]``. ``out[i]`` is summed in registers
+    over its run of pairs: no pair of row i touches ``out[i]`` otherwise, so
+    every sum is :func:`alpha_member`'s, term by term in the same order (a
+    zero term can only turn a −0.0 into +0.0).
     """
     dim = q.shape[1]
-    row = 0
+    if nl == 0:
+        return
+    a = li[0]
+    acc0 = out[a, 0]
+    acc1 = out[a, 1]
+    acc2 = out[a, 2] if dim == 3 else 0.0
     for t0 in range(0, nl, PAIR_BLOCK):
-        t1 = min(nl, t0 + PAIR_BLOCK)
-        first = row
-        t = t0
-        while t < t1:  # gather, one row segment at a time
-            while starts[row + 1] <= t:
-                row += 1
-            end = min(starts[row + 1], t1)
-            qa0 = q[row, 0]
-            qa1 = q[row, 1]
-            if dim == 2:
-                for x in range(t - t0, end - t0):
-                    j = lj[t0 + x]
-                    d0 = q[j, 0] - qa0
-                    d1 = q[j, 1] - qa1
-                    dqb[0, x] = d0
-                    dqb[1, x] = d1
-                    sqb[x] = d0 * d0 + d1 * d1
-            else:
-                qa2 = q[row, 2]
-                for x in range(t - t0, end - t0):
-                    j = lj[t0 + x]
-                    d0 = q[j, 0] - qa0
-                    d1 = q[j, 1] - qa1
-                    d2 = q[j, 2] - qa2
-                    dqb[0, x] = d0
-                    dqb[1, x] = d1
-                    dqb[2, x] = d2
-                    sqb[x] = d0 * d0 + d1 * d1 + d2 * d2
-            t = end
-        pair_coefficients(sqb, t1 - t0, k, cq, cp)
-        row = first
-        t = t0
-        while t < t1:  # add up, in list order
-            while starts[row + 1] <= t:
-                row += 1
-            end = min(starts[row + 1], t1)
-            pa0 = p[row, 0]
-            pa1 = p[row, 1]
-            acc0 = out[row, 0]
-            acc1 = out[row, 1]
-            if dim == 2:
-                for x in range(t - t0, end - t0):
-                    j = lj[t0 + x]
-                    f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - pa0)
-                    f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - pa1)
-                    acc0 += f0
-                    acc1 += f1
-                    out[j, 0] -= f0
-                    out[j, 1] -= f1
-            else:
-                pa2 = p[row, 2]
-                acc2 = out[row, 2]
-                for x in range(t - t0, end - t0):
-                    j = lj[t0 + x]
-                    f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - pa0)
-                    f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - pa1)
-                    f2 = cq[x] * dqb[2, x] + cp[x] * (p[j, 2] - pa2)
-                    acc0 += f0
-                    acc1 += f1
-                    acc2 += f2
-                    out[j, 0] -= f0
-                    out[j, 1] -= f1
-                    out[j, 2] -= f2
-                out[row, 2] = acc2
-            out[row, 0] = acc0
-            out[row, 1] = acc1
-            t = end
+        m = min(nl, t0 + PAIR_BLOCK) - t0
+        if dim == 2:  # gather (vectorisable: one loop per dimension count)
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                d0 = q[j, 0] - q[i, 0]
+                d1 = q[j, 1] - q[i, 1]
+                dqb[0, x] = d0
+                dqb[1, x] = d1
+                sqb[x] = d0 * d0 + d1 * d1
+        else:
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                d0 = q[j, 0] - q[i, 0]
+                d1 = q[j, 1] - q[i, 1]
+                d2 = q[j, 2] - q[i, 2]
+                dqb[0, x] = d0
+                dqb[1, x] = d1
+                dqb[2, x] = d2
+                sqb[x] = d0 * d0 + d1 * d1 + d2 * d2
+        pair_coefficients(sqb, m, k, cq, cp)
+        if dim == 2:  # add up, in list order
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                if i != a:
+                    out[a, 0] = acc0
+                    out[a, 1] = acc1
+                    a = i
+                    acc0 = out[a, 0]
+                    acc1 = out[a, 1]
+                f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                acc0 += f0
+                acc1 += f1
+                out[j, 0] -= f0
+                out[j, 1] -= f1
+        else:
+            for x in range(m):
+                i = li[t0 + x]
+                j = lj[t0 + x]
+                if i != a:
+                    out[a, 0] = acc0
+                    out[a, 1] = acc1
+                    out[a, 2] = acc2
+                    a = i
+                    acc0 = out[a, 0]
+                    acc1 = out[a, 1]
+                    acc2 = out[a, 2]
+                f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                f2 = cq[x] * dqb[2, x] + cp[x] * (p[j, 2] - p[i, 2])
+                acc0 += f0
+                acc1 += f1
+                acc2 += f2
+                out[j, 0] -= f0
+                out[j, 1] -= f1
+                out[j, 2] -= f2
+    out[a, 0] = acc0
+    out[a, 1] = acc1
+    if dim == 3:
+        out[a, 2] = acc2
 
 
 @njit(**_JIT)
@@ -602,10 +601,10 @@ def alpha_member_listed(q, p, c, out, skin, work):
         From :func:`verlet_work` (``n, dim`` of ``q``), kept between the steps of one member.
     """
     n, dim = q.shape
-    lj, starts, ref, info, ia, ib, sqb, cq, cp, dqb = work
+    li, lj, ref, info, ia, ib, sqb, cq, cp, dqb = work
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
-    cap = lj.shape[0] - 1
+    cap = li.shape[0] - 1
     s = skin * math.sqrt(r_sq)
     rebuild = True
     if skin > 0.0 and info[1] == 1:
@@ -640,7 +639,6 @@ def alpha_member_listed(q, p, c, out, skin, work):
         list_sq = (math.sqrt(r_sq) + s) ** 2 * (1.0 + 1e-9)
         nl = 0
         for i in range(n):  # rebuild the list: every pair within r + s, in the order (i, j > i)
-            starts[i] = nl
             qi0 = q[i, 0]
             qi1 = q[i, 1]
             qi2 = q[i, 2] if dim == 3 else 0.0
@@ -651,9 +649,10 @@ def alpha_member_listed(q, p, c, out, skin, work):
                 if dim == 3:
                     d2 = q[jj, 2] - qi2
                     sq += d2 * d2
-                lj[min(nl, cap)] = jj
+                t = min(nl, cap)
+                li[t] = i
+                lj[t] = jj
                 nl += sq < list_sq
-        starts[n] = nl
         listed = nl <= cap
         info[0] = nl
         info[1] = 1 if (skin > 0.0 and listed) else 0
@@ -662,7 +661,7 @@ def alpha_member_listed(q, p, c, out, skin, work):
                 for d in range(dim):
                     ref[i, d] = q[i, d]
     if listed:
-        _listed_sums(q, p, lj, starts, info[0], k, sqb, cq, cp, dqb, out)
+        _listed_sums(q, p, li, lj, info[0], k, sqb, cq, cp, dqb, out)
         return
     m = 0  # the list would exceed its capacity: test every pair
     for i in range(n):
