@@ -79,8 +79,8 @@ ROBUST_VALUES: dict[str, dict[str, float]] = {
     "shape": {"b": 10.0, "b_L": 10.0},
 }
 
-#: The values that replace :data:`ROBUST_VALUES`' from :data:`LARGE_RING_MIN_N`
-#: agents on (:func:`robust_values`).
+#: The values that replace those of :data:`ROBUST_VALUES` from
+#: :data:`LARGE_RING_MIN_N` agents on (:func:`robust_values`).
 LARGE_RING_VALUES: dict[str, dict[str, float]] = {
     "gains": {"c2_alpha": 2.5},
     "shape": {"b_L": 30.0},
@@ -114,8 +114,8 @@ def robust_values(n: int) -> dict[str, dict[str, float]]:
       eigenvalue of the Laplacian weighted by the ``a_ij`` of eq. 6), and
       not at all from ``dt c2α λ_max = 2`` on. While a large ring arrives,
       its agents stack in lanes and ``λ_max`` reaches 4–5: at c2α = 4 and
-      dt = 0.1 the factor comes near −1 and the lanes' relative velocities
-      turn into close passes; at c2α = 2.5 it stays above −0.35.
+      dt = 0.1 the factor reaches −0.5 to −1.1 and the lanes' relative
+      velocities turn into close passes; at c2α = 2.5 it stays above −0.3.
     * An agent that arrives late and fast plunges through the formed ring;
       b_L = 30 (instead of 10) pushes it back out harder (item 1), before it
       meets the ring's agents a second time.
@@ -126,10 +126,12 @@ def robust_values(n: int) -> dict[str, dict[str, float]]:
     Parameters
     ----------
     n : int
+        The number of agents, ``agents.n``.
 
     Returns
     -------
     dict
+        ``{table: {key: value}}`` for the ``[gains]`` and ``[shape]`` tables.
     """
     values = robust_defaults()
     if n >= LARGE_RING_MIN_N:
