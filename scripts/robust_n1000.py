@@ -60,7 +60,7 @@ import numpy as np
 
 from flockform.formed_study import CaseResult, case_config, results_csv, results_markdown, run_case
 from flockform.io.atomic import atomic_write_text, ensure_dir
-from flockform.geometry import polygon_spacing
+from flockform.geometry import interaction_range, polygon_spacing
 from flockform.metrics.formation import adjacent_distances, closest_pair_per_frame, leader_distances, relative_speed_max
 
 
@@ -194,7 +194,7 @@ def consensus_modes(cfg, seeds, t_end: float) -> None:
     from flockform.potentials import rho_h, sigma_norm_scalar
 
     n, shape, dt = cfg.agents.n, cfg.shape, cfg.simulation.dt
-    r = shape.kappa * float(polygon_spacing(n, shape.d_L))
+    r = float(interaction_range(polygon_spacing(n, shape.d_L), shape.kappa))
     r_alpha = float(sigma_norm_scalar(r, shape.eps))
     tr = run_fused(cfg, seeds, t_end, int(round(0.5 / dt)))
     print(f"c2α = {cfg.gains.c2_alpha:g}, dt = {dt:g}, {len(seeds)} seeds")
