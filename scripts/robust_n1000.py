@@ -84,6 +84,7 @@ def trace(cfg, seeds) -> None:
     n, sim = cfg.agents.n, cfg.simulation
     tr = run_fused(cfg, seeds, sim.t_final, int(round(25.0 / sim.dt)))
     d = float(polygon_spacing(n, cfg.shape.d_L))
+    r = float(interaction_range(d, cfg.shape.kappa))
     q_r = np.broadcast_to(tr.leader_q[:, None, :], tr.q.shape[:2] + (tr.q.shape[-1],))
     radius = leader_distances(tr.q, q_r, tr.alive)
     gaps = adjacent_distances(tr.q, tr.alive, "angular", q_r)
@@ -92,7 +93,7 @@ def trace(cfg, seeds) -> None:
         print(f"seed {seed}")
         for j, t in enumerate(tr.t):
             err = np.abs(radius[j, b] - cfg.shape.d_L).max() / cfg.shape.d_L
-            wide = int(np.sum(gaps[j, b] > cfg.shape.kappa * d))
+            wide = int(np.sum(gaps[j, b] > r))
             print(
                 f"  t={t:5.0f} s  largest gap {np.nanmax(gaps[j, b]) / d:7.2f} d  gaps wider than r: {wide:4d}  "
                 f"radius error {100 * err:.4f} %  fastest {speed[j, b]:.4f} m/s"
@@ -172,12 +173,13 @@ def combine(paths, table_out: str | None) -> None:
 def arrival(cfg, seeds, t_end: float) -> None:
     """Print, every 0.5 s up to ``t_end``, the closest pair over the seeds, the runs with a pair below 0.5 d, the median closest pair (× d) and the step length of the fastest agent (× r)."""
     d = float(polygon_spacing(cfg.agents.n, cfg.shape.d_L))
+    r = float(interaction_range(d, cfg.shape.kappa))
     tr = run_fused(cfg, seeds, t_end, 1)
     every = int(round(0.5 / cfg.simulation.dt))
     frames = range(0, len(tr.t), every)
     pairs = closest_pair_per_frame(tr.q[::every], tr.alive[::every]) / d  # (frames, seeds)
     for closest, k in zip(pairs, frames):
-        step = np.linalg.norm(tr.p[k] - tr.leader_p[k], axis=-1).max() * cfg.simulation.dt / (cfg.shape.kappa * d)
+        step = np.linalg.norm(tr.p[k] - tr.leader_p[k], axis=-1).max() * cfg.simulation.dt / r
         print(
             f"t = {tr.t[k]:5.1f} s: closest pair {closest.min():.3f} d, runs below 0.5 d {int(np.sum(closest < 0.5)):4d} of {len(seeds)}, "
             f"median closest {np.median(closest):.3f} d, fastest agent's step {step:.1f} r",
