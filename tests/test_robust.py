@@ -20,7 +20,7 @@ from flockform.formation import Formation
 from flockform.formed_study import CaseResult, case_config, failures_config, run_case, wilson_interval
 from flockform.law import LAWS, LawOptions
 from flockform.leader import Stationary, StationaryThenConstant
-from flockform.metrics.formation import pairwise_distances
+from flockform.metrics.formation import pairwise_distances, relative_speed_max, settled_mask, time_to_settle
 from flockform.params import BatchParams, ControllerParams, ShapeParams
 from flockform.robust import robust_c1_alpha
 from flockform.state import State
@@ -315,6 +315,39 @@ def test_leader_feedforward_carries_a_formed_pair():
     assert runs["semi-implicit", True].max() < 1e-12
     # without it the pair lags the leader
     assert runs["euler", False].max() > 0.05 and runs["semi-implicit", False].max() > 0.05
+
+
+@pytest.mark.parametrize("kernel", ["reference", "fused"])
+@pytest.mark.parametrize("integrator", ["euler", "semi-implicit"])
+def test_a_carried_pair_is_at_rest_relative_to_the_leader_at_every_frame(integrator, kernel):
+    # the pair of the test above, carried by the feedforward through the leader's start at t0 = 1 s:
+    # its velocity state equals the leader velocity that matches it (leader_p_tracked) at every frame
+    params = BatchParams.from_params(ControllerParams(shape=ShapeParams(d_L=1.0)))
+    state = State.at_rest(np.array([[[1.0, 0.0], [-1.0, 0.0]]]))
+    v = np.array([2.0, 0.5])
+    leader = StationaryThenConstant(np.zeros(2), v, t0=1.0)
+    run = simulate if kernel == "reference" else simulate_fused
+    extra = {"terms": default_terms("dense", ROBUST), "leader_feedforward": True} if kernel == "reference" else {"law": ROBUST}
+    tr = run(state, params, leader, t_final=6.0, dt=0.1, integrator=integrator, record_every=1, **extra)
+    assert relative_speed_max(tr).max() < 1e-9
+    # against the leader's own p_r(t) the semi-implicit state lags by the whole step at the frame t0
+    own = np.linalg.norm(tr.p - tr.leader_p[:, None, None, :], axis=-1).max(axis=(1, 2))
+    at_start = np.isclose(tr.t, 1.0)
+    if integrator == "semi-implicit":
+        assert own[at_start] == pytest.approx([np.linalg.norm(v)]) and own[~at_start].max() < 1e-9
+        assert settled_mask(tr).any() and time_to_settle(tr)[0] == pytest.approx(0.0)
+    else:
+        assert own.max() < 1e-9
+
+
+def test_leader_velocity_of_state_by_hand():
+    # leader at rest until 1 s, then 2 m/s along x: euler reads p_r(t); semi-implicit the last step's displacement / dt
+    from flockform.engine.checks import leader_velocity_of_state
+
+    lead = StationaryThenConstant(np.zeros(2), np.array([2.0, 0.0]), t0=1.0)
+    for t, euler, semi in ((0.0, 0.0, 0.0), (1.0, 2.0, 0.0), (1.05, 2.0, 1.0), (1.1, 2.0, 2.0), (3.0, 2.0, 2.0)):
+        assert leader_velocity_of_state(lead, t, 0.1, "euler") == pytest.approx([euler, 0.0])
+        assert leader_velocity_of_state(lead, t, 0.1, "semi-implicit") == pytest.approx([semi, 0.0], abs=1e-9)
 
 
 def test_leader_feedforward_reads_by_hand():

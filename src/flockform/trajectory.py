@@ -22,6 +22,17 @@ class Trajectory:
     q, p : ndarray, shape (T, B, N, D)
     alive : ndarray of bool, shape (T, B, N)
     leader_q, leader_p : ndarray, shape (T, D)
+        The leader's position and velocity, ``q_r(t)`` and ``p_r(t)``.
+    leader_p_tracked : ndarray, shape (T, D)
+        The leader velocity that matches the agents' velocity state at each
+        frame under the run's scheme of eq. 3
+        (:func:`flockform.engine.checks.leader_velocity_of_state`): ``p_r(t)``
+        under explicit Euler; under semi-implicit Euler the leader's velocity
+        over the step before the frame, ``(q_r(t) − q_r(t − dt)) / dt``. It
+        differs from ``leader_p`` only at a frame where the leader's velocity
+        changed within the last step. Speeds relative to the leader (the
+        settled metrics) are measured against it. Not given (None): a copy of
+        ``leader_p``.
     d_L, spacing : ndarray, shape (T, B)
         Desired radius and desired adjacent distance d(t) (eq. 8).
     n_agents : ndarray of int, shape (T, B)
@@ -56,8 +67,13 @@ class Trajectory:
     events: list[dict] = field(default_factory=list)
     agent_index: np.ndarray | None = None
     swarm_size: int | None = None
+    leader_p_tracked: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.leader_p_tracked is None:
+            object.__setattr__(self, "leader_p_tracked", self.leader_p)
+        elif np.shape(self.leader_p_tracked) != np.shape(self.leader_p):
+            raise InputError(f"leader_p_tracked must have the shape of leader_p, {np.shape(self.leader_p)}; got {np.shape(self.leader_p_tracked)}")
         held = int(self.q.shape[2])
         if self.agent_index is None:
             if self.swarm_size is not None and self.swarm_size != held:
@@ -162,6 +178,7 @@ class Trajectory:
             alive=self.alive[:, sl],
             leader_q=self.leader_q,
             leader_p=self.leader_p,
+            leader_p_tracked=self.leader_p_tracked,
             d_L=self.d_L[:, sl],
             spacing=self.spacing[:, sl],
             n_agents=self.n_agents[:, sl],
@@ -193,6 +210,7 @@ class Trajectory:
             alive=self.alive[:, :, index],
             leader_q=self.leader_q,
             leader_p=self.leader_p,
+            leader_p_tracked=self.leader_p_tracked,
             d_L=self.d_L,
             spacing=self.spacing,
             n_agents=self.n_agents,
@@ -209,10 +227,12 @@ class Recorder:
     """Collects frames during a run and builds the :class:`Trajectory`."""
 
     def __init__(self) -> None:
-        self._frames: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents")}
+        self._frames: dict[str, list[np.ndarray]] = {
+            k: [] for k in ("t", "q", "p", "alive", "leader_q", "leader_p", "leader_p_tracked", "d_L", "spacing", "n_agents")
+        }
 
-    def record(self, t, state, q_r, p_r, formation) -> None:
-        """Append one frame: time, agent state, leader state and the formation in force."""
+    def record(self, t, state, q_r, p_r, p_r_tracked, formation) -> None:
+        """Append one frame: time, agent state, leader state (position, velocity, velocity matching the agents' state) and the formation in force."""
         f = self._frames
         f["t"].append(np.float64(t))
         f["q"].append(state.q.copy())
@@ -220,6 +240,7 @@ class Recorder:
         f["alive"].append(state.alive.copy())
         f["leader_q"].append(q_r.copy())
         f["leader_p"].append(p_r.copy())
+        f["leader_p_tracked"].append(np.asarray(p_r_tracked, dtype=float).copy())
         f["d_L"].append(formation.d_L.copy())
         f["spacing"].append(formation.spacing.copy())
         f["n_agents"].append(formation.n_agents.copy())

@@ -165,6 +165,7 @@ def test_fused_equals_reference_engine(dim, integrator):
         np.testing.assert_array_equal(got.t, ref.t)
         np.testing.assert_array_equal(got.leader_q, ref.leader_q)
         np.testing.assert_array_equal(got.leader_p, ref.leader_p)
+        np.testing.assert_array_equal(got.leader_p_tracked, ref.leader_p_tracked)
         np.testing.assert_array_equal(got.spacing, ref.spacing)
         assert np.abs(ref.q[-1] - ref.q[0]).max() > 0.1
         np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=TOL)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from flockform import load_run, run_scenario
 from flockform.scenario.config import load_config
 from flockform.io import atomic_path, atomic_write_text, begin_run, load_trajectory, metrics_document, save_trajectory, write_run
+from flockform.errors import InputError
 from flockform.io.atomic import TMP_MARKER
 
 SHORT = {"simulation.t_final": 3.0, "failures.window": [0.5, 2.5], "failures.min_separation": 0.2, "failures.count": 2}
@@ -78,7 +80,7 @@ def test_trajectory_round_trip(tmp_path, two_seed_result):
     save_trajectory(tmp_path / "t.nc", traj, [4, 7], {"note": "x"})
     back, seeds, attrs = load_trajectory(tmp_path / "t.nc")
     assert seeds == [4, 7] and attrs["note"] == "x"
-    for name in ("t", "q", "p", "alive", "leader_q", "leader_p", "d_L", "spacing", "n_agents"):
+    for name in ("t", "q", "p", "alive", "leader_q", "leader_p", "leader_p_tracked", "d_L", "spacing", "n_agents"):
         a, b = getattr(traj, name), getattr(back, name)
         assert a.shape == b.shape and a.dtype.kind == b.dtype.kind, name
         np.testing.assert_array_equal(a, b, err_msg=name)
@@ -230,3 +232,22 @@ def test_load_run_refuses_a_config_whose_record_agents_does_not_match(tmp_path, 
     (tmp_path / "run" / "config.toml").write_text(text)
     with pytest.raises(ValueError, match="record_agents"):
         load_run(tmp_path / "run")
+
+
+def test_leader_p_tracked_round_trips_and_an_older_file_falls_back_to_leader_p(tmp_path, two_seed_result):
+    import xarray as xr
+
+    traj = replace(two_seed_result.trajectory, leader_p_tracked=two_seed_result.trajectory.leader_p + 1.0)
+    save_trajectory(tmp_path / "t.nc", traj, [4, 7])
+    back, _, _ = load_trajectory(tmp_path / "t.nc")
+    np.testing.assert_array_equal(back.leader_p_tracked, traj.leader_p + 1.0)
+    with xr.open_dataset(tmp_path / "t.nc") as ds:
+        ds.load().drop_vars("leader_p_tracked").to_netcdf(tmp_path / "old.nc")
+    old, _, _ = load_trajectory(tmp_path / "old.nc")
+    np.testing.assert_array_equal(old.leader_p_tracked, traj.leader_p)
+
+
+def test_a_leader_p_tracked_of_another_shape_is_refused(two_seed_result):
+    traj = two_seed_result.trajectory
+    with pytest.raises(InputError, match="leader_p_tracked must have the shape of leader_p"):
+        replace(traj, leader_p_tracked=traj.leader_p[:, :1])

@@ -238,14 +238,14 @@ def _mirror_z(traj: Trajectory) -> Trajectory:
     from dataclasses import replace
 
     flip = np.array([1.0, 1.0, -1.0])
-    return replace(traj, q=traj.q * flip, p=traj.p * flip, leader_q=traj.leader_q * flip, leader_p=traj.leader_p * flip)
+    return replace(traj, q=traj.q * flip, p=traj.p * flip, leader_q=traj.leader_q * flip, leader_p=traj.leader_p * flip, leader_p_tracked=traj.leader_p_tracked * flip)
 
 
 def _xy(traj: Trajectory) -> Trajectory:
     """The x–y projection of a 3-D run, as a 2-D trajectory."""
     from dataclasses import replace
 
-    return replace(traj, q=traj.q[..., :2], p=traj.p[..., :2], leader_q=traj.leader_q[..., :2], leader_p=traj.leader_p[..., :2])
+    return replace(traj, q=traj.q[..., :2], p=traj.p[..., :2], leader_q=traj.leader_q[..., :2], leader_p=traj.leader_p[..., :2], leader_p_tracked=traj.leader_p_tracked[..., :2])
 
 
 def test_3d_frames_show_the_third_coordinate(result_3d):

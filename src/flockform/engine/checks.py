@@ -12,7 +12,7 @@ from ..params import BatchParams
 from ..state import State
 from ..errors import InputError, InputTypeError
 
-__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment", "leader_feedforward"]
+__all__ = ["Integrator", "INTEGRATORS", "check_run_arguments", "resolve_formation", "DIVERGENCE_BOUND", "diverged_agents", "leader_velocity_increment", "leader_velocity_of_state", "leader_feedforward"]
 
 #: The integrators of eq. 3, by name: the one list of them (the config's
 #: ``simulation.integrator`` values and the docs derive from it).
@@ -129,6 +129,37 @@ def leader_velocity_increment(leader: Reference, t: float, dt: float) -> np.ndar
     return np.asarray(leader.velocity(t + dt), dtype=float) - np.asarray(leader.velocity(t), dtype=float)
 
 
+def leader_velocity_of_state(leader: Reference, t: float, dt: float, integrator: str) -> np.ndarray:
+    """The leader velocity that matches an agent's velocity state at ``t`` under the scheme of eq. 3, shape (D,).
+
+    * ``euler`` (``q ← q + dt p``): an agent's velocity at ``t`` is the one it
+      moves with over the next step; the match is the leader's ``p_r(t)``.
+    * ``semi-implicit`` (``p ← p + dt u; q ← q + dt p``): an agent's velocity
+      at ``t`` is the one it moved with over the step *before* ``t``,
+      ``(q_i(t) − q_i(t − dt)) / dt``; the match is the leader's velocity over
+      that step, ``(q_r(t) − q_r(t − dt)) / dt`` (``p_r(0)`` at the start).
+
+    The two differ only where the leader's velocity changes within a step (at
+    a velocity step, by the whole step). The γ term of eq. 4 reads this
+    velocity under the robust law's feedforward, and the speed relative to the
+    leader of the settled metrics is measured against it
+    (:attr:`flockform.trajectory.Trajectory.leader_p_tracked`).
+
+    Parameters
+    ----------
+    leader : Reference
+        The virtual leader, dimension D.
+    t : float
+        Time of the state, s.
+    dt : float
+        Step length, s.
+    integrator : {"euler", "semi-implicit"}
+    """
+    if integrator == "euler" or t < dt * (1.0 - 1e-9):
+        return np.asarray(leader.velocity(t), dtype=float)
+    return (np.asarray(leader.position(t), dtype=float) - np.asarray(leader.position(t - dt), dtype=float)) / dt
+
+
 def leader_feedforward(leader: Reference, t: float, dt: float, integrator: str) -> tuple[np.ndarray, np.ndarray]:
     """The leader velocity that the γ term of eq. 4 reads, and the feedforward increment, for the step from ``t``.
 
@@ -167,10 +198,6 @@ def leader_feedforward(leader: Reference, t: float, dt: float, integrator: str) 
     """
     if integrator == "euler":
         return np.asarray(leader.velocity(t), dtype=float), leader_velocity_increment(leader, t, dt)
-    q_now = np.asarray(leader.position(t), dtype=float)
-    ahead = (np.asarray(leader.position(t + dt), dtype=float) - q_now) / dt
-    if t < dt * (1.0 - 1e-9):
-        behind = np.asarray(leader.velocity(t), dtype=float)
-    else:
-        behind = (q_now - np.asarray(leader.position(t - dt), dtype=float)) / dt
+    behind = leader_velocity_of_state(leader, t, dt, integrator)
+    ahead = (np.asarray(leader.position(t + dt), dtype=float) - np.asarray(leader.position(t), dtype=float)) / dt
     return behind, ahead - behind

@@ -24,11 +24,11 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_feedforward, resolve_formation
+from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_feedforward, leader_velocity_of_state, resolve_formation
 from ..errors import InputError
 from ..formation import Formation
 from ..law import LawOptions
-from ..leader import Reference, sample_path
+from ..leader import Reference, Stationary, sample_path
 from ..params import BatchParams
 from ..state import State
 from ..jitcache import JIT_CACHE
@@ -365,6 +365,11 @@ def record_slots(n_steps: int, record_every: int) -> np.ndarray:
     return slots
 
 
+def _tracked_path(leader: Reference, times: np.ndarray, dt: float, integrator: str) -> np.ndarray:
+    """:func:`~flockform.engine.checks.leader_velocity_of_state` at every time of ``times`` (shape (T,)), shape (T, D)."""
+    return np.array([leader_velocity_of_state(leader, t, dt, integrator) for t in times], dtype=np.float64).reshape(len(times), leader.dim)
+
+
 def simulate_fused(
     initial: State,
     params: BatchParams,
@@ -522,6 +527,7 @@ def simulate_fused(
         alive=np.ones((T, B, N), dtype=bool),
         leader_q=leader_q[kept],
         leader_p=leader_p[kept],
+        leader_p_tracked=leader_p[kept] if isinstance(leader, Stationary) else _tracked_path(leader, times[kept], dt, integrator),
         d_L=np.broadcast_to(formation.d_L, (T, B)).copy(),
         spacing=np.broadcast_to(formation.spacing, (T, B)).copy(),
         n_agents=np.broadcast_to(formation.n_agents, (T, B)).copy(),

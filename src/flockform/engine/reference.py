@@ -17,7 +17,7 @@ from ..terms.backends import default_terms
 from ..terms.control import AccelerationFilter, ControlTerm, StepContext
 from ..trajectory import Recorder, Trajectory
 from ..errors import InputError
-from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_feedforward as leader_tracking, resolve_formation
+from .checks import INTEGRATORS, Integrator, check_run_arguments, diverged_agents, leader_feedforward as leader_tracking, leader_velocity_of_state, resolve_formation
 
 __all__ = ["simulate", "step", "lookahead_context"]
 
@@ -264,7 +264,7 @@ def simulate(
             q_r = np.broadcast_to(leader.position(t), (B, D))
             p_r = np.broadcast_to(leader.velocity(t), (B, D))
             if k % record_every == 0 or k == n_steps:
-                recorder.record(t, state, q_r[0], p_r[0], formation)
+                recorder.record(t, state, q_r[0], p_r[0], leader_velocity_of_state(leader, t, dt, integrator), formation)
             if k == n_steps:
                 break
             if leader_feedforward:

@@ -489,6 +489,10 @@ class SettleTolerances:
 def relative_speed_max(traj: Trajectory) -> np.ndarray:
     """Largest speed of an alive agent relative to the leader, ``max_i ‖p_i − p_r‖``, shape (T, B).
 
+    ``p_r`` is the trajectory's ``leader_p_tracked``: the leader velocity that
+    matches the agents' velocity state under the run's scheme of eq. 3 (under
+    semi-implicit Euler the leader's velocity over the step before the frame,
+    as an agent's velocity there is the one it moved with over that step).
     NaN where no agent is alive.
 
     Parameters
@@ -499,7 +503,7 @@ def relative_speed_max(traj: Trajectory) -> np.ndarray:
     traj.require_whole_swarm("relative_speed_max")
     out = np.empty(traj.q.shape[:2])
     for f in frame_blocks(traj):
-        rel = np.linalg.norm(traj.p[f] - traj.leader_p[f, None, None, :], axis=-1)
+        rel = np.linalg.norm(traj.p[f] - traj.leader_p_tracked[f, None, None, :], axis=-1)
         out[f] = np.where(traj.alive[f], rel, -np.inf).max(axis=-1)
     return np.where(np.isfinite(out), out, np.nan)
 

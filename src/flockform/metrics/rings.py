@@ -155,12 +155,15 @@ class RingFrames:
 def relative_speed(traj: Trajectory) -> np.ndarray:
     """Speed of every alive agent relative to the leader, ``‖p_i − p_r‖``, shape (T, B, N) (NaN for failed agents).
 
+    ``p_r`` is the trajectory's ``leader_p_tracked`` (as in
+    :func:`flockform.metrics.formation.relative_speed_max`).
+
     Parameters
     ----------
     traj : Trajectory
         Shapes (T, B, N, D).
     """
-    rel = traj.p - traj.leader_p[:, None, None, :]
+    rel = traj.p - traj.leader_p_tracked[:, None, None, :]
     return np.where(traj.alive, np.linalg.norm(rel, axis=-1), np.nan)
 
 

@@ -234,7 +234,7 @@ def _frames(traj: Trajectory, idx: np.ndarray, members: int) -> Trajectory:
     m = slice(0, members)
     return replace(
         traj, t=traj.t[idx], q=traj.q[idx, m], p=traj.p[idx, m], alive=traj.alive[idx, m], leader_q=traj.leader_q[idx],
-        leader_p=traj.leader_p[idx], d_L=traj.d_L[idx, m], spacing=traj.spacing[idx, m], n_agents=traj.n_agents[idx, m],
+        leader_p=traj.leader_p[idx], leader_p_tracked=traj.leader_p_tracked[idx], d_L=traj.d_L[idx, m], spacing=traj.spacing[idx, m], n_agents=traj.n_agents[idx, m],
         params=type(traj.params)(**{k: v[m] for k, v in vars(traj.params).items()}),
     )
 

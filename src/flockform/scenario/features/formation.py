@@ -98,7 +98,7 @@ def in_plane_frame(traj: Trajectory, normal: Sequence[float]) -> Trajectory:
         Normal of the plane, any non-zero length.
     """
     R = plane_rotation(normal)
-    return replace(traj, q=traj.q @ R.T, p=traj.p @ R.T, leader_q=traj.leader_q @ R.T, leader_p=traj.leader_p @ R.T)
+    return replace(traj, q=traj.q @ R.T, p=traj.p @ R.T, leader_q=traj.leader_q @ R.T, leader_p=traj.leader_p @ R.T, leader_p_tracked=traj.leader_p_tracked @ R.T)
 
 
 def plane_formed_mask(rotated: Trajectory) -> tuple[np.ndarray, np.ndarray]:
