@@ -85,7 +85,7 @@ def settled_at_end(traj, hold_s: float = 5.0, speed_tol: float = 0.01) -> np.nda
     """The settled test of the module docstring at the final frame, shape (B,)."""
     window = traj.t >= traj.t[-1] - hold_s - 1e-9
     formed = formed_mask(traj)[window]
-    rel = np.linalg.norm(traj.p[window] - traj.leader_p[window][:, None, None, :], axis=-1)
+    rel = np.linalg.norm(traj.p[window] - traj.leader_p_tracked[window][:, None, None, :], axis=-1)
     speed = np.where(traj.alive[window], rel, 0.0).max(axis=-1)
     slow = speed <= speed_tol * traj.d_L[window]
     return np.all(formed & slow, axis=0)
