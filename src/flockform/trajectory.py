@@ -31,8 +31,9 @@ class Trajectory:
         over the step before the frame, ``(q_r(t) − q_r(t − dt)) / dt``. It
         differs from ``leader_p`` only at a frame where the leader's velocity
         changed within the last step. Speeds relative to the leader (the
-        settled metrics) are measured against it. Not given (None): a copy of
-        ``leader_p``.
+        settled metrics) are measured against it. Not given (None): taken to be
+        ``leader_p`` (a trajectory built by hand, or read from a file written
+        before the field existed).
     d_L, spacing : ndarray, shape (T, B)
         Desired radius and desired adjacent distance d(t) (eq. 8).
     n_agents : ndarray of int, shape (T, B)
