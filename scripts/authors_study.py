@@ -79,7 +79,7 @@ def settled(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     alive = traj.alive[-1]
     dist = np.linalg.norm(traj.q[-1] - traj.leader_q[-1], axis=-1)
     err = np.where(alive, np.abs(dist - traj.d_L[-1][:, None]), 0.0).max(axis=1)
-    speed = np.where(alive, np.linalg.norm(traj.p[-1] - traj.leader_p[-1], axis=-1), 0.0).max(axis=1)
+    speed = np.where(alive, np.linalg.norm(traj.p[-1] - traj.leader_p_tracked[-1], axis=-1), 0.0).max(axis=1)
     return (err < DIST_TOL) & (speed < SPEED_TOL), err, speed
 
 

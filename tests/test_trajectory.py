@@ -46,3 +46,19 @@ def test_whole_swarm_metrics_refuse_a_subset(traj, metric):
     metric(traj)  # every agent: fine
     with pytest.raises(ValueError, match=rf"{metric.__name__} needs every agent; this trajectory holds 3 of the swarm's 8 agents"):
         metric(traj.recorded(3))
+
+
+def test_leader_p_tracked_survives_members_subsets_and_the_plane_frame(traj):
+    from dataclasses import replace
+
+    from flockform.scenario.features.formation import in_plane_frame
+
+    marked = replace(traj, leader_p_tracked=traj.leader_p + np.arange(traj.t.size)[:, None])
+    for part in (marked.member(1), marked.agents(np.array([0, 2])), marked.recorded(3)):
+        np.testing.assert_array_equal(part.leader_p_tracked, marked.leader_p_tracked)
+    # rotated into the plane frame like leader_p: give both the same 3-D vectors
+    v3 = np.pad(marked.leader_p_tracked, ((0, 0), (0, 1)))
+    zeros = np.zeros(marked.q.shape[:3] + (3,))
+    spun = in_plane_frame(replace(marked, q=zeros, p=zeros, leader_q=np.zeros_like(v3), leader_p=v3, leader_p_tracked=v3), [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(spun.leader_p_tracked, spun.leader_p)
+    assert not np.allclose(spun.leader_p, v3)

@@ -29,11 +29,13 @@ class Trajectory:
         (:func:`flockform.engine.checks.leader_velocity_of_state`): ``p_r(t)``
         under explicit Euler; under semi-implicit Euler the leader's velocity
         over the step before the frame, ``(q_r(t) − q_r(t − dt)) / dt``. It
-        differs from ``leader_p`` only at a frame where the leader's velocity
-        changed within the last step. Speeds relative to the leader (the
-        settled metrics) are measured against it. Not given (None): taken to be
+        differs from ``leader_p`` where the leader's velocity changed within
+        the last step: by the whole step at a velocity step, by O(dt · a)
+        along a curved path. Speeds relative to the leader (the settled
+        metrics) are measured against it. Not given (None): taken to be
         ``leader_p`` (a trajectory built by hand, or read from a file written
-        before the field existed).
+        before the field existed). A ``dataclasses.replace`` that changes
+        ``leader_p`` must change it too.
     d_L, spacing : ndarray, shape (T, B)
         Desired radius and desired adjacent distance d(t) (eq. 8).
     n_agents : ndarray of int, shape (T, B)
@@ -232,8 +234,12 @@ class Recorder:
             k: [] for k in ("t", "q", "p", "alive", "leader_q", "leader_p", "leader_p_tracked", "d_L", "spacing", "n_agents")
         }
 
-    def record(self, t, state, q_r, p_r, p_r_tracked, formation) -> None:
-        """Append one frame: time, agent state, leader state (position, velocity, velocity matching the agents' state) and the formation in force."""
+    def record(self, t, state, q_r, p_r, formation, p_r_tracked=None) -> None:
+        """Append one frame: time, agent state, leader state and the formation in force.
+
+        ``p_r_tracked`` is the leader velocity matching the agents' velocity
+        state (:attr:`Trajectory.leader_p_tracked`); None: ``p_r``.
+        """
         f = self._frames
         f["t"].append(np.float64(t))
         f["q"].append(state.q.copy())
@@ -241,7 +247,7 @@ class Recorder:
         f["alive"].append(state.alive.copy())
         f["leader_q"].append(q_r.copy())
         f["leader_p"].append(p_r.copy())
-        f["leader_p_tracked"].append(np.asarray(p_r_tracked, dtype=float).copy())
+        f["leader_p_tracked"].append(np.asarray(p_r if p_r_tracked is None else p_r_tracked, dtype=float).copy())
         f["d_L"].append(formation.d_L.copy())
         f["spacing"].append(formation.spacing.copy())
         f["n_agents"].append(formation.n_agents.copy())

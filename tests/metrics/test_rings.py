@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flockform.params import BatchParams, ControllerParams
-from flockform.metrics.rings import assign_rings, ring_adjacent_distances, ring_metrics
+from flockform.metrics.rings import assign_rings, relative_speed, ring_adjacent_distances, ring_metrics
 from flockform.rings import plan_rings
 from flockform.trajectory import Trajectory
 
@@ -105,3 +105,14 @@ def test_ring_radius_error_is_relative_to_the_ring():
     assert m["final_ring_radius_max_error"][3] == pytest.approx(0.05)
     assert m["final_ring_radius_max_error"][0] < 1e-12
     assert m["rings_complete"]
+
+
+def test_ring_relative_speed_is_measured_against_the_tracked_leader_velocity():
+    from dataclasses import replace
+
+    rng = np.random.default_rng(5)
+    traj = _trajectory([[_on_rings(rng, PLAN)]] * 3, (0.0, 0.0))
+    tracked = np.array([[0.0, 0.0], [0.3, 0.4], [0.0, 0.0]])
+    moved = replace(traj, p=traj.p + tracked[:, None, None, :], leader_p_tracked=tracked)
+    np.testing.assert_allclose(relative_speed(moved), 0.0, atol=1e-12)
+    np.testing.assert_allclose(relative_speed(replace(traj, leader_p_tracked=tracked))[1], 0.5)

@@ -154,6 +154,12 @@ def leader_velocity_of_state(leader: Reference, t: float, dt: float, integrator:
     dt : float
         Step length, s.
     integrator : {"euler", "semi-implicit"}
+        The scheme of eq. 3 that made the state.
+
+    Returns
+    -------
+    ndarray, shape (D,)
+        The leader velocity, m/s.
     """
     if integrator == "euler" or t < dt * (1.0 - 1e-9):
         return np.asarray(leader.velocity(t), dtype=float)

@@ -264,7 +264,7 @@ def simulate(
             q_r = np.broadcast_to(leader.position(t), (B, D))
             p_r = np.broadcast_to(leader.velocity(t), (B, D))
             if k % record_every == 0 or k == n_steps:
-                recorder.record(t, state, q_r[0], p_r[0], leader_velocity_of_state(leader, t, dt, integrator), formation)
+                recorder.record(t, state, q_r[0], p_r[0], formation, leader_velocity_of_state(leader, t, dt, integrator))
             if k == n_steps:
                 break
             if leader_feedforward:

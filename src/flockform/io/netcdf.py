@@ -2,17 +2,18 @@
 
 Layout (dimensions ``time``, ``member``, ``agent``, ``space``):
 
-============  ==============================  ==========================================
-variable      dimensions                      meaning
-============  ==============================  ==========================================
-q, p          time, member, agent, space      positions and velocities
-alive         time, member, agent             False once an agent has failed
-leader_q/p    time, space                     virtual leader position and velocity
-d_L           time, member                    desired agent–leader distance
-spacing       time, member                    desired adjacent distance d(t) (eq. 8)
-n_agents      time, member                    N of eq. 8 in force
-param_<name>  member                          every :class:`~flockform.params.BatchParams` field
-============  ==============================  ==========================================
+==================  ==============================  ==========================================================
+variable            dimensions                      meaning
+==================  ==============================  ==========================================================
+q, p                time, member, agent, space      positions and velocities
+alive               time, member, agent             False once an agent has failed
+leader_q/p          time, space                     virtual leader position and velocity
+leader_p_tracked    time, space                     the leader velocity the agents' velocity state tracks
+d_L                 time, member                    desired agent–leader distance
+spacing             time, member                    desired adjacent distance d(t) (eq. 8)
+n_agents            time, member                    N of eq. 8 in force
+param_<name>        member                          every :class:`~flockform.params.BatchParams` field
+==================  ==============================  ==========================================================
 
 Coordinates: ``time`` (s), ``seed`` on ``member``, ``agent`` (each held
 agent's index in the whole swarm) and ``space`` names. Attributes hold ``dt``,
