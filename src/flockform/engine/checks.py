@@ -139,8 +139,8 @@ def leader_velocity_of_state(leader: Reference, t: float, dt: float, integrator:
       ``(q_i(t) − q_i(t − dt)) / dt``; the match is the leader's velocity over
       that step, ``(q_r(t) − q_r(t − dt)) / dt`` (``p_r(0)`` at the start).
 
-    The two differ only where the leader's velocity changes within a step (at
-    a velocity step, by the whole step). The γ term of eq. 4 reads this
+    The two differ where the leader's velocity changes within a step: by the
+    whole step at a velocity step, by O(dt · a) along a curved path. The γ term of eq. 4 reads this
     velocity under the robust law's feedforward, and the speed relative to the
     leader of the settled metrics is measured against it
     (:attr:`flockform.trajectory.Trajectory.leader_p_tracked`).
