@@ -34,7 +34,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from ..geometry import interaction_range
 from .control import RADIAL_DELTA_SQ
@@ -91,6 +93,18 @@ _JIT = dict(cache=JIT_CACHE, error_model="numpy", nogil=True)
 _CUTOFF_SLACK = 1.0 + 1e-9
 
 _RADIAL_DELTA_SQ = RADIAL_DELTA_SQ
+
+
+@intrinsic
+def _trailing_zeros(typingctx, word):
+    """The number of trailing zero bits of an unsigned integer (LLVM's ``cttz``; one instruction)."""
+    if not isinstance(word, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 0))
+
+    return word(word), codegen
 
 
 def member_coefficients(params: BatchParams, spacing: np.ndarray, d_L: np.ndarray, law: LawOptions = LawOptions()) -> np.ndarray:
@@ -452,6 +466,74 @@ VERLET_MIN_CAPACITY = 4096
 VERLET_PER_AGENT = 64
 
 
+#: The rebuild scan of :func:`alpha_member_listed` runs over rows padded to a multiple of this
+#: many agents, so that its loop is one vectorised body with no scalar remainder.
+SCAN_LANES = 16
+
+
+@njit(**_JIT)
+def _padded(n):
+    return (n + SCAN_LANES - 1) // SCAN_LANES * SCAN_LANES
+
+
+@njit(**_JIT)
+def _scan_pairs(q, list_sq, soa, li, lj, cap):
+    """Write every pair ``(i, j > i)`` with ``‖q_j − q_i‖² < list_sq`` to ``li, lj`` in that order; return their number.
+
+    The squared distance is that of :func:`alpha_member`'s test, term by term
+    (``d0² + d1² (+ d2²)``, ``d = q_j − q_i``). Each row i is tested against
+    every agent at once, 64 at a time: the loop over j has no branch and no
+    data-dependent store (the compiler evaluates several j per SIMD
+    instruction) and sets bit ``j`` of a 64-bit word where ``j > i``,
+    ``j < n`` and the pair is within range; the set bits are then read in
+    ascending order (:func:`_trailing_zeros`). Pairs past ``cap`` are counted
+    but not written (the caller tests every pair instead).
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, D), finite
+    list_sq : float
+    soa : ndarray, shape (3, >= N rounded up to SCAN_LANES), zero beyond N; rows 0..D−1 overwritten
+    li, lj : ndarray of int, shape (cap + 1,)
+    cap : int
+    """
+    n, dim = q.shape
+    n_pad = _padded(n)
+    for i in range(n):
+        for d in range(dim):
+            soa[d, i] = q[i, d]
+    x = soa[0]
+    y = soa[1]
+    z = soa[2]
+    nl = 0
+    for i in range(n):
+        xi = x[i]
+        yi = y[i]
+        zi = z[i]
+        for w0 in range(0, n_pad, 64):
+            word = np.uint64(0)
+            if dim == 2:
+                for j in range(w0, min(n_pad, w0 + 64)):
+                    d0 = x[j] - xi
+                    d1 = y[j] - yi
+                    keep = (d0 * d0 + d1 * d1 < list_sq) & (j > i) & (j < n)
+                    word |= np.uint64(keep) << np.uint64(j - w0)
+            else:
+                for j in range(w0, min(n_pad, w0 + 64)):
+                    d0 = x[j] - xi
+                    d1 = y[j] - yi
+                    d2 = z[j] - zi
+                    keep = (d0 * d0 + d1 * d1 + d2 * d2 < list_sq) & (j > i) & (j < n)
+                    word |= np.uint64(keep) << np.uint64(j - w0)
+            while word != 0:
+                t = min(nl, cap)
+                li[t] = i
+                lj[t] = w0 + _trailing_zeros(word)
+                nl += 1
+                word &= word - np.uint64(1)
+    return nl
+
+
 @njit(**_JIT)
 def verlet_work(n, dim):
     """Work arrays of :func:`alpha_member_listed` for one member of ``n`` agents in ``dim`` dimensions.
@@ -459,10 +541,12 @@ def verlet_work(n, dim):
     Returns
     -------
     tuple
-        ``(li, lj, ref, info, ia, ib, sqb, cq, cp, dqb)``: the listed pairs ``(li[t], lj[t])``
+        ``(li, lj, ref, info, ia, ib, sqb, cq, cp, dqb, soa)``: the listed pairs ``(li[t], lj[t])``
         (shape (capacity + 1,)), the positions the list was built on (shape (n, dim)),
-        ``info = [list length, valid]`` and the pair block of :data:`PAIR_BLOCK` entries
-        (``dqb``, shape (3, PAIR_BLOCK + 1): the blocks' ``q_j − q_i``).
+        ``info = [list length, valid]``, the pair block of :data:`PAIR_BLOCK` entries
+        (``dqb``, shape (3, PAIR_BLOCK + 1): the blocks' ``q_j − q_i``) and the positions
+        by coordinate for the rebuild's scan (``soa``, shape (3, n rounded up to a multiple
+        of :data:`SCAN_LANES`), zero beyond n).
         ``info[1] = 0`` (no valid list): the first call builds it.
     """
     cap = min(n * (n - 1) // 2, max(VERLET_MIN_CAPACITY, VERLET_PER_AGENT * n))
@@ -476,7 +560,8 @@ def verlet_work(n, dim):
     cq = np.empty(PAIR_BLOCK + 1)
     cp = np.empty(PAIR_BLOCK + 1)
     dqb = np.empty((3, PAIR_BLOCK + 1))
-    return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb
+    soa = np.zeros((3, _padded(n)))
+    return li, lj, ref, info, ia, ib, sqb, cq, cp, dqb, soa
 
 
 @njit(inline="always", **_JIT)
@@ -601,7 +686,7 @@ def alpha_member_listed(q, p, c, out, skin, work):
         From :func:`verlet_work` (``n, dim`` of ``q``), kept between the steps of one member.
     """
     n, dim = q.shape
-    li, lj, ref, info, ia, ib, sqb, cq, cp, dqb = work
+    li, lj, ref, info, ia, ib, sqb, cq, cp, dqb, soa = work
     r_sq = c[I_R_SQ]
     k = alpha_constants(c)
     cap = li.shape[0] - 1
@@ -637,22 +722,8 @@ def alpha_member_listed(q, p, c, out, skin, work):
             alpha_member(q, p, np.ones(n, dtype=np.bool_), c, out)
             return
         list_sq = (math.sqrt(r_sq) + s) ** 2 * (1.0 + 1e-9)
-        nl = 0
-        for i in range(n):  # rebuild the list: every pair within r + s, in the order (i, j > i)
-            qi0 = q[i, 0]
-            qi1 = q[i, 1]
-            qi2 = q[i, 2] if dim == 3 else 0.0
-            for jj in range(i + 1, n):  # branch-free
-                d0 = q[jj, 0] - qi0
-                d1 = q[jj, 1] - qi1
-                sq = d0 * d0 + d1 * d1
-                if dim == 3:
-                    d2 = q[jj, 2] - qi2
-                    sq += d2 * d2
-                t = min(nl, cap)
-                li[t] = i
-                lj[t] = jj
-                nl += sq < list_sq
+        # rebuild the list: every pair within r + s, in the order (i, j > i)
+        nl = _scan_pairs(q, list_sq, soa, li, lj, cap)
         listed = nl <= cap
         info[0] = nl
         info[1] = 1 if (skin > 0.0 and listed) else 0
