@@ -466,6 +466,10 @@ VERLET_MIN_CAPACITY = 4096
 VERLET_PER_AGENT = 64
 
 
+#: Below this many listed pairs per agent, :func:`_listed_sums` adds each pair's term to
+#: ``out[i]`` in place; from it on, it keeps row i's sum in registers over its run of pairs.
+SHORT_ROWS = 4
+
 #: The rebuild scan of :func:`alpha_member_listed` runs over rows padded to a multiple of this
 #: many agents, so that its loop is one vectorised body with no scalar remainder.
 SCAN_LANES = 16
@@ -581,6 +585,9 @@ def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
     dim = q.shape[1]
     if nl == 0:
         return
+    # Rows of a few pairs (the formed rings of the optimisers: about one per agent) add in place;
+    # longer rows keep row i's sum in registers. Both add the same terms in the same order.
+    short_rows = nl < SHORT_ROWS * q.shape[0]
     a = li[0]
     acc0 = out[a, 0]
     acc1 = out[a, 1]
@@ -607,8 +614,35 @@ def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
                 dqb[1, x] = d1
                 dqb[2, x] = d2
                 sqb[x] = d0 * d0 + d1 * d1 + d2 * d2
-        pair_coefficients(sqb, m, k, cq, cp)
-        if dim == 2:  # add up, in list order
+        m_pad = _padded(m)  # <= PAIR_BLOCK: the law runs on whole vector bodies (the padding is unused)
+        for x in range(m, m_pad):
+            sqb[x] = 0.0
+        pair_coefficients(sqb, m_pad, k, cq, cp)
+        if short_rows:  # add up, in list order, in place: no branch on the row
+            if dim == 2:
+                for x in range(m):
+                    i = li[t0 + x]
+                    j = lj[t0 + x]
+                    f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                    f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                    out[i, 0] += f0
+                    out[i, 1] += f1
+                    out[j, 0] -= f0
+                    out[j, 1] -= f1
+            else:
+                for x in range(m):
+                    i = li[t0 + x]
+                    j = lj[t0 + x]
+                    f0 = cq[x] * dqb[0, x] + cp[x] * (p[j, 0] - p[i, 0])
+                    f1 = cq[x] * dqb[1, x] + cp[x] * (p[j, 1] - p[i, 1])
+                    f2 = cq[x] * dqb[2, x] + cp[x] * (p[j, 2] - p[i, 2])
+                    out[i, 0] += f0
+                    out[i, 1] += f1
+                    out[i, 2] += f2
+                    out[j, 0] -= f0
+                    out[j, 1] -= f1
+                    out[j, 2] -= f2
+        elif dim == 2:  # add up, in list order
             for x in range(m):
                 i = li[t0 + x]
                 j = lj[t0 + x]
@@ -645,6 +679,8 @@ def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
                 out[j, 0] -= f0
                 out[j, 1] -= f1
                 out[j, 2] -= f2
+    if short_rows:
+        return
     out[a, 0] = acc0
     out[a, 1] = acc1
     if dim == 3:
@@ -703,21 +739,17 @@ def alpha_member_listed(q, p, c, out, skin, work):
             for d in range(dim):
                 e = q[i, d] - ref[i, d]
                 dd += e * e
-            finite = finite and dd < math.inf  # False for inf and NaN
-            if dd > first:
-                second = first
-                first = dd
-            elif dd > second:
-                second = dd
+            finite &= dd < math.inf  # False for inf and NaN
+            second = max(second, min(first, dd))  # the two largest so far, without a branch
+            first = max(first, dd)
         rebuild = not (finite and math.sqrt(first) + math.sqrt(second) <= s * (1.0 - 1e-9))
     listed = not rebuild
     if rebuild:
-        finite = True
+        nan_if_not_finite = 0.0  # x · 0 is NaN for x = ±inf or NaN, else ±0 (no branch)
         for i in range(n):
             for d in range(dim):
-                if not math.isfinite(q[i, d]):
-                    finite = False
-        if not finite:
+                nan_if_not_finite += q[i, d] * 0.0
+        if not nan_if_not_finite == 0.0:
             info[1] = 0
             alpha_member(q, p, np.ones(n, dtype=np.bool_), c, out)
             return
@@ -861,7 +893,7 @@ def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     out : ndarray, shape (N, D), rows i0..i1−1 updated in place
     i0, i1 : int
     """
-    gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, np.empty(i1 - i0))
+    gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, np.empty(_padded(i1 - i0)))
 
 
 @njit(**_JIT)
@@ -880,7 +912,9 @@ def gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, g):
     out : ndarray, shape (N, D), rows i0..i1−1 updated in place
     i0, i1 : int
     g : ndarray, shape (>= i1 − i0,)
-        Scratch space (overwritten), so that a caller looping over steps allocates it once.
+        Scratch space (overwritten), so that a caller looping over steps allocates it once;
+        with at least ``i1 − i0`` rounded up to :data:`SCAN_LANES` entries the coefficient
+        loop runs without a scalar remainder (the same numbers).
     """
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
@@ -908,7 +942,11 @@ def gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, g):
             rel2 = q[i, 2] - qr2
             sq += rel2 * rel2
         g[i - i0] = sq
-    for i in range(i1 - i0):  # the leader action's coefficient of each agent (branch-free, vectorised)
+    m = i1 - i0
+    m_pad = min(g.shape[0], _padded(m))
+    for i in range(m, m_pad):  # padding: a whole number of vector bodies, no scalar remainder
+        g[i] = 0.0
+    for i in range(m_pad):  # the leader action's coefficient of each agent (branch-free, vectorised)
         s = math.sqrt(1.0 + eps_L * g[i])
         z = (s - 1.0) / eps_L  # ‖q_i − q_r‖_σ with ε_L (eq. 5)
         w = a_sigma * (z - d_aL) / l_div + c_l  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
