@@ -9,6 +9,9 @@ from flockform.formation import Formation
 from flockform.params import BatchParams, ControllerParams
 from flockform.terms.kernels import (
     I_R_SQ,
+    SHORT_ROWS,
+    _padded,
+    _scan_pairs,
     alpha_constants,
     alpha_member,
     alpha_member_listed,
@@ -119,6 +122,84 @@ def test_listed_alpha_sums_spread_non_finite_values_as_the_all_pairs_loop():
         alpha_member_listed(bad, p[1], c, got, 0.5, work)
     np.testing.assert_array_equal(got, want)
     assert np.isnan(got).any() and work[3][1] == 0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("n", [1, 2, 15, 16, 17, 63, 64, 65, 130])
+def test_rebuild_scan_lists_every_pair_within_range_in_row_order(n, dim):
+    # Rows are scanned 64 agents at a time over coordinates padded to 16: n around both sizes.
+    rng = np.random.default_rng(n + 100 * dim)
+    q = rng.normal(scale=2.0, size=(n, dim))
+    list_sq = 3.0
+    i, j = np.triu_indices(n, k=1)
+    d = q[j] - q[i]
+    sq = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    if dim == 3:
+        sq = sq + d[:, 2] * d[:, 2]
+    want = sq < list_sq
+    cap = i.size
+    li = np.full(cap + 1, -1, dtype=np.int64)
+    lj = np.full(cap + 1, -1, dtype=np.int64)
+    nl = _scan_pairs(q, list_sq, np.zeros((3, _padded(n))), li, lj, cap)
+    assert nl == int(want.sum())
+    np.testing.assert_array_equal(li[:nl], i[want])
+    np.testing.assert_array_equal(lj[:nl], j[want])
+    if n >= 15:
+        assert 0 < nl < cap  # some pairs in range and some not
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rebuild_scan_counts_past_its_capacity_without_writing_there(dim):
+    n = 40
+    q = np.zeros((n, dim))  # every pair at distance 0
+    cap = 100
+    li = np.full(cap + 1, -1, dtype=np.int64)
+    lj = np.full(cap + 1, -1, dtype=np.int64)
+    assert _scan_pairs(q, 1.0, np.zeros((3, _padded(n))), li, lj, cap) == n * (n - 1) // 2
+    i, j = np.triu_indices(n, k=1)
+    np.testing.assert_array_equal(li[:cap], i[:cap])
+    np.testing.assert_array_equal(lj[:cap], j[:cap])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("spread", [0.15, 0.6, 3.0])
+def test_listed_alpha_sums_add_short_and_long_rows_as_the_all_pairs_loop(dim, spread):
+    # From a packed cloud (every row long: kept in registers) to a sparse one (about one pair per
+    # agent: added in place); both ways must give the all-pairs loop's sums bit for bit.
+    n = 40
+    c = _coeffs(n)[0]
+    r = np.sqrt(c[I_R_SQ])
+    rng = np.random.default_rng(int(spread * 100) + dim)
+    q = rng.normal(scale=spread * r * np.sqrt(n) / 4.0, size=(n, dim))
+    p = rng.normal(size=(n, dim))
+    work = verlet_work(n, dim)
+    want = np.zeros((n, dim))
+    alpha_member(q, p, np.ones(n, dtype=bool), c, want)
+    got = np.zeros((n, dim))
+    alpha_member_listed(q, p, c, got, 0.5, work)
+    np.testing.assert_array_equal(got, want)
+    listed = int(work[3][0])
+    assert listed > 0 and np.abs(want).max() > 0.0
+    if spread == 0.15:
+        assert listed >= SHORT_ROWS * n  # long rows
+    if spread == 3.0:
+        assert listed < SHORT_ROWS * n  # short rows
+
+
+def test_listed_alpha_sums_fall_back_on_an_infinite_position():
+    n, dim = 12, 2
+    q, p = _walk(n, dim, 1, 0.01, seed=3)
+    c = _coeffs(n)[0]
+    bad = q[0].copy()
+    bad[5, 1] = np.inf
+    want = np.zeros((n, dim))
+    work = verlet_work(n, dim)
+    with np.errstate(all="ignore"):
+        alpha_member(bad, p[0], np.ones(n, dtype=bool), c, want)
+        got = np.zeros((n, dim))
+        alpha_member_listed(bad, p[0], c, got, 0.5, work)
+    np.testing.assert_array_equal(got, want)
+    assert work[3][1] == 0
 
 
 @pytest.mark.parametrize("robust", [False, True])
