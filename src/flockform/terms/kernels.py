@@ -614,10 +614,7 @@ def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
                 dqb[1, x] = d1
                 dqb[2, x] = d2
                 sqb[x] = d0 * d0 + d1 * d1 + d2 * d2
-        m_pad = _padded(m)  # <= PAIR_BLOCK: the law runs on whole vector bodies (the padding is unused)
-        for x in range(m, m_pad):
-            sqb[x] = 0.0
-        pair_coefficients(sqb, m_pad, k, cq, cp)
+        pair_coefficients(sqb, m, k, cq, cp)
         if short_rows:  # add up, in list order, in place: no branch on the row
             if dim == 2:
                 for x in range(m):
