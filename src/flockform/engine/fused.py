@@ -35,7 +35,7 @@ from ..jitcache import JIT_CACHE
 from ..terms.alpha_numba import chunks_for, spill_slices
 from ..terms.cells import build_cells_into, cell_work, closest_pair_sq, default_max_cells
 from ..terms.holes_numba import hole_filling_rows
-from ..terms.kernels import CELL_MIN_N, I_HOLE_C, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, _padded, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
+from ..terms.kernels import CELL_MIN_N, I_HOLE_C, I_R_CUT, PARALLEL_MIN_N, VERLET_SKIN, _cell_rows, alpha_member, alpha_member_listed, gamma_rows, gamma_rows_into, member_coefficients, verlet_work
 from ..trajectory import Trajectory
 
 __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
@@ -119,7 +119,7 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
         u = np.empty((n, dim))
         qa = np.empty((n, dim))
         work = verlet_work(n, dim)
-        g = np.empty(_padded(n))
+        g = np.empty(n)
         dv = np.empty(dim)
         c = coeffs[b]
         closest = np.inf

@@ -890,7 +890,7 @@ def gamma_rows(q, p, q_r, p_r, c, out, i0, i1):
     out : ndarray, shape (N, D), rows i0..i1−1 updated in place
     i0, i1 : int
     """
-    gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, np.empty(_padded(i1 - i0)))
+    gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, np.empty(i1 - i0))
 
 
 @njit(**_JIT)
@@ -909,9 +909,7 @@ def gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, g):
     out : ndarray, shape (N, D), rows i0..i1−1 updated in place
     i0, i1 : int
     g : ndarray, shape (>= i1 − i0,)
-        Scratch space (overwritten), so that a caller looping over steps allocates it once;
-        with at least ``i1 − i0`` rounded up to :data:`SCAN_LANES` entries the coefficient
-        loop runs without a scalar remainder (the same numbers).
+        Scratch space (overwritten), so that a caller looping over steps allocates it once.
     """
     dim = q.shape[1]
     eps_L = c[I_EPS_L]
@@ -939,11 +937,7 @@ def gamma_rows_into(q, p, q_r, p_r, c, out, i0, i1, g):
             rel2 = q[i, 2] - qr2
             sq += rel2 * rel2
         g[i - i0] = sq
-    m = i1 - i0
-    m_pad = min(g.shape[0], _padded(m))
-    for i in range(m, m_pad):  # padding: a whole number of vector bodies, no scalar remainder
-        g[i] = 0.0
-    for i in range(m_pad):  # the leader action's coefficient of each agent (branch-free, vectorised)
+    for i in range(i1 - i0):  # the leader action's coefficient of each agent (branch-free, vectorised)
         s = math.sqrt(1.0 + eps_L * g[i])
         z = (s - 1.0) / eps_L  # ‖q_i − q_r‖_σ with ε_L (eq. 5)
         w = a_sigma * (z - d_aL) / l_div + c_l  # φ_L, slope a_σL/d_αL (Assumption 2) or 1/d_L
