@@ -577,10 +577,13 @@ def _listed_sums(q, p, li, lj, nl, k, sqb, cq, cp, dqb, out):
     squared distances, :func:`pair_coefficients` evaluates the block (a pair
     beyond ``r`` gets ``c_q = c_p = 0`` from ρ_h, eq. 6, so its term is a
     zero), and one pass adds ``f = c_q (q_j − q_i) + c_p (p_j − p_i)`` to
-    ``out[i]`` and ``−f`` to ``out[j]``. ``out[i]`` is summed in registers
-    over its run of pairs: no pair of row i touches ``out[i]`` otherwise, so
-    every sum is :func:`alpha_member`'s, term by term in the same order (a
-    zero term can only turn a −0.0 into +0.0).
+    ``out[i]`` and ``−f`` to ``out[j]``. With at least :data:`SHORT_ROWS`
+    listed pairs per agent, ``out[i]`` is summed in registers over its run of
+    pairs; with fewer (rows of one or two pairs, where the test for a new row
+    would mispredict), each term is added to ``out[i]`` in place. Either way
+    no pair of row i touches ``out[i]`` otherwise, so every sum is
+    :func:`alpha_member`'s, term by term in the same order (a zero term can
+    only turn a −0.0 into +0.0).
     """
     dim = q.shape[1]
     if nl == 0:
