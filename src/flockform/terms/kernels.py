@@ -474,6 +474,10 @@ SHORT_ROWS = 4
 #: many agents, so that its loop is one vectorised body with no scalar remainder.
 SCAN_LANES = 16
 
+#: Bits of each 64-agent word that the scan reads without a branch (rows of the formed rings hold
+#: one or two listed pairs); the rest are read in a loop.
+SCAN_UNROLL = 2
+
 
 @njit(**_JIT)
 def _padded(n):
@@ -529,6 +533,12 @@ def _scan_pairs(q, list_sq, soa, li, lj, cap):
                     d2 = z[j] - zi
                     keep = (d0 * d0 + d1 * d1 + d2 * d2 < list_sq) & (j > i) & (j < n)
                     word |= np.uint64(keep) << np.uint64(j - w0)
+            for _ in range(SCAN_UNROLL):  # the first bits without a branch: a slot past the list is overwritten later
+                t = min(nl, cap)
+                li[t] = i
+                lj[t] = w0 + _trailing_zeros(word)
+                nl += word != 0
+                word &= word - np.uint64(1)
             while word != 0:
                 t = min(nl, cap)
                 li[t] = i
