@@ -493,7 +493,8 @@ def _scan_pairs(q, list_sq, soa, li, lj, cap):
     every agent at once, 64 at a time: the loop over j has no branch and no
     data-dependent store (the compiler evaluates several j per SIMD
     instruction) and sets bit ``j`` of a 64-bit word where ``j > i``,
-    ``j < n`` and the pair is within range; the set bits are then read in
+    ``j < n`` and the pair is within range (from the block of
+    :data:`SCAN_LANES` agents that holds ``i + 1`` on); the set bits are then read in
     ascending order (:func:`_trailing_zeros`). Pairs past ``cap`` are counted
     but not written (the caller tests every pair instead).
 
@@ -518,16 +519,17 @@ def _scan_pairs(q, list_sq, soa, li, lj, cap):
         xi = x[i]
         yi = y[i]
         zi = z[i]
-        for w0 in range(0, n_pad, 64):
+        j0 = (i + 1) // SCAN_LANES * SCAN_LANES  # the lanes from the one holding i + 1 on: whole vector bodies
+        for w0 in range(j0 // 64 * 64, n_pad, 64):
             word = np.uint64(0)
             if dim == 2:
-                for j in range(w0, min(n_pad, w0 + 64)):
+                for j in range(max(w0, j0), min(n_pad, w0 + 64)):
                     d0 = x[j] - xi
                     d1 = y[j] - yi
                     keep = (d0 * d0 + d1 * d1 < list_sq) & (j > i) & (j < n)
                     word |= np.uint64(keep) << np.uint64(j - w0)
             else:
-                for j in range(w0, min(n_pad, w0 + 64)):
+                for j in range(max(w0, j0), min(n_pad, w0 + 64)):
                     d0 = x[j] - xi
                     d1 = y[j] - yi
                     d2 = z[j] - zi
