@@ -9,7 +9,7 @@ every :class:`flockform.leader.Reference` works.
 
 Two loops: for small N (the optimisers' N = 31) each member keeps a pair list
 with skin over all its pairs (:func:`flockform.terms.kernels.alpha_member_listed`)
-and batch members are handed to the threads one at a time; from
+and batch members are claimed by the threads one at a time; from
 :data:`flockform.terms.kernels.CELL_MIN_N` agents on, each step rebuilds a cell
 list (:mod:`flockform.terms.cells`) and spreads the *agents* over threads, so
 B = 1 at large N uses every core.
@@ -22,7 +22,9 @@ from typing import Literal
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .checks import DIVERGENCE_BOUND, Integrator, check_run_arguments, leader_feedforward, leader_velocity_of_state, resolve_formation
 from ..errors import InputError
@@ -42,6 +44,20 @@ __all__ = ["simulate_fused", "record_slots", "PAIR_SEARCHES"]
 
 PairSearch = Literal["auto", "all", "cells"]
 PAIR_SEARCHES: tuple[str, ...] = ("auto", "all", "cells")
+
+
+@intrinsic
+def _fetch_and_increment(typingctx, counter):
+    """Atomically ``counter[0] += 1``; returns the value before (``counter``: int64 array of shape (1,))."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64 and counter.ndim == 1):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [context.get_constant(types.intp, 0)])
+        return builder.atomic_rmw("add", ptr, context.get_constant(types.int64, 1), "monotonic")
+
+    return types.int64(counter), codegen
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", nogil=True)
@@ -68,13 +84,19 @@ def _euler_candidate(qv, pv, ud, dt, semi_implicit):
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True, nogil=True)
-def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin):
+def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin, n_workers):
     """Integrate every member for ``len(slots) − 1`` steps; record where ``slots[k] ≥ 0``.
 
     A member whose next state would hold a component that is non-finite or
     beyond ``bound`` in magnitude is frozen at its current state; its step
     ``k + 1`` and first such agent go to ``div_step[b]`` and ``div_agent[b]``
     (as :func:`flockform.engine.simulate` does).
+
+    Members are handed out one at a time: each thread runs one worker that
+    claims the next unclaimed member (an atomic counter,
+    :func:`_fetch_and_increment`) until none is left, so a thread that drew
+    cheap members (frozen, or formed early) takes more of them. A member's
+    numbers do not depend on which thread runs it (:func:`_run_member`).
 
     Parameters
     ----------
@@ -108,62 +130,77 @@ def _run(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look,
         Skin of each member's pair list as a fraction of its range ``r``
         (:func:`flockform.terms.kernels.alpha_member_listed`; 0: every pair
         is tested at every step). The results do not depend on it.
+    n_workers : int
+        Workers claiming members, one per thread (``numba.get_num_threads()``); the
+        results do not depend on it.
     """
-    n_batch, n, dim = q0.shape
-    n_steps = slots.shape[0] - 1
-    for b in prange(n_batch):
-        q = q0[b].copy()
-        p = p0[b].copy()
-        q_next = np.empty((n, dim))  # the step is written here and swapped in when it is finite
-        p_next = np.empty((n, dim))
-        u = np.empty((n, dim))
-        qa = np.empty((n, dim))
-        work = verlet_work(n, dim)
-        g = np.empty(n)
-        dv = np.empty(dim)
-        c = coeffs[b]
-        closest = np.inf
-        for k in range(n_steps + 1):
-            if slots[k] >= 0:
-                rec_q[slots[k], b] = q
-                rec_p[slots[k], b] = p
-            if pair_from >= 0 and k >= pair_from:
-                closest = _closest_pair_sq(q, closest)
-            if k == n_steps:
+    n_batch = q0.shape[0]
+    next_member = np.zeros(1, dtype=np.int64)
+    for _ in prange(min(n_workers, n_batch)):  # one worker per thread; each claims the next member until none is left
+        while True:
+            b = _fetch_and_increment(next_member)
+            if b >= n_batch:
                 break
-            if div_step[b] >= 0:  # diverged: frozen at its last finite state
-                continue
-            u[:] = 0.0
-            sensed = q
-            if look != 0.0:
-                for i in range(n):
-                    for d in range(dim):
-                        qa[i, d] = q[i, d] + look * p[i, d]
-                sensed = qa
-            alpha_member_listed(sensed, p, c, u, skin, work)
-            gamma_rows_into(sensed, p, leader_q[k], leader_p[k], c, u, 0, n, g)
-            if c[I_HOLE_C] > 0.0:  # the robust law's hole filling (flockform.terms.holes)
-                hole_filling_rows(sensed, leader_q[k], c, u)
-            for d in range(dim):
-                dv[d] = leader_dv[k, d] / dt
-            bad = -1
+            _run_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin)
+
+
+@njit(error_model="numpy", inline="always")
+def _run_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, skin):
+    """Member ``b`` of :func:`_run`: its whole time loop, on the calling thread."""
+    n, dim = q0.shape[1], q0.shape[2]
+    n_steps = slots.shape[0] - 1
+    q = q0[b].copy()
+    p = p0[b].copy()
+    q_next = np.empty((n, dim))  # the step is written here and swapped in when it is finite
+    p_next = np.empty((n, dim))
+    u = np.empty((n, dim))
+    qa = np.empty((n, dim))
+    work = verlet_work(n, dim)
+    g = np.empty(n)
+    dv = np.empty(dim)
+    c = coeffs[b]
+    closest = np.inf
+    for k in range(n_steps + 1):
+        if slots[k] >= 0:
+            rec_q[slots[k], b] = q
+            rec_p[slots[k], b] = p
+        if pair_from >= 0 and k >= pair_from:
+            closest = _closest_pair_sq(q, closest)
+        if k == n_steps:
+            break
+        if div_step[b] >= 0:  # diverged: frozen at its last finite state
+            continue
+        u[:] = 0.0
+        sensed = q
+        if look != 0.0:
             for i in range(n):
                 for d in range(dim):
-                    q_new, p_new = _euler_candidate(q[i, d], p[i, d], u[i, d] + dv[d], dt, semi_implicit)
-                    if not (abs(q_new) <= bound and abs(p_new) <= bound):
-                        bad = i
-                        break
-                    q_next[i, d] = q_new
-                    p_next[i, d] = p_new
-                if bad >= 0:
+                    qa[i, d] = q[i, d] + look * p[i, d]
+            sensed = qa
+        alpha_member_listed(sensed, p, c, u, skin, work)
+        gamma_rows_into(sensed, p, leader_q[k], leader_p[k], c, u, 0, n, g)
+        if c[I_HOLE_C] > 0.0:  # the robust law's hole filling (flockform.terms.holes)
+            hole_filling_rows(sensed, leader_q[k], c, u)
+        for d in range(dim):
+            dv[d] = leader_dv[k, d] / dt
+        bad = -1
+        for i in range(n):
+            for d in range(dim):
+                q_new, p_new = _euler_candidate(q[i, d], p[i, d], u[i, d] + dv[d], dt, semi_implicit)
+                if not (abs(q_new) <= bound and abs(p_new) <= bound):
+                    bad = i
                     break
+                q_next[i, d] = q_new
+                p_next[i, d] = p_new
             if bad >= 0:
-                div_step[b] = k + 1
-                div_agent[b] = bad
-                continue
-            q, q_next = q_next, q
-            p, p_next = p_next, p
-        min_pair[b] = math.sqrt(closest)
+                break
+        if bad >= 0:
+            div_step[b] = k + 1
+            div_agent[b] = bad
+            continue
+        q, q_next = q_next, q
+        p, p_next = p_next, p
+    min_pair[b] = math.sqrt(closest)
 
 
 @njit(error_model="numpy", inline="always")
@@ -334,18 +371,24 @@ def _run_cells(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit,
 
 
 @njit(cache=JIT_CACHE, error_model="numpy", parallel=True)
-def _run_cells_members(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices):
+def _run_cells_members(q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, n_workers):
     """:func:`_run_cells` with the *members* spread over threads, each member's agents on one thread.
 
     For batches of several members at sizes where one member's step is too
     short to share (below :data:`flockform.terms.kernels.PARALLEL_MIN_N`
-    agents). Every loop of a member runs in the same order as in
-    :func:`_run_cells` (none of them is a reduction across threads), so the
-    results are the same bit for bit.
+    agents). Members are claimed one at a time, as in :func:`_run`
+    (``n_workers``: one per thread). Every loop of a member runs in the same
+    order as in :func:`_run_cells` (none of them is a reduction across
+    threads), so the results are the same bit for bit.
     """
     n_batch, n, dim = q0.shape
-    for b in prange(n_batch):
-        _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, _cells_work(n, dim, max_cells, n_chunks, n_slices))
+    next_member = np.zeros(1, dtype=np.int64)
+    for _ in prange(min(n_workers, n_batch)):
+        while True:
+            b = _fetch_and_increment(next_member)
+            if b >= n_batch:
+                break
+            _cells_member(b, q0, p0, coeffs, leader_q, leader_p, leader_dv, dt, semi_implicit, look, slots, rec_q, rec_p, pair_from, min_pair, bound, div_step, div_agent, max_cells, n_chunks, n_slices, _cells_work(n, dim, max_cells, n_chunks, n_slices))
 
 
 def record_slots(n_steps: int, record_every: int) -> np.ndarray:
@@ -505,18 +548,16 @@ def simulate_fused(
         pair_from,
         min_pair,
     )
-    # Members are handed to the threads one at a time (dynamic scheduling): their costs differ
-    # (a diverged member is frozen, a forming one rebuilds its pair list more often).
-    chunksize = numba.set_parallel_chunksize(0 if use_cells and not by_member else 1)
+    # Members are claimed by the threads one at a time (_run, _run_cells_members): their costs
+    # differ (a diverged member is frozen, a forming one rebuilds its pair list more often).
     try:
         if by_member:
-            _run_cells_members(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
+            _run_cells_members(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices, numba.get_num_threads())
         elif use_cells:
             _run_cells(*args, DIVERGENCE_BOUND, div_step, div_agent, default_max_cells(N), chunks_for(N), n_slices)
         else:
-            _run(*args, DIVERGENCE_BOUND, div_step, div_agent, float(verlet_skin))
+            _run(*args, DIVERGENCE_BOUND, div_step, div_agent, float(verlet_skin), numba.get_num_threads())
     finally:
-        numba.set_parallel_chunksize(chunksize)
         numba.set_num_threads(n_threads)
     if closest_pair_out is not None:
         closest_pair_out[:] = min_pair
