@@ -331,3 +331,31 @@ def test_cell_loop_over_members_equals_one_member_at_a_time(dim, integrator):
         np.testing.assert_array_equal(batch.q[:, b], single.q[:, 0])
         np.testing.assert_array_equal(batch.p[:, b], single.p[:, 0])
         assert closest[b] == one[0]
+
+
+def test_members_are_claimed_once_each_through_the_atomic_counter():
+    """Every worker of the fused loops claims members from one counter: each index 0..K−1 exactly once."""
+    import numba
+    from numba import njit, prange
+
+    from flockform.engine.fused import _fetch_and_increment
+
+    @njit(parallel=True)
+    def claim_all(n_workers, n_items):
+        counter = np.zeros(1, dtype=np.int64)
+        owner = np.full(n_items, -1, dtype=np.int64)
+        hits = np.zeros(n_items, dtype=np.int64)
+        for w in prange(n_workers):
+            while True:
+                b = _fetch_and_increment(counter)
+                if b >= n_items:
+                    break
+                owner[b] = w
+                hits[b] += 1
+        return owner, hits
+
+    n_items = 20000
+    n_workers = max(2, numba.get_num_threads())
+    owner, hits = claim_all(n_workers, n_items)
+    np.testing.assert_array_equal(hits, np.ones(n_items, dtype=np.int64))
+    assert owner.min() >= 0 and owner.max() < n_workers
