@@ -7,6 +7,7 @@ number of alive agents are padded with NaN to a fixed width N.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -153,6 +154,15 @@ def _shortest_frame_tree(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
     return np.sort(dist)[:want]
 
 
+@functools.lru_cache(maxsize=16)
+def _upper_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n, k=1)``, kept per n (eq. 15 asks for it every generation); read-only."""
+    lo, hi = np.triu_indices(n, k=1)
+    lo.setflags(write=False)
+    hi.setflags(write=False)
+    return lo, hi
+
+
 def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
     n = q.shape[-2]
     if n >= TREE_MIN_N:
@@ -161,10 +171,11 @@ def _shortest(q: np.ndarray, alive: np.ndarray) -> np.ndarray:
             vals = _shortest_frame_tree(qf, af)
             out[idx][: vals.size] = vals
         return out
-    iu = np.triu_indices(n, k=1)
-    diff = q[..., iu[1], :] - q[..., iu[0], :]  # the pairs i < j of pairwise_distances, and only those
+    lo, hi = _upper_pairs(n)
+    # the pairs i < j of pairwise_distances, and only those (np.take: the same gather as q[..., hi, :], faster)
+    diff = np.take(q, hi, axis=-2) - np.take(q, lo, axis=-2)
     upper = np.sqrt(np.einsum("...d,...d->...", diff, diff))
-    upper = np.where(alive[..., iu[0]] & alive[..., iu[1]], upper, np.inf)
+    upper = np.where(np.take(alive, lo, axis=-1) & np.take(alive, hi, axis=-1), upper, np.inf)
     flat = np.sort(upper, axis=-1)[..., :n]
     n_alive = alive.sum(axis=-1)
     keep = np.arange(n) < n_alive[..., None]
