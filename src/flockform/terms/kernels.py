@@ -481,6 +481,7 @@ SCAN_UNROLL = 2
 
 @njit(**_JIT)
 def _padded(n):
+    """``n`` rounded up to a multiple of :data:`SCAN_LANES`."""
     return (n + SCAN_LANES - 1) // SCAN_LANES * SCAN_LANES
 
 
@@ -495,8 +496,11 @@ def _scan_pairs(q, list_sq, soa, li, lj, cap):
     instruction) and sets bit ``j`` of a 64-bit word where ``j > i``,
     ``j < n`` and the pair is within range (from the block of
     :data:`SCAN_LANES` agents that holds ``i + 1`` on); the set bits are then read in
-    ascending order (:func:`_trailing_zeros`). Pairs past ``cap`` are counted
-    but not written (the caller tests every pair instead).
+    ascending order (:func:`_trailing_zeros`). The first :data:`SCAN_UNROLL`
+    reads of each word have no branch: when a word has fewer set bits, the
+    extra write lands past the end of the list, in a slot that stays unused or
+    is taken by a later pair. Pairs past ``cap`` are counted but not written
+    (the caller tests every pair instead).
 
     Parameters
     ----------
