@@ -39,6 +39,16 @@ def _walk(n: int, dim: int, steps: int, step_size: float, seed: int) -> tuple[np
     return q, rng.normal(size=(steps, n, dim))
 
 
+def _listed_and_all_pairs(q: np.ndarray, p: np.ndarray, c: np.ndarray, work: tuple, skin: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The α sums of one state from the pair-list kernel (with ``work``) and from the all-pairs loop, shape (n, dim) each."""
+    n, dim = q.shape
+    got = np.zeros((n, dim))
+    alpha_member_listed(q, p, c, got, skin, work)
+    want = np.zeros((n, dim))
+    alpha_member(q, p, np.ones(n, dtype=bool), c, want)
+    return got, want
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("skin", [0.0, 0.1, 0.5, 2.0])
 @pytest.mark.parametrize("step_size", [0.002, 0.05, 0.5])
@@ -77,11 +87,7 @@ def test_listed_alpha_sums_reuse_the_list_and_rebuild_it():
     r = np.sqrt(c[I_R_SQ])
     one = q[1].copy()
     one[7, 0] += 0.3 * r  # one agent moves by more than s/2 = 0.25 r, the others hardly: still exact
-    want = np.zeros((n, dim))
-    alpha_member(one, p[1], np.ones(n, dtype=bool), c, want)
-    got = np.zeros((n, dim))
-    alpha_member_listed(one, p[1], c, got, 0.5, work)
-    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(*_listed_and_all_pairs(one, p[1], c, work))
     np.testing.assert_array_equal(work[2], built)  # two largest displacements sum to < s: reused
     two = one.copy()
     two[3, 1] -= 0.3 * r  # two agents by 0.3 r each: 0.6 r > s, rebuilt on the new positions
@@ -99,11 +105,7 @@ def test_listed_alpha_sums_test_every_pair_when_the_list_would_overflow():
     q = rng.uniform(0, 0.6 * r, size=(n, dim))
     p = rng.normal(size=(n, dim))
     work = verlet_work(n, dim)
-    want = np.zeros((n, dim))
-    alpha_member(q, p, np.ones(n, dtype=bool), c, want)
-    got = np.zeros((n, dim))
-    alpha_member_listed(q, p, c, got, 0.5, work)
-    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(*_listed_and_all_pairs(q, p, c, work))
     assert work[3][1] == 0 and work[3][0] > work[0].shape[0] - 1
 
 
@@ -115,11 +117,8 @@ def test_listed_alpha_sums_spread_non_finite_values_as_the_all_pairs_loop():
     alpha_member_listed(q[0], p[0], c, np.zeros((n, dim)), 0.5, work)
     bad = q[1].copy()
     bad[3, 0] = np.nan
-    want = np.zeros((n, dim))
     with np.errstate(all="ignore"):
-        alpha_member(bad, p[1], np.ones(n, dtype=bool), c, want)
-        got = np.zeros((n, dim))
-        alpha_member_listed(bad, p[1], c, got, 0.5, work)
+        got, want = _listed_and_all_pairs(bad, p[1], c, work)
     np.testing.assert_array_equal(got, want)
     assert np.isnan(got).any() and work[3][1] == 0
 
@@ -173,10 +172,7 @@ def test_listed_alpha_sums_add_short_and_long_rows_as_the_all_pairs_loop(dim, sp
     q = rng.normal(scale=spread * r * np.sqrt(n) / 4.0, size=(n, dim))
     p = rng.normal(size=(n, dim))
     work = verlet_work(n, dim)
-    want = np.zeros((n, dim))
-    alpha_member(q, p, np.ones(n, dtype=bool), c, want)
-    got = np.zeros((n, dim))
-    alpha_member_listed(q, p, c, got, 0.5, work)
+    got, want = _listed_and_all_pairs(q, p, c, work)
     np.testing.assert_array_equal(got, want)
     listed = int(work[3][0])
     assert listed > 0 and np.abs(want).max() > 0.0
@@ -192,12 +188,9 @@ def test_listed_alpha_sums_fall_back_on_an_infinite_position():
     c = _coeffs(n)[0]
     bad = q[0].copy()
     bad[5, 1] = np.inf
-    want = np.zeros((n, dim))
     work = verlet_work(n, dim)
     with np.errstate(all="ignore"):
-        alpha_member(bad, p[0], np.ones(n, dtype=bool), c, want)
-        got = np.zeros((n, dim))
-        alpha_member_listed(bad, p[0], c, got, 0.5, work)
+        got, want = _listed_and_all_pairs(bad, p[0], c, work)
     np.testing.assert_array_equal(got, want)
     assert work[3][1] == 0
 
