@@ -539,7 +539,7 @@ def _scan_pairs(q, list_sq, soa, li, lj, cap):
                     d2 = z[j] - zi
                     keep = (d0 * d0 + d1 * d1 + d2 * d2 < list_sq) & (j > i) & (j < n)
                     word |= np.uint64(keep) << np.uint64(j - w0)
-            for _ in range(SCAN_UNROLL):  # the first bits without a branch: a slot past the list is overwritten later
+            for _ in range(SCAN_UNROLL):  # the first bits without a branch; on an empty word the write lands past the list's end
                 t = min(nl, cap)
                 li[t] = i
                 lj[t] = w0 + _trailing_zeros(word)
